@@ -1,0 +1,113 @@
+"""Input validation shared by every layer.
+
+User input is never checked with ``assert``: each helper raises ``ValueError`` or
+``TypeError`` with what was expected, what was got, and how to fix it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import torch
+from torch import Tensor
+
+
+def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = True) -> Tensor:
+    """Check that ``x`` is a floating tensor of ``ndim`` dimensions with finite values.
+
+    Returns ``x`` unchanged so that calls can be chained.
+    """
+    if not isinstance(x, Tensor):
+        raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}.")
+    if ndim is not None and x.ndim != ndim:
+        raise ValueError(
+            f"{name} must be {ndim}-D, got shape {tuple(x.shape)} ({x.ndim}-D)."
+            + (" Signals are batch-first (B, C, m): use x[None] to add a batch." if ndim == 3 else "")
+        )
+    if not (x.is_floating_point() or x.is_complex()):
+        raise TypeError(f"{name} must be a floating tensor, got dtype {x.dtype}.")
+    if finite and not bool(torch.isfinite(x).all()):
+        raise ValueError(f"{name} contains NaN or Inf; clean or mask the signal first.")
+    return x
+
+
+def check_signal(x: Any, name: str, *, channels: int | None = None) -> Tensor:
+    """Check a batch-first signal ``(B, C, m)``, optionally with ``channels`` channels."""
+    check_tensor(x, name, ndim=3)
+    if channels is not None and x.shape[1] != channels:
+        raise ValueError(
+            f"{name} must have {channels} channel(s) in dim 1, got shape {tuple(x.shape)}."
+        )
+    return x
+
+
+def check_same_dtype_device(*named: tuple[str, Tensor]) -> None:
+    """Fail clearly instead of silently mixing dtypes or devices."""
+    first_name, first = named[0]
+    for name, t in named[1:]:
+        if t.dtype != first.dtype:
+            raise TypeError(
+                f"{name} has dtype {t.dtype} but {first_name} has {first.dtype}; convert one."
+            )
+        if t.device != first.device:
+            raise ValueError(
+                f"{name} is on {t.device} but {first_name} is on {first.device}; move one."
+            )
+
+
+def check_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    """Check a real number ``> 0`` (or ``>= 0``) and return it as ``float``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}.")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}.")
+    if value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound}, got {value}.")
+    return value
+
+
+def check_int(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """Check an integer within ``[minimum, maximum]`` and return it."""
+    if isinstance(value, bool) or not isinstance(value, (int,)) and not (
+        isinstance(value, Tensor) and value.ndim == 0 and not value.is_floating_point()
+    ):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}.")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}.")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be <= {maximum}, got {value}.")
+    return value
+
+
+def check_choice(value: Any, name: str, choices: Iterable[str]) -> str:
+    """Check that ``value`` is one of ``choices``; the message lists the valid names."""
+    choices = list(choices)
+    if value not in choices:
+        raise ValueError(f"Unknown {name} {value!r}; valid names are: {', '.join(choices)}.")
+    return value
+
+
+def check_fs(fs: Any, name: str = "fs") -> float:
+    """Check a sampling rate in Hz."""
+    return check_positive(fs, name)
+
+
+def check_nonempty(seq: Sequence[Any], name: str) -> Sequence[Any]:
+    """Check that a grid or list is not empty."""
+    if len(seq) == 0:
+        raise ValueError(f"{name} must not be empty.")
+    return seq
+
+
+def check_fitted(module: Any, *buffers: str) -> None:
+    """Raise ``RuntimeError`` when a fitted buffer is missing."""
+    for b in buffers:
+        if getattr(module, b, None) is None:
+            raise RuntimeError(
+                f"{type(module).__name__} is not fitted yet: call .fit(...) before using it."
+            )
