@@ -1,0 +1,335 @@
+"""Windowing of signals and merging of window predictions back into signals.
+
+Notation (dissertation chapter 5): window length ``size`` = s_w, ``stride`` = s_tau and
+overlap ``size - stride`` = s_gamma (eqs. 5.2-5.3). Windows are counted from 0 here: window
+``i`` covers the samples ``i*stride ... i*stride + size - 1`` of each channel.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from torchrr._checks import check_choice, check_int, check_tensor
+
+__all__ = [
+    "MERGE_METHODS",
+    "coverage",
+    "merge",
+    "n_windows",
+    "unfold",
+    "unfold_centre",
+]
+
+#: Valid ``method`` names of :func:`merge`.
+MERGE_METHODS: tuple[str, ...] = (
+    "none",
+    "first",
+    "middle",
+    "last",
+    "average",
+    "sigmoid",
+    "ada",
+    "centre",
+)
+
+# Methods that take ``stride`` samples from every window: they leave gaps if stride > size.
+_BLOCK_METHODS = ("first", "middle", "last", "average", "sigmoid")
+
+
+def _skip_value_checks() -> bool:
+    """True while tracing or compiling, where a NaN check would be data-dependent control flow."""
+    if torch.jit.is_tracing():
+        return True
+    compiler = getattr(torch, "compiler", None)
+    return bool(compiler is not None and compiler.is_compiling())
+
+
+def n_windows(length: int, size: int, stride: int = 1) -> int:
+    """Number of windows of ``size`` samples at ``stride`` in a signal of ``length`` samples.
+
+    ``n = floor((length - size) / stride) + 1``: eq. 5.4 in terms of the stride, which reduces
+    to eq. 1.5 when ``stride == size``.
+
+    Raises:
+        ValueError: if ``size > length``, ``size < 1`` or ``stride < 1``.
+    """
+    size = check_int(size, "size", minimum=1)
+    stride = check_int(stride, "stride", minimum=1)
+    length = check_int(length, "length", minimum=1)
+    if size > length:
+        raise ValueError(
+            f"Window size={size} is longer than the signal (length={length} samples); "
+            "use a shorter window or a longer signal."
+        )
+    return (length - size) // stride + 1
+
+
+def unfold(x: Tensor, size: int, stride: int = 1) -> Tensor:
+    """Cut a batch of signals into (overlapping) windows, one window per row.
+
+    Row ``i`` holds samples ``i*stride ... i*stride + size - 1`` of every channel, channel-major
+    (channel 1's ``size`` samples, then channel 2's), as in eqs. 1.9 and 5.5. The result equals
+    ``torch.nn.functional.unfold`` with kernel ``(size, 1)`` and stride ``(stride, 1)`` on ``x``
+    viewed as ``(B, C, m, 1)``, transposed to rows of windows.
+
+    Args:
+        x: Signals, batch-first.
+        size: Window length s_w in samples.
+        stride: Step s_tau between window starts in samples (``1`` is maximal overlap, ``size``
+            gives non-overlapping windows). Default: ``1``.
+
+    Returns:
+        The window matrix; trailing samples that do not fill a whole window are dropped.
+
+    Shape:
+        - x: ``(B, C, m)``: recordings, channels, samples.
+        - output: ``(B, n, C * size)`` with ``n = floor((m - size) / stride) + 1``.
+
+    Raises:
+        ValueError: for a window longer than the signal, ``stride < 1`` or NaN/Inf in ``x``.
+
+    Example:
+        >>> unfold(torch.randn(2, 3, 100), size=10, stride=5).shape
+        torch.Size([2, 19, 30])
+    """
+    check_tensor(x, "x", ndim=3, finite=not _skip_value_checks())
+    n = n_windows(x.shape[-1], size, stride)
+    batch, channels = x.shape[0], x.shape[1]
+    # Tensor.unfold is a strided view (no im2col copy); the one copy is the final reshape.
+    windows = x.unfold(-1, size, stride)  # (B, C, n, size)
+    return windows.permute(0, 2, 1, 3).reshape(batch, n, channels * size)
+
+
+def unfold_centre(x: Tensor, size: int, stride: int = 1) -> Tensor:
+    """The sample at the centre index ``size // 2`` of every window.
+
+    This is the target of single-sample-per-window predictors (the non-causal FIR models of
+    dissertation section 7.5): window ``i`` of :func:`unfold` is paired with
+    ``x[..., i*stride + size // 2]``. :func:`merge` with ``method="centre"`` inverts it.
+
+    Shape:
+        - x: ``(B, C, m)``.
+        - output: ``(B, n, C)`` with ``n = floor((m - size) / stride) + 1``.
+
+    Example:
+        >>> unfold_centre(torch.randn(2, 3, 100), size=11).shape
+        torch.Size([2, 90, 3])
+    """
+    check_tensor(x, "x", ndim=3, finite=not _skip_value_checks())
+    n = n_windows(x.shape[-1], size, stride)
+    c = size // 2
+    return x[..., c : c + (n - 1) * stride + 1 : stride].transpose(1, 2)
+
+
+def _check_method_stride(method: str, size: int, stride: int) -> tuple[str, int, int]:
+    method = check_choice(method, "merge method", MERGE_METHODS)
+    size = check_int(size, "size", minimum=1)
+    stride = check_int(stride, "stride", minimum=1)
+    if method == "none" and stride != size:
+        raise ValueError(
+            f"Merge method 'none' needs non-overlapping windows (stride == size, section 1.7), "
+            f"got stride={stride}, size={size}; use stride={size} or a method for overlapping "
+            "windows such as 'ada'."
+        )
+    if method in _BLOCK_METHODS and stride > size:
+        raise ValueError(
+            f"Merge method {method!r} takes `stride` samples from each window, so it needs "
+            f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
+            "'ada' / 'centre' (which leave gaps, filled with `fill`)."
+        )
+    return method, size, stride
+
+
+def _offset(method: str, size: int, stride: int) -> int:
+    """Index in a window of the first of the ``stride`` samples that a block method keeps."""
+    if method in ("none", "first"):
+        return 0
+    if method == "last":
+        return size - stride
+    # middle, average, sigmoid: centre the kept block (see merge() on eq. 5.8).
+    return (size - stride) // 2
+
+
+def coverage(
+    method: str,
+    *,
+    size: int,
+    stride: int,
+    length: int,
+    device: torch.device | str | None = None,
+) -> Tensor:
+    """Which samples of a merged signal come from at least one window.
+
+    The other samples of :func:`merge`'s output hold ``fill``; exclude them when scoring (for
+    instance with ``mffe(z, z_hat, mask=coverage(...))``) or pad the signals with dead time
+    (section 4.1.4).
+
+    Args:
+        method: One of :data:`MERGE_METHODS`.
+        size: Window length in samples.
+        stride: Step between windows in samples.
+        length: Length of the merged signal in samples.
+        device: Device of the returned mask. Default: CPU.
+
+    Returns:
+        ``True`` where the sample is predicted.
+
+    Shape:
+        - output: ``(length,)``, dtype ``torch.bool``.
+
+    Example:
+        >>> coverage("middle", size=4, stride=2, length=9).int().tolist()
+        [0, 1, 1, 1, 1, 1, 1, 0, 0]
+    """
+    method, size, stride = _check_method_stride(method, size, stride)
+    n = n_windows(length, size, stride)
+    k = torch.arange(length, device=device)
+    if method == "ada":
+        # The last window that starts at or before k covers k if k is within its size.
+        last_start = torch.clamp(k // stride, max=n - 1) * stride
+        return (k - last_start) < size
+    if method == "centre":
+        rel = k - size // 2
+        return (rel >= 0) & (rel % stride == 0) & (rel // stride < n)
+    start = _offset(method, size, stride)
+    return (k >= start) & (k < start + n * stride)
+
+
+def _place(block: Tensor, offset: int, length: int, fill: float) -> Tensor:
+    """Put ``block`` (B, C, k) at ``offset`` of a ``length``-sample signal filled with ``fill``."""
+    b, c, k = block.shape
+    left = block.new_full((b, c, offset), fill)
+    right = block.new_full((b, c, length - offset - k), fill)
+    return torch.cat([left, block, right], dim=-1)
+
+
+def _blend_weights(method: str, overlap: int, like: Tensor) -> Tensor:
+    """Weights w of eq. 5.10 for the ``overlap`` samples shared with the next window."""
+    if method == "average":
+        return like.new_full((overlap,), 0.5)  # eq. 5.12
+    # eq. 5.13: w_k = 1 / (1 + exp(-6 + 12 k / s_gamma)), k = 1..s_gamma, from ~1 down to ~0.
+    k = torch.arange(1, overlap + 1, dtype=like.dtype, device=like.device)
+    return torch.sigmoid(6.0 - 12.0 * k / overlap)
+
+
+def merge(
+    Y: Tensor,
+    method: str,
+    *,
+    size: int,
+    stride: int,
+    channels: int,
+    length: int,
+    fill: float = 0.0,
+) -> Tensor:
+    """Merge window predictions back into signals.
+
+    With s = ``size``, t = ``stride``, g = s - t (the overlap) and 0-based window ``i``
+    starting at sample ``i*t``:
+
+    - ``"none"``: non-overlapping windows (section 1.7, requires ``t == s``): the rows are
+      concatenated, inverting eq. 1.9.
+    - ``"first"`` (eq. 5.6): window ``i`` gives its first ``t`` samples, to ``i*t ... i*t+t-1``.
+    - ``"last"`` (eq. 5.7): window ``i`` gives its last ``t`` samples, to
+      ``g + i*t ... g + i*t + t - 1``.
+    - ``"middle"`` (eqs. 5.8-5.9): window ``i`` gives ``t`` samples starting at the offset
+      ``a = floor((s - t) / 2) = floor(g / 2)``, to ``a + i*t ...``. Eq. 5.8 prints
+      ``floor((s_w - s_gamma) / 2)``, which equals ``floor(t / 2)``: that block is not centred
+      and runs past the window end for ``t > 2s/3``, so the centring offset is used; it reduces
+      to ``"none"`` at ``t == s``.
+    - ``"average"`` and ``"sigmoid"`` (eqs. 5.10-5.13): the last ``g`` samples of window ``i``
+      are first blended with the first ``g`` samples of window ``i + 1`` (the same signal
+      samples) as ``w * Y_i + (1 - w) * Y_{i+1}``, with ``w = 0.5`` (eq. 5.12) or the sigmoid
+      ``w_k = 1 / (1 + exp(-6 + 12 k / g))``, ``k = 1..g`` (eq. 5.13). The last window is kept
+      as is. Then ``"middle"`` sampling is applied to the blended windows, as the text after
+      eq. 5.13 prescribes. Only neighbouring windows are blended, even when ``g > t``.
+    - ``"ada"`` (eq. 5.15): every sample is the mean of all window entries that predict it,
+      computed as ``fold(Y) / fold(ones)`` (any stride; section 5.5). At ``t == 1`` this is the
+      anti-diagonal mean (Hankelization) of each channel's block.
+    - ``"centre"``: for single-sample-per-window predictors (the FIR models of section 7.5),
+      ``Y`` holds one value per window and channel, which is placed at ``i*t + s // 2``
+      (the inverse of :func:`unfold_centre`).
+
+    Samples that no window gives (the ends for first/middle/last/average/sigmoid, gaps for
+    ada/centre with ``t > s`` or ``t > 1``) are set to ``fill``. The default ``0.0`` keeps a
+    reconstructed drive finite for a rig; :func:`coverage` returns the mask of valid samples.
+
+    Args:
+        Y: Window predictions, rows are windows, columns channel-major as :func:`unfold`.
+        method: One of :data:`MERGE_METHODS`.
+        size: Window length s_w in samples.
+        stride: Step s_tau between windows in samples.
+        channels: Number of merged channels q.
+        length: Length m of the merged signal; ``n`` must equal
+            ``floor((length - size) / stride) + 1``, as :func:`unfold` gives.
+        fill: Value of samples that no window predicts. Default: ``0.0``.
+
+    Returns:
+        The merged signals.
+
+    Shape:
+        - Y: ``(B, n, channels * size)``, or ``(B, n, channels)`` for ``"centre"``.
+        - output: ``(B, channels, length)``.
+
+    Raises:
+        ValueError: for an unknown method (the message lists the valid ones), a stride that
+            the method cannot use, a channel count that does not match ``Y``'s last dimension,
+            an ``n`` that does not match ``length``, or NaN/Inf in ``Y``.
+
+    Example:
+        >>> x = torch.randn(2, 3, 100)
+        >>> Y = unfold(x, size=10, stride=2)
+        >>> merge(Y, "ada", size=10, stride=2, channels=3, length=100).shape
+        torch.Size([2, 3, 100])
+    """
+    method, size, stride = _check_method_stride(method, size, stride)
+    channels = check_int(channels, "channels", minimum=1)
+    if not isinstance(fill, (int, float)) or isinstance(fill, bool):
+        raise TypeError(f"fill must be a real number, got {type(fill).__name__}.")
+    check_tensor(Y, "Y", ndim=3, finite=not _skip_value_checks())
+    n_expected = n_windows(length, size, stride)
+    batch, n, width = Y.shape
+    per_channel = 1 if method == "centre" else size
+    if width != channels * per_channel:
+        what = "channels" if method == "centre" else "channels * size"
+        raise ValueError(
+            f"Y has {width} columns but {what} = {channels * per_channel} "
+            f"(channels={channels}, size={size}, method={method!r}); pass the channel count "
+            "of the predicted signal."
+        )
+    if n != n_expected:
+        raise ValueError(
+            f"Y has n={n} windows, but length={length}, size={size}, stride={stride} give "
+            f"n={n_expected}; pass the length of the signal that the windows came from "
+            f"(between {(n - 1) * stride + size} and {n * stride + size - 1} for n={n})."
+        )
+    fill = float(fill)
+
+    if method == "ada":
+        cols = Y.transpose(1, 2)  # (B, channels*size, n): channel-major columns, as fold wants
+        kw = {"output_size": (length, 1), "kernel_size": (size, 1), "stride": (stride, 1)}
+        total = F.fold(cols, **kw).squeeze(-1)  # (B, channels, length)
+        counts = F.fold(Y.new_ones(1, size, n), **kw).squeeze(-1)  # (1, 1, length)
+        mean = total / counts.clamp_min(1.0)
+        return torch.where(counts > 0, mean, torch.full_like(mean, fill))
+
+    if method == "centre":
+        c = size // 2
+        # Each window's value, followed by stride - 1 fill samples, spans n*stride samples.
+        pad = Y.new_full((batch, channels, n, stride - 1), fill)
+        seq = torch.cat([Y.transpose(1, 2).unsqueeze(-1), pad], dim=-1)
+        seq = seq.reshape(batch, channels, n * stride)[..., : length - c]
+        return _place(seq, c, length, fill)
+
+    Y4 = Y.reshape(batch, n, channels, size)
+    overlap = size - stride
+    if method in ("average", "sigmoid") and overlap > 0:
+        w = _blend_weights(method, overlap, Y)
+        blended = w * Y4[:, :-1, :, stride:] + (1.0 - w) * Y4[:, 1:, :, :overlap]  # eq. 5.10
+        head = Y4[:, :-1, :, :stride]  # eq. 5.11: the non-overlapping part stays
+        Y4 = torch.cat([torch.cat([head, blended], dim=-1), Y4[:, -1:]], dim=1)
+    a = _offset(method, size, stride)
+    block = Y4[..., a : a + stride].permute(0, 2, 1, 3).reshape(batch, channels, n * stride)
+    return _place(block, a, length, fill)
