@@ -24,7 +24,11 @@ def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = T
     if ndim is not None and x.ndim != ndim:
         raise ValueError(
             f"{name} must be {ndim}-D, got shape {tuple(x.shape)} ({x.ndim}-D)."
-            + (" Signals are batch-first (B, C, m): use x[None] to add a batch." if ndim == 3 else "")
+            + (
+                " Signals are batch-first (B, C, m): use x[None] to add a batch."
+                if ndim == 3
+                else ""
+            )
         )
     if not (x.is_floating_point() or x.is_complex()):
         raise TypeError(f"{name} must be a floating tensor, got dtype {x.dtype}.")
@@ -70,10 +74,14 @@ def check_positive(value: Any, name: str, *, allow_zero: bool = False) -> float:
     return value
 
 
-def check_int(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+def check_int(
+    value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None
+) -> int:
     """Check an integer within ``[minimum, maximum]`` and return it."""
-    if isinstance(value, bool) or not isinstance(value, (int,)) and not (
-        isinstance(value, Tensor) and value.ndim == 0 and not value.is_floating_point()
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int,))
+        and not (isinstance(value, Tensor) and value.ndim == 0 and not value.is_floating_point())
     ):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__}.")
     value = int(value)
@@ -111,3 +119,28 @@ def check_fitted(module: Any, *buffers: str) -> None:
             raise RuntimeError(
                 f"{type(module).__name__} is not fitted yet: call .fit(...) before using it."
             )
+
+
+def check_real(value: Any, name: str) -> float:
+    """Check a finite real number (of any sign) and return it as ``float``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}.")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}.")
+    return value
+
+
+def check_duration(duration: Any, fs: float, name: str = "duration") -> int:
+    """Check a signal duration in seconds and return its sample count ``round(duration * fs)``.
+
+    At least two samples (one sample step) are required.
+    """
+    duration = check_positive(duration, name)
+    m = round(duration * fs)
+    if m < 2:
+        raise ValueError(
+            f"{name}={duration} s at fs={fs} Hz gives {m} sample(s); at least 2 (one sample "
+            f"step, {2 / fs:g} s) are needed. Increase {name} or fs."
+        )
+    return m
