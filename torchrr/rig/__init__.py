@@ -1,0 +1,32 @@
+"""Simulated test rigs and the rig protocol (dissertation chapter 2).
+
+A rig maps drives ``(B, q, m)`` to responses ``(B, o, m)`` at a known ``fs``:
+
+- :class:`QuarterCar`, the nonlinear quarter car of eqs. 2.1-2.4;
+- :class:`LinearRig`, any continuous-time MIMO state-space model, simulated exactly;
+- :class:`FunctionRig`, a wrapper around a user's callable (another simulator, a lab rig).
+
+:func:`check_rig` validates the :class:`Rig` protocol; :func:`convergence_ratio` and
+:func:`perturbation_error` are the well-posedness checks of section 2.2.
+"""
+
+from torchrr.rig.params import QuarterCarParams
+from torchrr.rig.protocol import FunctionRig, Rig, check_rig
+from torchrr.rig.quarter_car import SENSORS, STEP_RATE, QuarterCar, default_substeps
+from torchrr.rig.state_space import LinearRig, StateSpace
+from torchrr.rig.wellposed import convergence_ratio, perturbation_error
+
+__all__ = [
+    "QuarterCarParams",
+    "QuarterCar",
+    "StateSpace",
+    "LinearRig",
+    "FunctionRig",
+    "Rig",
+    "check_rig",
+    "convergence_ratio",
+    "perturbation_error",
+    "SENSORS",
+    "STEP_RATE",
+    "default_substeps",
+]

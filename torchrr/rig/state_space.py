@@ -1,0 +1,257 @@
+"""Continuous-time linear state-space models and their exact sampled simulation."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import torch
+from torch import Tensor, nn
+
+from torchrr._checks import check_fs, check_tensor
+from torchrr.rig.protocol import check_drive, check_sensor_names
+
+__all__ = ["StateSpace", "LinearRig", "foh_simulate"]
+
+
+def _as_matrix(x: Any, name: str) -> Tensor:
+    t = x.detach() if isinstance(x, Tensor) else torch.as_tensor(np.asarray(x))
+    if not t.is_floating_point():
+        t = t.to(torch.float64)
+    check_tensor(t, name, ndim=2)
+    return t.to(torch.float64)
+
+
+def _check_abcd(A: Any, B: Any, C: Any, D: Any) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    A, B, C = _as_matrix(A, "A"), _as_matrix(B, "B"), _as_matrix(C, "C")
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise ValueError(f"A must be square (n, n), got shape {tuple(A.shape)}.")
+    if B.shape[0] != n:
+        raise ValueError(f"B must be (n, q) = ({n}, q), got shape {tuple(B.shape)}.")
+    if C.shape[1] != n:
+        raise ValueError(f"C must be (o, n) = (o, {n}), got shape {tuple(C.shape)}.")
+    o, q = C.shape[0], B.shape[1]
+    D = torch.zeros(o, q, dtype=torch.float64) if D is None else _as_matrix(D, "D")
+    if D.shape != (o, q):
+        raise ValueError(f"D must be (o, q) = ({o}, {q}), got shape {tuple(D.shape)}.")
+    return A, B, C, D
+
+
+class StateSpace:
+    """A continuous-time model ``x' = A x + B u``, ``y = C x + D u``.
+
+    Returned by ``rig.linearize()``. The matrices are float64 tensors.
+
+    Args:
+        A: ``(n, n)`` state matrix.
+        B: ``(n, q)`` input matrix.
+        C: ``(o, n)`` output matrix.
+        D: ``(o, q)`` feed-through matrix (zeros when ``None``).
+        sensors: names of the ``o`` outputs.
+    """
+
+    def __init__(
+        self, A: Any, B: Any, C: Any, D: Any = None, *, sensors: Iterable[str] | None = None
+    ) -> None:
+        self.A, self.B, self.C, self.D = _check_abcd(A, B, C, D)
+        o = self.C.shape[0]
+        self.sensors = (
+            tuple(f"y{i}" for i in range(o)) if sensors is None else check_sensor_names(sensors)
+        )
+        if len(self.sensors) != o:
+            raise ValueError(f"got {len(self.sensors)} sensor names for C with {o} rows.")
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.B.shape[1]
+
+    def poles(self) -> Tensor:
+        """Eigenvalues of ``A`` (eq. 2.10 for the linear quarter car).
+
+        Shape:
+            - Output: ``(n,)`` complex128.
+        """
+        return torch.linalg.eigvals(self.A)
+
+    def zeros(self, input: int = 0) -> dict[str, Tensor]:
+        """Invariant zeros of each single-output channel from drive ``input`` (eq. 2.11).
+
+        They are the finite generalised eigenvalues of the Rosenbrock pencil
+        ``[[A, b], [c, d]] - s [[I, 0], [0, 0]]`` of each sensor.
+
+        Returns:
+            A dict from sensor name to its zeros (complex128), sorted by real then imaginary
+            part.
+        """
+        A = self.A.numpy()
+        n = A.shape[0]
+        out: dict[str, Tensor] = {}
+        for i, name in enumerate(self.sensors):
+            top = np.hstack([A, self.B.numpy()[:, input : input + 1]])
+            bot = np.hstack(
+                [self.C.numpy()[i : i + 1], self.D.numpy()[i : i + 1, input : input + 1]]
+            )
+            pencil = np.vstack([top, bot])
+            E = np.zeros_like(pencil)
+            E[:n, :n] = np.eye(n)
+            w = scipy.linalg.eigvals(pencil, E)
+            w = w[np.isfinite(w)]
+            # Infinite eigenvalues can come back as huge finite numbers in rounding.
+            w = w[np.abs(w) < 1e10 * max(1.0, np.abs(A).max())]
+            # Rounded real parts make the order of conjugate pairs reproducible.
+            w = w[np.lexsort((w.imag, np.round(w.real, 8)))]
+            out[name] = torch.from_numpy(w.astype(np.complex128))
+        return out
+
+    def frequency_response(self, freqs_hz: Any) -> Tensor:
+        """Complex frequency response ``C (j w I - A)^-1 B + D`` at ``freqs_hz``.
+
+        Shape:
+            - Input ``freqs_hz``: ``(F,)`` in Hz.
+            - Output: ``(o, q, F)`` complex128.
+        """
+        f = torch.as_tensor(freqs_hz, dtype=torch.float64).reshape(-1)
+        s = 2j * torch.pi * f.to(torch.complex128)
+        n = self.n_states
+        eye = torch.eye(n, dtype=torch.complex128)
+        A, B = self.A.to(torch.complex128), self.B.to(torch.complex128)
+        X = torch.linalg.solve(s[:, None, None] * eye - A, B.expand(len(f), -1, -1))
+        H = self.C.to(torch.complex128) @ X + self.D.to(torch.complex128)
+        return H.permute(1, 2, 0)
+
+    def to_rig(self, fs: float) -> LinearRig:
+        """A :class:`LinearRig` simulating this model exactly at ``fs``."""
+        return LinearRig(self.A, self.B, self.C, self.D, fs=fs, sensors=self.sensors)
+
+    def __repr__(self) -> str:
+        return (
+            f"StateSpace(n_states={self.n_states}, n_inputs={self.n_inputs}, "
+            f"sensors={self.sensors})"
+        )
+
+
+def _powers_rows(C: Tensor, Phi: Tensor, m: int) -> Tensor:
+    """``C @ Phi^j`` for ``j = 0..m-1`` by doubling, shape ``(m, o, n)``."""
+    G = C[None]
+    P = Phi
+    while G.shape[0] < m:
+        G = torch.cat([G, G @ P], dim=0)
+        P = P @ P
+    return G[:m]
+
+
+def foh_simulate(A: Tensor, B: Tensor, C: Tensor, D: Tensor, u: Tensor, fs: float) -> Tensor:
+    """Exact response of a continuous-time model to a piecewise-linear drive, from rest.
+
+    The model is discretised exactly under a first-order hold (``u`` linear between
+    samples) with one matrix exponential of the augmented matrix
+    ``[[A T, B T, 0], [0, 0, I], [0, 0, 0]]``. The sampled response is then a causal
+    convolution with the discrete kernel, evaluated by FFT, which vectorises over time
+    and is differentiable with respect to ``u`` and the matrices.
+
+    Args:
+        A, B, C, D: float64 model matrices on ``u``'s device.
+        u: the drive; the computation follows its dtype.
+        fs: sampling rate in Hz.
+
+    Shape:
+        - Input ``u``: ``(B, q, m)``.
+        - Output: ``(B, o, m)``.
+    """
+    n, q = B.shape
+    m = u.shape[-1]
+    T = 1.0 / fs
+    M = torch.zeros(n + 2 * q, n + 2 * q, dtype=A.dtype, device=A.device)
+    M[:n, :n] = A * T
+    M[:n, n : n + q] = B * T
+    M[n : n + q, n + q :] = torch.eye(q, dtype=A.dtype, device=A.device)
+    E = torch.linalg.matrix_exp(M)
+    Phi, G0, G1 = E[:n, :n], E[:n, n : n + q], E[:n, n + q :]
+    # x_{k+1} = Phi x_k + G0 u_k + G1 (u_{k+1} - u_k). With w_k = x_k - G1 u_k the update
+    # is a plain convolution, w_{k+1} = Phi w_k + W u_k, from w_0 = -G1 u_0.
+    W = Phi @ G1 + G0 - G1
+    CP = _powers_rows(C, Phi, m)  # (m, o, n)
+    H = torch.cat([(D + C @ G1)[None], CP[:-1] @ W], dim=0)  # (m, o, q)
+    free = -(CP @ G1)  # (m, o, q), response to w_0
+    dt = u.dtype
+    H = H.to(dt).permute(1, 2, 0)
+    nfft = 2 * m
+    Hf = torch.fft.rfft(H, n=nfft)
+    Uf = torch.fft.rfft(u, n=nfft)
+    y = torch.fft.irfft(torch.einsum("oqf,bqf->bof", Hf, Uf), n=nfft)[..., :m]
+    return y + torch.einsum("koq,bq->bok", free.to(dt), u[..., 0])
+
+
+class LinearRig(nn.Module):
+    """A rig simulating any continuous-time MIMO state-space model exactly.
+
+    ``x' = A x + B u``, ``y = C x + D u`` with ``u`` read as piecewise linear between samples
+    (first-order hold) and ``x(0) = 0``. The result is exact up to rounding at any ``fs``.
+
+    Args:
+        A: ``(n, n)`` state matrix.
+        B: ``(n, q)`` input matrix.
+        C: ``(o, n)`` output matrix.
+        D: ``(o, q)`` feed-through (zeros when ``None``).
+        fs: sampling rate in Hz.
+        sensors: names of the ``o`` outputs (``y0``, ``y1``, ... when ``None``).
+
+    Shape:
+        - Input ``u``: ``(B, q, m)`` with ``m >= 2``.
+        - Output: ``(B, o, m)``, in ``u``'s dtype and on its device.
+
+    Example:
+        >>> rig = LinearRig([[-1.0]], [[1.0]], [[1.0]], None, fs=100.0)
+        >>> rig(torch.ones(2, 1, 10, dtype=torch.float64)).shape
+        torch.Size([2, 1, 10])
+    """
+
+    differentiable = True
+
+    def __init__(
+        self,
+        A: Any,
+        B: Any,
+        C: Any,
+        D: Any = None,
+        *,
+        fs: float,
+        sensors: Sequence[str] | None = None,
+    ) -> None:
+        super().__init__()
+        A, B, C, D = _check_abcd(A, B, C, D)
+        self.register_buffer("A", A)
+        self.register_buffer("B", B)
+        self.register_buffer("C", C)
+        self.register_buffer("D", D)
+        self.fs = check_fs(fs)
+        self.n_inputs = B.shape[1]
+        o = C.shape[0]
+        self.sensors = (
+            tuple(f"y{i}" for i in range(o)) if sensors is None else check_sensor_names(sensors)
+        )
+        if len(self.sensors) != o:
+            raise ValueError(f"got {len(self.sensors)} sensor names for C with {o} rows.")
+
+    def forward(self, u: Tensor) -> Tensor:
+        check_drive(u, self.n_inputs)
+        dev = u.device
+        mats = [x.to(device=dev) for x in (self.A, self.B, self.C, self.D)]
+        return foh_simulate(*mats, u, self.fs)
+
+    def linearize(self) -> StateSpace:
+        """The model itself as a :class:`StateSpace`."""
+        return StateSpace(self.A, self.B, self.C, self.D, sensors=self.sensors)
+
+    def extra_repr(self) -> str:
+        return (
+            f"n_states={self.A.shape[0]}, n_inputs={self.n_inputs}, fs={self.fs}, "
+            f"sensors={self.sensors}"
+        )
