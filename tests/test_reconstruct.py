@@ -1,0 +1,102 @@
+"""ResponseReconstructor and ReconstructionPath on MIMO and multi-recording data."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+import torch
+import torch.nn.functional as F
+from conftest import smooth_noise
+
+from torchrr.functional import mffe
+from torchrr.nn import PCR, Ridge
+from torchrr.reconstruct import ReconstructionPath, ResponseReconstructor
+
+
+@pytest.fixture
+def mimo_data(mimo_rig):
+    u = smooth_noise(2, 2, 600, seed=0, cutoff=25)
+    z = mimo_rig(u)
+    u_test = smooth_noise(1, 2, 400, seed=1, cutoff=20)
+    return u, z, u_test, mimo_rig(u_test)
+
+
+def test_mimo_reconstruction_reproduces_responses(mimo_rig, mimo_data):
+    u, z, u_test, z_test = mimo_data
+    rec = ResponseReconstructor(20, regressor=Ridge(alpha=1e-3)).fit(z, u)
+    u_hat = rec(z_test)
+    assert u_hat.shape == u_test.shape and u_hat.dtype == torch.float64
+    # A linear rig with feed-through is invertible: the response error is small.
+    assert mffe(z_test, mimo_rig(u_hat)).max() < 1.0
+    assert (rec.n_inputs, rec.n_outputs) == (2, 3)
+
+
+def test_state_dict_round_trip_is_exact(mimo_data):
+    u, z, _, z_test = mimo_data
+    rec = ResponseReconstructor(16, stride=2, merge="ada", regressor=PCR(10)).fit(z, u)
+    buf = io.BytesIO()
+    torch.save(rec.state_dict(), buf)
+    buf.seek(0)
+    fresh = ResponseReconstructor(16, stride=2, merge="ada", regressor=PCR(10))
+    fresh.load_state_dict(torch.load(buf, weights_only=True))
+    assert torch.equal(fresh(z_test), rec(z_test))
+
+
+def test_windows_never_straddle_recordings(mimo_data):
+    u, z, _, _ = mimo_data
+    size = 10
+    rec = ResponseReconstructor(size, regressor=Ridge(alpha=0.1)).fit(
+        [z[:1], z[1:]], [u[:1], u[1:]]
+    )
+    # Reference: windows of each recording, stacked (no window across the junction).
+    x_view = z.reshape(2, 3, -1, 1)
+    X = F.unfold(x_view, (size, 1)).transpose(1, 2).reshape(-1, 3 * size)
+    torch.testing.assert_close(rec.x_scaler.mean_, X.mean(0))
+    joined = ResponseReconstructor(size, regressor=Ridge(alpha=0.1)).fit(
+        torch.cat([z[0], z[1]], -1)[None], torch.cat([u[0], u[1]], -1)[None]
+    )
+    assert not torch.allclose(joined.x_scaler.mean_, rec.x_scaler.mean_)
+
+
+def test_recordings_of_different_lengths(mimo_data):
+    u, z, _, z_test = mimo_data
+    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
+    rec.fit([z[:1, :, :500], z[1:]], [u[:1, :, :500], u[1:]])
+    assert rec(z_test).shape == (1, 2, z_test.shape[-1])
+
+
+@pytest.mark.parametrize("merge", ["ada", "average", "middle", "none"])
+@pytest.mark.parametrize("regressor,grid", [("pcr", [1, 5, 20]), ("ridge", [1e-3, 0.1, 3.0])])
+def test_path_equals_separate_fits(mimo_data, merge, regressor, grid):
+    u, z, _, z_test = mimo_data
+    size = 12
+    stride = 3 if merge != "none" else None
+    path = ReconstructionPath(size, stride=stride, merge=merge, regressor=regressor).fit(z, u)
+    drives = path.reconstruct_path(z_test, grid)
+    assert drives.shape == (len(grid), 1, 2, z_test.shape[-1])
+    cls = {"pcr": PCR, "ridge": Ridge}[regressor]
+    key = cls.regularisation
+    for g, value in enumerate(grid):
+        separate = ResponseReconstructor(size, stride=stride, merge=merge, regressor=cls(value))
+        expected = separate.fit(z, u)(z_test)
+        torch.testing.assert_close(drives[g], expected, rtol=1e-8, atol=1e-10)
+        assert key in ("n_components", "alpha")
+        torch.testing.assert_close(path.reconstructor(value)(z_test), expected)
+
+
+def test_bad_input_messages(mimo_data):
+    u, z, _, _ = mimo_data
+    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
+    with pytest.raises(ValueError, match="same instants"):
+        rec.fit(z, u[..., :-1])
+    with pytest.raises(ValueError, match="fewer than the window size"):
+        ResponseReconstructor(1000, regressor=Ridge(alpha=0.1)).fit(z, u)
+    with pytest.raises(ValueError, match="3-D"):
+        rec.fit(z[0], u[0])
+    with pytest.raises(ValueError, match="stride == window_size"):
+        ResponseReconstructor(12, stride=3, merge="none", regressor=Ridge(alpha=0.1))
+    with pytest.raises(ValueError, match="valid names"):
+        ResponseReconstructor(12, merge="mean", regressor=Ridge(alpha=0.1))
+    with pytest.raises(RuntimeError, match="fit"):
+        rec(z)

@@ -1,0 +1,125 @@
+"""grid_search: output-MFFE cross-validation through any rig of the protocol."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from conftest import smooth_noise
+
+from torchrr.functional import mffe
+from torchrr.reconstruct import ResponseReconstructor
+from torchrr.rig import FunctionRig
+from torchrr.selection import default_cost, evaluate, grid_search
+
+
+@pytest.fixture
+def mimo_sets(mimo_rig):
+    u_tr = smooth_noise(1, 2, 700, seed=3, cutoff=30)
+    u_val = smooth_noise(1, 2, 300, seed=4, cutoff=15)
+    return (u_tr, mimo_rig(u_tr)), (u_val, mimo_rig(u_val))
+
+
+def test_grid_search_on_mimo_linear_rig(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    result = grid_search(
+        mimo_rig,
+        train=train,
+        val=val,
+        window_sizes=[8, 16],
+        strides=(1, 4),
+        merges=("ada", "none"),
+        regressors=("pcr", "ridge"),
+        verbose=False,
+    )
+    # 2 sizes x (2 strides for ada + 1 for none) x 2 regressors.
+    configs = {(r["window_size"], r["stride"], r["merge"], r["regressor"]) for r in result.table}
+    assert len(configs) == 12
+    assert result.cost == ("acc1", "disp1", "disp2")
+    assert result.best["cost"] == min(r["cost"] for r in result.table)
+    assert set(result.best["val_mffe"]) == {"acc1", "disp1", "disp2"}
+    assert all(r["max_components"] >= 1 for r in result.table)
+    # The refit model reconstructs the validation set at least as well as the best cell.
+    scored = evaluate(mimo_rig, result.model, *val)
+    assert max(scored["output"].values()) < 2.0
+    assert set(result.timings) >= {"fit_path", "reconstruct", "rig", "total"}
+    assert "val_acc1" in result.to_csv().splitlines()[0]
+
+
+def test_table_matches_brute_force(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    grid = [1, 4, 9, 30]
+    result = grid_search(
+        mimo_rig,
+        train=train,
+        val=val,
+        window_sizes=[10],
+        regressors=("pcr",),
+        latent_grid=grid,
+        cost="disp1",
+        refit=False,
+        verbose=False,
+    )
+    assert result.model is None
+    from torchrr.nn import PCR
+
+    for row in result.table:
+        rec = ResponseReconstructor(10, regressor=PCR(row["value"])).fit(train[1], train[0])
+        z_hat = mimo_rig(rec(val[1]))
+        expected = mffe(val[1], z_hat)[0]
+        got = torch.tensor([row["val_mffe"][s] for s in mimo_rig.sensors], dtype=torch.float64)
+        torch.testing.assert_close(got, expected, rtol=1e-7, atol=1e-9)
+        assert row["cost"] == pytest.approx(float(expected[1]))
+
+
+def test_val_mask_excludes_samples(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    mask = torch.zeros(val[0].shape[-1], dtype=torch.bool)
+    mask[50:250] = True
+    kwargs = dict(train=train, val=val, window_sizes=[10], regressors=("ridge",), verbose=False)
+    masked = grid_search(mimo_rig, val_mask=mask, refit=False, **kwargs)
+    full = grid_search(mimo_rig, refit=False, **kwargs)
+    assert [r["cost"] for r in masked.table] != [r["cost"] for r in full.table]
+
+
+def test_function_rig_and_divergent_candidates(mimo_sets, mimo_rig):
+    train, val = mimo_sets
+
+    def fragile(u):
+        # A lab rig that refuses drives beyond its stroke.
+        if u.abs().max() > 50:
+            raise RuntimeError("stroke exceeded")
+        return mimo_rig(u)
+
+    rig = FunctionRig(fragile, fs=100.0, n_inputs=2, sensors=mimo_rig.sensors)
+    result = grid_search(
+        rig, train=train, val=val, window_sizes=[10], regressors=("ridge",), verbose=False
+    )
+    assert math.isfinite(result.best["cost"])
+
+
+def test_default_cost_follows_section_5_1():
+    assert default_cost(("sprung_acc", "spring_defl")) == ("spring_defl",)
+    assert default_cost(("sprung_disp", "unsprung_disp")) == ("sprung_disp",)
+    assert default_cost(("a", "b")) == ("a", "b")
+
+
+def test_bad_input(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    kw = dict(window_sizes=[10], regressors=("ridge",), verbose=False)
+    with pytest.raises(ValueError, match="same instants"):
+        grid_search(mimo_rig, train=(train[0][..., :-1], train[1]), val=val, **kw)
+    with pytest.raises(ValueError, match="largest window"):
+        grid_search(mimo_rig, train=train, val=val, window_sizes=[400], regressors=("ridge",))
+    one_input = FunctionRig(lambda u: u, fs=100.0, n_inputs=1, sensors=("a",))
+    with pytest.raises(ValueError, match="drive channel"):
+        grid_search(one_input, train=train, val=val, **kw)
+    with pytest.raises(ValueError, match="must not be empty"):
+        grid_search(mimo_rig, train=train, val=val, window_sizes=[], regressors=("ridge",))
+    with pytest.raises(ValueError, match="must not be empty"):
+        grid_search(mimo_rig, train=train, val=val, alpha_grid=[], **kw)
+    with pytest.raises(ValueError, match="valid names"):
+        grid_search(mimo_rig, train=train, val=val, cost="spring_defl", **kw)
+    with pytest.raises(ValueError, match="valid names"):
+        grid_search(mimo_rig, train=train, val=val, window_sizes=[10], regressors=("lasso",))

@@ -1,0 +1,147 @@
+"""``make demo``: response reconstruction of the nonlinear quarter car, end to end.
+
+The main job on its embedded default (dissertation ch. 4 and 7.1):
+
+1. simulate the nonlinear quarter car (k_NL = 1.28e7 N/m^3, Table 2.1) measuring the sprung
+   acceleration and the spring deflection;
+2. drive it with APRBS training and validation sets (Table 5.1) and an ISO 8608 test road,
+   each padded with dead time (section 4.1.4);
+3. cross-validate ADA + Ridge (stride 1) and, as the baseline, non-overlapping SBTR, scoring
+   every candidate by validation output MFFE through the rig (section 4.4);
+4. print the MFFE table (drive and each sensor; training, validation and test) and save a
+   PNG of the reconstructed test response.
+
+The sampling rate is reduced from the dissertation's 1 kHz to 200 Hz (section 6.1 shows the
+rate can be reduced well below 1 kHz), and the window grid is coarser, so that the job
+finishes in a few minutes on two cores.
+
+Run ``python -m torchrr.demo --help`` for options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import torch
+
+from torchrr.rig import QuarterCar, QuarterCarParams
+from torchrr.selection import evaluate, grid_search
+from torchrr.signals import aprbs, iso8608, pad
+
+SENSORS = ("sprung_acc", "spring_defl")
+
+
+def build_sets(rig: QuarterCar, *, dead_time: float, seed: int) -> dict[str, tuple]:
+    """APRBS training (26.3 s) and validation (15.9 s) sets and a 10 s road (section 5.1)."""
+    fs = rig.fs
+    drives = {
+        "train": aprbs(26.3, fs, seed=seed),
+        "val": aprbs(15.9, fs, seed=seed + 1),
+        "test": iso8608(10.0, fs, seed=seed + 2),
+    }
+    sets = {}
+    for name, u in drives.items():
+        u, mask = pad(u, dead_time, fs)
+        sets[name] = (u, rig(u), mask)
+    return sets
+
+
+def format_table(rows: list[tuple[str, str, dict[str, float]]], columns: list[str]) -> str:
+    """A Markdown table of MFFE [%] rows ``(method, set, {column: value})``."""
+    head = "| method | set | " + " | ".join(columns) + " |"
+    rule = "|" + "---|" * (len(columns) + 2)
+    body = [
+        f"| {m} | {s} | " + " | ".join(f"{v[c]:.2f}" for c in columns) + " |" for m, s, v in rows
+    ]
+    return "\n".join([head, rule, *body])
+
+
+def plot_test(path: Path, fs: float, sets: dict, results: dict, mask: torch.Tensor) -> None:
+    """Test responses and drives: target against each method's reconstruction (cf. Fig. 7.3)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u, z, _ = sets["test"]
+    t = torch.arange(z.shape[-1]) / fs
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    labels = ["drive u [m]", "sprung acc. [m/s^2]", "spring defl. [m]"]
+    targets = [u[0, 0], z[0, 0], z[0, 1]]
+    for ax, label, target, idx in zip(axes, labels, targets, [None, 0, 1]):
+        ax.plot(t, target, "k", lw=1.2, label="target")
+        for name, res in results.items():
+            sig = res["u_hat"][0, 0] if idx is None else res["z_hat"][0, idx]
+            ax.plot(t, sig, lw=0.9, label=name)
+        ax.set_ylabel(label)
+        ax.axvspan(0, float(t[mask][0]), color="0.9")
+        ax.axvspan(float(t[mask][-1]), float(t[-1]), color="0.9")
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("Nonlinear quarter car: test road reconstruction (grey: dead time)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fs", type=float, default=200.0, help="rig and model rate [Hz]")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dead-time", type=float, default=1.0, help="padding [s]")
+    parser.add_argument("--out", type=Path, default=Path("demo_output"))
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+
+    t0 = time.perf_counter()
+    rig = QuarterCar(QuarterCarParams(), sensors=SENSORS, fs=args.fs)
+    sets = build_sets(rig, dead_time=args.dead_time, seed=args.seed)
+    train, val = sets["train"][:2], sets["val"][:2]
+    val_mask = sets["val"][2]
+    fs = args.fs
+
+    searches = {
+        "ADA-Ridge": dict(
+            window_sizes=[round(fs * t) for t in (0.25, 0.5, 1.0, 1.5, 2.0)],
+            merges=("ada",),
+            regressors=("ridge",),
+        ),
+        "none-SBTR": dict(
+            window_sizes=[round(fs * t) for t in torch.linspace(0.1, 6.0, 25).tolist()],
+            merges=("none",),
+            regressors=("sbtr",),
+        ),
+    }
+    results, rows, chosen = {}, [], {}
+    for name, spec in searches.items():
+        found = grid_search(
+            rig, train=train, val=val, val_mask=val_mask, verbose=not args.quiet, **spec
+        )
+        b = found.best
+        chosen[name] = (
+            f"T_w = {b['window_size'] / fs:.2f} s, stride {b['stride']}, "
+            f"{b['regularisation']} = {b['value']:.4g} (of L_max {b['max_components']}), "
+            f"{found.timings['total']:.1f} s"
+        )
+        for set_name, (u, z, mask) in sets.items():
+            scored = evaluate(rig, found.model, u, z, mask=mask)
+            rows.append((name, set_name, {**scored["input"], **scored["output"]}))
+            if set_name == "test":
+                results[name] = scored
+
+    print("\nChosen by validation output MFFE (cost: spring_defl):")
+    for name, text in chosen.items():
+        print(f"  {name}: {text}")
+    print("\nMFFE [%] (dead time excluded)\n")
+    print(format_table(rows, ["u", *SENSORS]))
+    args.out.mkdir(parents=True, exist_ok=True)
+    figure = args.out / "demo_test_reconstruction.png"
+    plot_test(figure, fs, sets, results, sets["test"][2])
+    print(f"\nSaved {figure}  (total {time.perf_counter() - t0:.1f} s)")
+    return {"rows": rows, "chosen": chosen}
+
+
+if __name__ == "__main__":
+    main()
