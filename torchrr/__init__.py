@@ -1,3 +1,29 @@
-"""torchrr: response reconstruction for durability testing, in PyTorch."""
+"""torchrr: response reconstruction for durability testing, in PyTorch.
+
+Find the rig drive ``u`` that makes a test rig reproduce measured responses ``z``: a
+direct-inverse map fitted on sliding windows, merged by AntiDiagonal Averaging (ADA), and
+cross-validated by the **output** MFFE after the reconstructed drive has gone through the rig.
+
+Subpackages, from the bottom up: :mod:`torchrr.functional`, :mod:`torchrr.nn`,
+:mod:`torchrr.rig`, :mod:`torchrr.signals`, :mod:`torchrr.reconstruct`,
+:mod:`torchrr.selection`, :mod:`torchrr.priors`, and :mod:`torchrr.lightning` (imported on
+demand, so that ``import torchrr`` does not import Lightning).
+"""
+
+from torchrr import functional, nn, rig, signals
+from torchrr.reconstruct import ReconstructionPath, ResponseReconstructor
+from torchrr.selection import GridSearchResult, evaluate, grid_search
 
 __version__ = "0.1.0"
+
+__all__ = [
+    "GridSearchResult",
+    "ReconstructionPath",
+    "ResponseReconstructor",
+    "evaluate",
+    "functional",
+    "grid_search",
+    "nn",
+    "rig",
+    "signals",
+]
