@@ -1,0 +1,41 @@
+# Maximum overlap (stride 1), including ADA (dissertation section 5.3.1, Tables 5.10-5.11).
+name: max_overlap
+title: Merge methods at maximum overlap, including ADA, SBTR (Tables 5.10-5.11)
+reference: Section 5.3.1, Tables 5.10, 5.11 and 5.12; Figs. 5.15-5.16
+description: >
+  Linear quarter car, sprung acceleration + spring deflection, SBTR, stride 1 for every
+  merge. Window length and latent variables chosen by validation spring-deflection MFFE.
+reduced: >
+  Sampling rate 1 kHz -> 50 Hz. Window lengths: 8 values in [0.1, 6] s instead of 25.
+  Latent grid: eq. 5.1 as in the dissertation. Road: ISO 8608 class C at 10 m/s (Table 5.2's
+  parameters are not in the text), band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
+rig: {kind: quarter_car, fs: 50.0, linear: true}
+sensors: [sprung_acc, spring_defl]
+cost: [spring_defl]
+signals:
+  dead_time: auto
+  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0}
+  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1}
+  test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
+grid:
+  window_lengths: {start: 0.1, stop: 6.0, num: 8}
+  strides: [1]
+  regressors: [sbtr]
+  latent_grid: eq5.1
+cases:
+  - {name: First, grid: {merges: [first]}}
+  - {name: Middle, grid: {merges: [middle]}}
+  - {name: Last, grid: {merges: [last]}}
+  - {name: Average, grid: {merges: [average]}}
+  - {name: Sigmoidal, grid: {merges: [sigmoid]}}
+  - {name: ADA, grid: {merges: [ada]}}
+figures: {zoom: [4.0, 7.0]}
+quick:
+  rig: {fs: 25.0}
+  signals:
+    dead_time: 1.0
+    train: {duration: 8.0}
+    val: {duration: 5.0}
+    test: {duration: 4.0, band: [0.01, 1.2]}
+  grid: {window_lengths: [0.2, 0.5]}
+  figures: {zoom: null}

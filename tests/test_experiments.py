@@ -1,0 +1,230 @@
+"""Study runner, config validation, writers and numerical integration (fast, tiny configs)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrr.experiments import load_config, main, run_study, validate
+from torchrr.experiments.outputs import fmt, write_text
+from torchrr.experiments.runner import _strides_for
+from torchrr.signals.integrate import cumulative_trapezoid, integrate
+
+TINY = """
+name: tiny
+title: Tiny study
+reduced: everything
+rig: {fs: 40.0, linear: true}
+sensors: [sprung_acc, spring_defl]
+signals:
+  dead_time: 0.5
+  train: {duration: 5.0}
+  val: {duration: 3.0}
+  test: {duration: 2.5, band: [0.01, 2.0]}
+grid:
+  window_lengths: [0.2, 0.4]
+  latent_grid: [1, 2, 4]
+cases:
+  - {name: No Overlap, grid: {merges: [none]}}
+  - {name: ADA, grid: {merges: [ada]}}
+  - name: Velocity ADA, noisy
+    sensors: [sprung_acc, unsprung_acc]
+    transform: {integrate: 1, detrend: mean}
+    noise: {percent: 2.0}
+    cost: [sprung_vel, unsprung_vel]
+    grid: {merges: [middle], overlaps: [0.5, 0.9]}
+"""
+
+
+def write_config(tmp_path: Path, text: str = TINY) -> Path:
+    path = tmp_path / "study.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_tiny_study_end_to_end(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert main([str(write_config(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    names = {p.name for p in out.iterdir()}
+    expected = {
+        "results.md",
+        "results.csv",
+        "results.json",
+        "hyperparameters.json",
+        "grid_no_overlap.csv",
+        "grid_ada.csv",
+        "grid_velocity_ada_noisy.csv",
+        "mffe_map.png",
+        "latent_curves.png",
+    }
+    assert expected <= names
+    assert any(n.startswith("test_reconstruction") and n.endswith(".png") for n in names)
+    assert not [n for n in names if n.startswith(".")], "temporary files left behind"
+
+    doc = json.loads((out / "results.json").read_text())
+    assert list(doc["cases"]) == ["No Overlap", "ADA", "Velocity ADA, noisy"]
+    vel = doc["cases"]["Velocity ADA, noisy"]
+    assert vel["sensors"] == ["sprung_vel", "unsprung_vel"]
+    assert vel["noise_floor"]["test"]["sprung_vel"] > 0
+    for case in doc["cases"].values():
+        for set_name in ("train", "val", "test"):
+            assert all(math.isfinite(v) for v in case["mffe"][set_name].values())
+    # The ADA winner's stride is 1; the middle case's stride came from an overlap.
+    assert doc["cases"]["ADA"]["best"][0]["stride"] == 1
+    assert doc["cases"]["No Overlap"]["best"][0]["merge"] == "none"
+
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    # 3 cases x 3 sets x (1 drive + 2 sensors)
+    assert len(rows) == 27
+    assert {r["set"] for r in rows} == {"train", "val", "test"}
+    hyper = json.loads((out / "hyperparameters.json").read_text())
+    assert set(hyper["cases"]) == set(doc["cases"])
+    assert hyper["cases"]["ADA"]["timings"][0]["case_total"] > 0
+    md = (out / "results.md").read_text()
+    assert "| ADA |" in md and "test spring_defl" in md and "test sprung_vel" in md
+    with open(out / "grid_ada.csv", newline="") as f:
+        grid = list(csv.DictReader(f))
+    assert {int(r["window_size"]) for r in grid} == {8, 16}
+
+
+def test_run_study_subset_and_quick(tmp_path: Path) -> None:
+    config = load_config(write_config(tmp_path), quick=True)
+    assert config["runs"]["ADA"]["grid"]["latent_grid"] == [1, 2, 4]
+    doc = run_study(config, out=tmp_path / "q", cases=["ADA"])
+    assert list(doc["cases"]) == ["ADA"]
+    with pytest.raises(ValueError, match="Unknown case"):
+        run_study(config, out=tmp_path / "q", cases=["nope"])
+
+
+def test_shipped_configs_validate() -> None:
+    root = Path(__file__).resolve().parents[1] / "configs"
+    studies = [
+        "nonoverlap_sbtr",
+        "merge_methods",
+        "max_overlap",
+        "ada_stride",
+        "integration",
+        "nonminimum_phase",
+    ]
+    for name in studies:
+        for quick in (False, True):
+            config = load_config(root / f"{name}.yaml", quick=quick)
+            assert config["name"] == name
+            assert config["reduced"], f"{name} must say what was reduced"
+
+
+@pytest.mark.parametrize(
+    ("patch", "match"),
+    [
+        ({"colour": 1}, r"Unknown key\(s\) 'colour' in the study config; valid keys: name"),
+        ({"rig": {"stiffness": 1}}, r"'stiffness' in case 'a': rig; valid keys: kind"),
+        ({"grid": {"windows": [1]}}, r"'windows' in case 'a': grid; valid keys"),
+        ({"rig": {"kind": "magic"}}, r"unknown rig.kind 'magic'; valid kinds: quarter_car"),
+        ({"grid": {"overlaps": [1.2]}}, r"overlaps\[0\] must be in \[0, 1\)"),
+        ({"grid": {"window_lengths": []}}, r"window_lengths must be a non-empty list"),
+        ({"grid": {"latent_grid": "all"}}, r"latent_grid must be 'eq5.1' or a list"),
+        ({"noise": {"sets": ["test", "field"]}}, r"noise.sets entry 'field'"),
+        ({"sources": {"test": "moon"}}, r"sources.test must be one of lab, field"),
+        ({"baseline": "b"}, r"baseline 'b' is not a case"),
+        ({"repeats": 0}, r"repeats must be an integer >= 1"),
+    ],
+)
+def test_bad_config_errors(patch: dict, match: str) -> None:
+    config = {"name": "bad", "cases": [{"name": "a"}], **patch}
+    with pytest.raises(ValueError, match=match):
+        validate(config)
+
+
+def test_bad_cases_and_files(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="missing required key"):
+        validate({"name": "x"})
+    with pytest.raises(ValueError, match="repeated: a"):
+        validate({"name": "x", "cases": [{"name": "a"}, {"name": "a"}]})
+    with pytest.raises(ValueError, match=r"Unknown key\(s\) 'merge' in cases\[0\]"):
+        validate({"name": "x", "cases": [{"name": "a", "merge": "ada"}]})
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_config(tmp_path / "missing.yaml")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_config(write_config(tmp_path, "name: [unclosed"))
+    with pytest.raises(ValueError, match="is empty"):
+        load_config(write_config(tmp_path, ""))
+    # Unknown generator keywords and rig parameters surface when the case runs.
+    text = TINY.replace("train: {duration: 5.0}", "train: {duration: 5.0, holdd: 0.2}")
+    with pytest.raises(ValueError, match=r"'holdd' in signals.train; valid keys: .*hold"):
+        run_study(load_config(write_config(tmp_path, text)), out=tmp_path / "o")
+    text = TINY.replace("linear: true}", "linear: true, params: {mass: 3}}")
+    with pytest.raises(ValueError, match=r"'mass' in rig.params; valid keys: sprung_mass"):
+        run_study(load_config(write_config(tmp_path, text)), out=tmp_path / "o")
+    # A bad config on the command line is exit status 2 with the message, not a traceback.
+    assert main([str(write_config(tmp_path, "name: x\ncases: []\n")), "--quiet"]) == 2
+
+
+def test_overlap_strides() -> None:
+    grid = {"overlaps": [0.0, 0.5, 0.99], "strides": [1]}
+    # eqs. 5.2-5.3: s_tau = s_w - floor(gamma s_w)
+    assert _strides_for(100, grid) == [100, 50, 1]
+    assert _strides_for(10, grid) == [10, 5, 1]
+    assert _strides_for(10, {"overlaps": None, "strides": [1, 4]}) == [1, 4]
+
+
+def test_write_text_is_atomic(tmp_path: Path) -> None:
+    path = write_text(tmp_path / "a" / "x.md", "one")
+    write_text(path, "two")
+    assert path.read_text() == "two"
+    assert [p.name for p in path.parent.iterdir()] == ["x.md"]
+
+
+def test_fmt() -> None:
+    assert fmt(12.345) == "12.35"
+    assert fmt(0.0004) == "4.0e-04"
+    assert fmt(0.0) == "0.00"
+    assert fmt(math.inf) == "inf"
+
+
+def test_cumulative_trapezoid_matches_scipy() -> None:
+    scipy_integrate = pytest.importorskip("scipy.integrate")
+    x = torch.randn(2, 3, 50, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    fs = 20.0
+    ref = scipy_integrate.cumulative_trapezoid(x.numpy(), dx=1 / fs, axis=-1, initial=0)
+    torch.testing.assert_close(cumulative_trapezoid(x, fs), torch.from_numpy(ref))
+    torch.testing.assert_close(
+        cumulative_trapezoid(x, fs, initial=1.5), torch.from_numpy(ref) + 1.5
+    )
+
+
+def test_integrate_recovers_sine_and_treats_drift() -> None:
+    fs, m = 200.0, 400
+    t = torch.arange(m, dtype=torch.float64) / fs
+    w = 2 * math.pi
+    acc = (-(w**2) * torch.sin(w * t))[None, None]
+    # Exact: v = w cos(w t) - w, x = sin(w t) - w t (starting at rest at 0).
+    v = integrate(acc, fs)
+    torch.testing.assert_close(v[0, 0], w * torch.cos(w * t) - w, atol=2e-3, rtol=0)
+    x = integrate(acc, fs, order=2)
+    torch.testing.assert_close(x[0, 0], torch.sin(w * t) - w * t, atol=5e-3, rtol=0)
+    # A constant offset integrates to a ramp; "mean" and "linear" remove it.
+    offset = acc + 0.3
+    ramp = integrate(offset, fs) - integrate(acc, fs)
+    assert float(ramp[..., -1]) == pytest.approx(0.3 * (m - 1) / fs, rel=1e-9)
+    assert abs(float(integrate(offset, fs, detrend="mean")[..., -1])) < 1e-12
+    lin = integrate(offset, fs, detrend="linear")
+    assert abs(float(lin.mean())) < 1e-9
+    assert integrate(acc, fs, order=2, detrend=["mean", "none"]).shape == acc.shape
+
+
+def test_integrate_errors() -> None:
+    x = torch.zeros(1, 1, 10, dtype=torch.float64)
+    with pytest.raises(ValueError, match="Unknown detrend method 'drift'; valid methods: none"):
+        integrate(x, 10.0, detrend="drift")
+    with pytest.raises(ValueError, match="detrend has 1 entries but order=2"):
+        integrate(x, 10.0, order=2, detrend=["mean"])
+    with pytest.raises(ValueError, match="must be 3-D"):
+        integrate(torch.zeros(10, dtype=torch.float64), 10.0)
+    with pytest.raises(ValueError, match=">= 1"):
+        integrate(x, 10.0, order=0)

@@ -1,0 +1,406 @@
+"""The study runner: the procedure of section 4.6 for every case of a config."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+import statistics
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from torchrr.experiments import config as cfg
+from torchrr.experiments import outputs
+from torchrr.functional import mffe
+from torchrr.reconstruct import resolve_regressor
+from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams
+from torchrr.selection import evaluate, grid_search
+from torchrr.signals import add_noise, aprbs, iso8608, pad, step, sweep
+from torchrr.signals.integrate import integrate
+
+#: Signal generators a config's ``signals.<set>.kind`` may name.
+GENERATORS: dict[str, Callable[..., Tensor]] = {
+    "aprbs": aprbs,
+    "iso8608": iso8608,
+    "sweep": sweep,
+    "step": step,
+}
+# Set by the runner itself, never by a config.
+_RESERVED = ("duration", "fs", "generator", "dtype", "device")
+
+#: Sensor names after one integration (section 5.6: acceleration -> velocity -> displacement).
+_INTEGRATED = {
+    "sprung_acc": "sprung_vel",
+    "unsprung_acc": "unsprung_vel",
+    "sprung_vel": "sprung_disp",
+    "unsprung_vel": "unsprung_disp",
+}
+
+
+@dataclasses.dataclass
+class Systems:
+    """The rig in the loop and the systems that record each set's targets.
+
+    ``lab`` trains the model, scores validation candidates and reproduces the test drive.
+    ``field`` is the real-world system (the rig without mismatch, section 7.3); the
+    ``sources`` section picks which one records the validation and test targets.
+    """
+
+    lab: Any
+    field: Any
+    lab_physical: Any
+    field_physical: Any
+    sensors: tuple[str, ...]
+    chain: Callable[[Tensor], Tensor]
+
+
+def _quarter_car(rig: Mapping[str, Any], sensors: tuple[str, ...], mismatch: float) -> Any:
+    fields = [f.name for f in dataclasses.fields(QuarterCarParams)]
+    cfg.check_keys(rig["params"], fields, "rig.params")
+    params = QuarterCarParams(**rig["params"])
+    if rig["linear"]:
+        params = params.linear()
+    if mismatch:
+        params = params.mismatched(mismatch)  # eqs. 7.1-7.5
+    kwargs = {} if rig["substeps"] is None else {"substeps": int(rig["substeps"])}
+    return QuarterCar(params, sensors=sensors, fs=float(rig["fs"]), **kwargs)
+
+
+def _linear_rig(rig: Mapping[str, Any], sensors: tuple[str, ...]) -> Any:
+    mats = [torch.as_tensor(rig[m], dtype=torch.float64) for m in "ABCD"]
+    mats = [m.reshape(1, 1) if m.ndim == 0 else m for m in mats]
+    return LinearRig(*mats, fs=float(rig["fs"]), sensors=sensors)
+
+
+def build_systems(run: Mapping[str, Any]) -> Systems:
+    """Lab rig and field system of one case, with the sensor chain (e.g. integration)."""
+    rig = run["rig"]
+    physical = tuple(run["sensors"])
+    fs = float(rig["fs"])
+    if rig["kind"] == "quarter_car":
+        lab = _quarter_car(rig, physical, float(rig["mismatch"]))
+        field = _quarter_car(rig, physical, 0.0) if rig["mismatch"] else lab
+    else:
+        if rig["mismatch"]:
+            raise ValueError("rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
+        lab = field = _linear_rig(rig, physical)
+
+    transform = run["transform"]
+    if transform is None:
+        return Systems(lab, field, lab, field, physical, chain=lambda z: z)
+    order, detrend = transform["integrate"], transform["detrend"]
+    sensors = list(physical)
+    for _ in range(order):
+        bad = [s for s in sensors if s not in _INTEGRATED]
+        if bad:
+            raise ValueError(
+                f"transform.integrate={order} needs acceleration or velocity sensors; cannot "
+                f"integrate {', '.join(bad)} (valid: {', '.join(_INTEGRATED)})."
+            )
+        sensors = [_INTEGRATED[s] for s in sensors]
+
+    def chain(z: Tensor) -> Tensor:
+        return integrate(z, fs, order=order, detrend=detrend)
+
+    def wrap(system: Any) -> Any:
+        return FunctionRig(
+            lambda u: chain(system(u)), fs=fs, n_inputs=system.n_inputs, sensors=tuple(sensors)
+        )
+
+    lab_t = wrap(lab)
+    field_t = lab_t if field is lab else wrap(field)
+    return Systems(lab_t, field_t, lab, field, tuple(sensors), chain=chain)
+
+
+def make_drive(spec: Mapping[str, Any], fs: float, where: str, seed_offset: int) -> Tensor:
+    """A drive ``(B, 1, m)`` from ``{kind, duration, seed, <generator keywords>}``."""
+    spec = dict(spec)
+    kind = spec.pop("kind")
+    if kind not in GENERATORS:
+        raise ValueError(
+            f"{where}: unknown signal kind {kind!r}; valid kinds: {', '.join(GENERATORS)}."
+        )
+    fn = GENERATORS[kind]
+    valid = [p for p in inspect.signature(fn).parameters if p not in _RESERVED]
+    duration = spec.pop("duration")
+    cfg.check_keys(spec, valid, where)
+    if spec.get("seed") is not None:
+        spec["seed"] = int(spec["seed"]) + seed_offset
+    for key in ("band",):
+        if isinstance(spec.get(key), list):
+            spec[key] = tuple(spec[key])
+    return fn(float(duration), fs, **spec)
+
+
+def window_samples(lengths_s: list[float], fs_model: float) -> list[int]:
+    """Window lengths in seconds to distinct sample counts at the model rate."""
+    return list(dict.fromkeys(max(1, round(t * fs_model)) for t in lengths_s))
+
+
+def _strides_for(size: int, grid: Mapping[str, Any]) -> list[int]:
+    if grid["overlaps"] is None:
+        return [int(s) for s in grid["strides"]]
+    # eqs. 5.2-5.3: overlap s_gamma = floor(gamma s_w), stride s_tau = s_w - s_gamma
+    return sorted({max(1, size - math.floor(g * size)) for g in grid["overlaps"]}, reverse=True)
+
+
+def _grid_value(value: Any) -> Any:
+    return value if isinstance(value, (int, float, str)) else float(value)
+
+
+def run_case(
+    run: Mapping[str, Any], *, seed_offset: int = 0, verbose: bool = False
+) -> dict[str, Any]:
+    """One case: simulate the sets, cross-validate through the rig, refit, evaluate.
+
+    Returns:
+        ``mffe`` (set -> signal -> MFFE %, against the recorded targets), ``mffe_clean``
+        (against noise-free targets; equal without noise), ``noise_floor``, ``best``,
+        ``table`` (every grid cell), ``timings`` and the test ``signals`` for figures.
+    """
+    t0 = time.perf_counter()
+    systems = build_systems(run)
+    fs = float(run["rig"]["fs"])
+    fs_model = float(run["fs_model"] or fs)
+    grid = run["grid"]
+    lengths = cfg.window_lengths(grid["window_lengths"])
+    sizes = window_samples(lengths, fs_model)
+    dead = run["signals"]["dead_time"]
+    # "auto": as long as the longest window, so first/middle/last cover the scored samples.
+    dead = max(lengths) + 2.0 / fs_model if dead == "auto" else float(dead)
+    noise = run["noise"]
+    sets: dict[str, dict[str, Tensor]] = {}
+    for i, name in enumerate(cfg.SETS):
+        u = make_drive(run["signals"][name], fs, f"signals.{name}", seed_offset)
+        u, mask = pad(u, dead, fs)
+        source = "lab" if name == "train" else run["sources"][name]
+        physical = systems.lab_physical if source == "lab" else systems.field_physical
+        with torch.no_grad():
+            raw = physical(u)
+        z_clean = systems.chain(raw)
+        z = z_clean
+        if noise["percent"] and name in noise["sets"]:
+            # Noise corrupts the physical sensors, before any integration (section 5.6.1).
+            noisy = add_noise(raw, noise["percent"], seed=int(noise["seed"]) + seed_offset + i)
+            z = systems.chain(noisy)
+        sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
+    t_data = time.perf_counter() - t0
+
+    regressors = {resolve_regressor(r).__name__: r for r in grid["regressors"]}
+    cost = run["cost"]
+    common = dict(
+        train=(sets["train"]["u"], sets["train"]["z"]),
+        val=(sets["val"]["u"], sets["val"]["z"]),
+        merges=list(grid["merges"]),
+        regressors=list(grid["regressors"]),
+        cost=cost,
+        latent_grid=grid["latent_grid"],
+        alpha_grid=grid["alpha_grid"],
+        val_mask=sets["val"]["mask"],
+        fs_model=run["fs_model"],
+        rig_batch=int(grid["rig_batch"]),
+        verbose=verbose,
+    )
+    groups = (
+        [(sizes, _strides_for(sizes[0], grid))]
+        if grid["overlaps"] is None
+        else [([s], _strides_for(s, grid)) for s in sizes]
+    )
+    table: list[dict[str, Any]] = []
+    timings: dict[str, float] = {"data": t_data}
+    found = None
+    for window_sizes, strides in groups:
+        found = grid_search(
+            systems.lab,
+            window_sizes=window_sizes,
+            strides=strides,
+            refit=len(groups) == 1,
+            **common,
+        )
+        table.extend(found.table)
+        for key, value in found.timings.items():
+            timings[key] = timings.get(key, 0.0) + value
+    best = dict(min(table, key=lambda r: r["cost"]))
+    model = found.model if found is not None else None
+    if model is None:
+        # Several window groups: refit the overall winner alone (section 4.4.3).
+        t_refit = time.perf_counter()
+        kind = best["regularisation"]
+        single = dict(common)
+        single.update(
+            merges=[best["merge"] if best["merge"] != "centre" else grid["merges"][0]],
+            regressors=[regressors[best["regressor"]]],
+            latent_grid=[best["value"]] if kind == "n_components" else common["latent_grid"],
+            alpha_grid=[best["value"]] if kind != "n_components" else common["alpha_grid"],
+            verbose=False,
+        )
+        model = grid_search(
+            systems.lab, window_sizes=[best["window_size"]], strides=[best["stride"]], **single
+        ).model
+        timings["refit"] = timings.get("refit", 0.0) + time.perf_counter() - t_refit
+
+    t_eval = time.perf_counter()
+    scores: dict[str, dict[str, float]] = {}
+    clean: dict[str, dict[str, float]] = {}
+    floor: dict[str, dict[str, float]] = {}
+    test_signals: dict[str, Tensor] = {}
+    for name, s in sets.items():
+        res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"])
+        scores[name] = {**res["input"], **res["output"]}
+        out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"]).mean(0)
+        clean[name] = {**res["input"], **dict(zip(systems.sensors, map(float, out_clean)))}
+        if noise["percent"] and name in noise["sets"]:
+            gap = mffe(s["z_clean"], s["z"], s["mask"]).mean(0)
+            floor[name] = dict(zip(systems.sensors, map(float, gap)))
+        if name == "test":
+            test_signals = {
+                "u": s["u"][0],
+                "z": s["z"][0],
+                "u_hat": res["u_hat"][0],
+                "z_hat": res["z_hat"][0],
+                "mask": s["mask"],
+            }
+    timings["evaluate"] = time.perf_counter() - t_eval
+    timings["case_total"] = time.perf_counter() - t0
+    best = {k: _grid_value(v) if k == "value" else v for k, v in best.items()}
+    best["window_length_s"] = best["window_size"] / fs_model
+    best["overlap"] = 1.0 - best["stride"] / best["window_size"]
+    return {
+        "mffe": scores,
+        "mffe_clean": clean,
+        "noise_floor": floor,
+        "best": best,
+        "table": table,
+        "timings": timings,
+        "sensors": list(systems.sensors),
+        "inputs": [k for k in scores["train"] if k not in systems.sensors],
+        "fs": fs,
+        "fs_model": fs_model,
+        "dead_time": dead,
+        "signals": test_signals,
+    }
+
+
+def _aggregate(runs: list[dict[str, Any]], key: str) -> tuple[dict, dict]:
+    mean: dict[str, dict[str, float]] = {}
+    std: dict[str, dict[str, float]] = {}
+    for set_name, row in runs[0][key].items():
+        mean[set_name], std[set_name] = {}, {}
+        for signal in row:
+            values = [r[key][set_name][signal] for r in runs]
+            mean[set_name][signal] = statistics.fmean(values)
+            std[set_name][signal] = statistics.stdev(values) if len(values) > 1 else 0.0
+    return mean, std
+
+
+def _beats(case: list[dict], base: list[dict]) -> dict[str, dict[str, float]]:
+    """P(MFFE_case < MFFE_baseline) over paired repeats, per set and signal (section 7.2)."""
+    out: dict[str, dict[str, float]] = {}
+    for set_name, row in case[0]["mffe"].items():
+        out[set_name] = {}
+        for signal in row:
+            pairs = [
+                (c["mffe"][set_name][signal], b["mffe"][set_name].get(signal, math.nan))
+                for c, b in zip(case, base)
+            ]
+            out[set_name][signal] = sum(c < b for c, b in pairs) / len(pairs)
+    return out
+
+
+def run_study(
+    config: Mapping[str, Any] | str | Path,
+    *,
+    out: str | Path | None = None,
+    quick: bool = False,
+    verbose: bool = False,
+    cases: list[str] | None = None,
+) -> dict[str, Any]:
+    """Run every case of a study and write its tables, hyper-parameters and figures.
+
+    Args:
+        config: a validated config (:func:`~torchrr.experiments.load_config`) or a YAML path.
+        out: output folder; default the config's ``out``, else ``runs/<name>``.
+        quick: shrink the grids (only when ``config`` is a path; pass ``quick`` to
+            ``load_config`` otherwise).
+        verbose: progress bars and one line per case.
+        cases: run only these case names.
+
+    Returns:
+        The results document that is also written to ``results.json``, with ``files``: the
+        paths written.
+    """
+    if not isinstance(config, Mapping):
+        config = cfg.load_config(config, quick=quick)
+    elif "runs" not in config:
+        config = cfg.validate(dict(config), quick=quick)
+    names = [c["name"] for c in config["cases"]]
+    if cases:
+        unknown = [c for c in cases if c not in names]
+        if unknown:
+            raise ValueError(f"Unknown case(s) {', '.join(unknown)}; cases: {', '.join(names)}.")
+        names = [n for n in names if n in cases]
+    out_dir = Path(out or config["out"] or Path("runs") / config["name"])
+    t0 = time.perf_counter()
+    results: dict[str, list[dict[str, Any]]] = {}
+    for name in names:
+        results[name] = []
+        for r in range(config["repeats"]):
+            res = run_case(config["runs"][name], seed_offset=1000 * r, verbose=verbose)
+            results[name].append(res)
+            if verbose:
+                b = res["best"]
+                print(
+                    f"[{config['name']}] {name} (repeat {r}): T_w={b['window_length_s']:.3g} s, "
+                    f"stride={b['stride']}, {b['regularisation']}={b['value']:.4g}, "
+                    f"{res['timings']['case_total']:.1f} s",
+                    flush=True,
+                )
+    wall = time.perf_counter() - t0
+
+    summary: dict[str, Any] = {}
+    for name, runs in results.items():
+        mean, std = _aggregate(runs, "mffe")
+        clean, _ = _aggregate(runs, "mffe_clean")
+        summary[name] = {
+            "mffe": mean,
+            "mffe_std": std,
+            "mffe_clean": clean,
+            "noise_floor": runs[0]["noise_floor"],
+            "best": [r["best"] for r in runs],
+            "timings": [r["timings"] for r in runs],
+            "sensors": runs[0]["sensors"],
+            "inputs": runs[0]["inputs"],
+        }
+        if config["baseline"] and config["baseline"] in results and name != config["baseline"]:
+            summary[name]["p_beats_baseline"] = _beats(runs, results[config["baseline"]])
+    doc = {
+        "study": config["name"],
+        "title": config["title"],
+        "reference": config["reference"],
+        "reduced": config["reduced"],
+        "quick": bool(quick or config.get("_quick", False)),
+        "repeats": config["repeats"],
+        "baseline": config["baseline"],
+        "wall_time_s": wall,
+        "cases": summary,
+        "settings": {n: _jsonable(config["runs"][n]) for n in names},
+        "source": config.get("source"),
+    }
+    files = outputs.write_all(out_dir, config, doc, results)
+    doc["files"] = [str(f) for f in files]
+    return doc
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
