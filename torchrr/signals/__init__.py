@@ -10,6 +10,7 @@ the same signal.
 from .aprbs import aprbs
 from .basic import SWEEP_METHODS, step, sweep
 from .deadtime import pad
+from .integrate import cumulative_trapezoid, integrate
 from .noise import add_noise
 from .resample import rational_ratio, resample
 from .road import ISO8608_CLASSES, N0, iso8608, iso8608_psd
@@ -19,6 +20,8 @@ __all__ = [
     "N0",
     "SWEEP_METHODS",
     "add_noise",
+    "cumulative_trapezoid",
+    "integrate",
     "aprbs",
     "iso8608",
     "iso8608_psd",
