@@ -1,0 +1,166 @@
+"""Shared machinery of the closed-form regressors: fitted buffers, SVD helpers, validation.
+
+Every regressor here is linear, ``Y_hat = X @ coef_``, and its coefficient is a sum of rank-one
+terms ``coef = sum_k f_k a_k b_k'`` whose filter factors ``f_k`` depend on the
+hyper-parameter only (dissertation eqs. 3.19, 3.22, 3.35 and 3.44). That shared form is what
+lets :mod:`torchrr.nn.regressors.paths` predict a whole grid from one decomposition.
+
+Inputs are assumed standardized (eqs. 3.50-3.52, e.g. with ``Standardize``): as in chapter 3
+there is no intercept.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch
+from torch import Tensor, nn
+
+from torchrr._checks import check_fitted, check_same_dtype_device, check_tensor
+
+__all__ = [
+    "FittedModule",
+    "LinearRegressor",
+    "check_n_components",
+    "check_xy",
+    "matrix_rank_tol",
+    "svd_flipped",
+]
+
+
+class FittedModule(nn.Module):
+    """A module whose fitted tensors are buffers that start as ``None``.
+
+    ``None`` buffers are left out of ``state_dict()``, so a fresh, unfitted instance would
+    otherwise reject the keys of a fitted one; ``_load_from_state_dict`` allocates them first.
+    """
+
+    _fitted_buffers: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self) -> None:
+        super().__init__()
+        for name in self._fitted_buffers:
+            self.register_buffer(name, None)
+
+    def _load_from_state_dict(
+        self,
+        state_dict: dict[str, Any],
+        prefix: str,
+        local_metadata: dict[str, Any],
+        strict: bool,
+        missing_keys: list[str],
+        unexpected_keys: list[str],
+        error_msgs: list[str],
+    ) -> None:
+        for name in self._fitted_buffers:
+            key = prefix + name
+            if key in state_dict and self._buffers.get(name) is None:
+                value = state_dict[key]
+                self._buffers[name] = torch.empty_like(value, device=value.device)
+        super()._load_from_state_dict(
+            state_dict, prefix, local_metadata, strict, missing_keys, unexpected_keys, error_msgs
+        )
+
+
+def matrix_rank_tol(s: Tensor, shape: tuple[int, ...]) -> float:
+    """Singular-value cutoff below which a direction counts as numerically null.
+
+    This is numpy's ``matrix_rank`` default, ``s_max * max(n, p) * eps`` (also LAPACK's and
+    Numerical Recipes' choice): singular values below it are indistinguishable from rounding
+    errors of the factorisation of an ``n x p`` matrix in this dtype.
+    """
+    if s.numel() == 0:
+        return 0.0
+    return float(s[0]) * max(shape) * torch.finfo(s.dtype).eps
+
+
+def svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
+    """Thin SVD ``a = U diag(s) V'`` with deterministic signs, and the numerical rank.
+
+    Signs follow scikit-learn's ``svd_flip`` (u-based): in every column of ``U`` the entry of
+    largest magnitude is made positive, and the matching row of ``V'`` flips with it. The
+    factors are truncated to the rank given by :func:`matrix_rank_tol`.
+
+    Shape:
+        - a: ``(n, p)``.
+        - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``, the numerical rank.
+    """
+    u, s, vh = torch.linalg.svd(a, full_matrices=False)
+    idx = u.abs().argmax(dim=0)
+    signs = torch.sign(u.gather(0, idx[None]).squeeze(0))
+    signs = torch.where(signs == 0, torch.ones_like(signs), signs)
+    u = u * signs
+    vh = vh * signs[:, None]
+    rank = int((s > matrix_rank_tol(s, tuple(a.shape))).sum())
+    return u[:, :rank], s[:rank], vh[:rank].mT, rank
+
+
+def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
+    """Validate the 2-D training pair ``X (n, p)``, ``Y (n, r)`` of a regressor's ``fit``."""
+    check_tensor(x, "X", ndim=2)
+    check_tensor(y, "Y", ndim=2)
+    check_same_dtype_device(("X", x), ("Y", y))
+    if x.shape[0] != y.shape[0]:
+        raise ValueError(
+            f"X and Y must have the same number of rows (windows), got X {tuple(x.shape)} "
+            f"and Y {tuple(y.shape)}."
+        )
+    if x.shape[0] < 1 or x.shape[1] < 1 or y.shape[1] < 1:
+        raise ValueError(f"X and Y must be non-empty, got {tuple(x.shape)}, {tuple(y.shape)}.")
+    return x, y
+
+
+def check_n_components(value: int, bound: int, what: str) -> None:
+    """Raise when ``n_components`` exceeds the available rank; never clip silently."""
+    if value > bound:
+        raise ValueError(
+            f"n_components={value} exceeds the number of available latent variables, "
+            f"{bound} ({what}); choose n_components <= {bound}."
+        )
+
+
+class LinearRegressor(FittedModule):
+    """Base of the closed-form maps: ``forward(X) = X @ coef_``.
+
+    Subclasses set the class attributes ``regularisation`` (the name of the hyper-parameter a
+    path sweeps) and ``target`` (``"window"``: predicts whole windows that are ADA-merged;
+    ``"centre"``: predicts the sample at the window centre), and implement ``fit``.
+
+    Shape:
+        - input: ``(..., p)``.
+        - output: ``(..., r)``.
+    """
+
+    regularisation: ClassVar[str]
+    target: ClassVar[str] = "window"
+    _fitted_buffers: ClassVar[tuple[str, ...]] = ("coef_",)
+    coef_: Tensor | None
+
+    def fit(self, X: Tensor, Y: Tensor) -> LinearRegressor:
+        raise NotImplementedError
+
+    def forward(self, X: Tensor) -> Tensor:
+        """Predict ``X @ coef_``.
+
+        Shape:
+            - X: ``(..., p)``.
+            - output: ``(..., r)``.
+        """
+        check_fitted(self, "coef_")
+        check_tensor(X, "X")
+        check_same_dtype_device(("coef_", self.coef_), ("X", X))
+        if X.ndim < 1 or X.shape[-1] != self.coef_.shape[0]:
+            raise ValueError(
+                f"X must have {self.coef_.shape[0]} columns (the fitted p), got shape "
+                f"{tuple(X.shape)}."
+            )
+        return X @ self.coef_
+
+    @classmethod
+    def path(cls, **kwargs: Any) -> nn.Module:
+        """An unfitted regularisation path of this method (one decomposition, many values)."""
+        return cls._path_class()(**kwargs)
+
+    @classmethod
+    def _path_class(cls) -> type[nn.Module]:
+        raise NotImplementedError

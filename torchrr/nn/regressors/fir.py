@@ -1,0 +1,183 @@
+"""Non-causal FIR models with Tikhonov penalties (dissertation section 7.5).
+
+How they fit the pipeline: the design matrix of eq. 7.9 is exactly the window matrix X
+``(n, o*s)`` (channel-major columns) that ``Window`` produces, and the target of eq. 7.10 is
+the drive at each window's centre, ``Y (n, q)`` with row w holding ``u[:, w*stride + s//2]``.
+So ``FIR`` is a regressor with ``target = "centre"``: the pipeline gives it centre targets,
+and places each window's prediction at sample ``w*stride + s//2`` (merge method "centre")
+instead of ADA-merging whole windows. For that reason :class:`FIRPath` has ``predict`` but
+no ADA ``predict_merged``.
+
+Penalties ``Gamma'Gamma = alpha^2 M`` with, per channel (acting along its s lags, then
+block-diagonalised over the o channels):
+
+- ``"ridge"``: ``M = I`` (eq. 7.15).
+- ``"triangular"``: ``M = W`` with ``W = diag(|j - s//2| + 1)`` (eqs. 7.11-7.12): weight 1 at
+  the centre lag, growing by one per lag away from it.
+- ``"difference-triangular"``: ``M = A'WA`` with A the first-difference matrix of eq. 7.13
+  (eq. 7.14).
+
+The dissertation writes eqs. 7.11 and 7.14 as ``alpha W`` and ``alpha A'WA``; here alpha is
+squared in every penalty so that it is in singular-value units as for ``Ridge`` (eq. 7.15)
+and one log grid serves all three: the dissertation's alpha is this alpha squared.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch
+from torch import Tensor
+
+from torchrr._checks import check_choice, check_fitted, check_int, check_positive
+from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
+from torchrr.nn.regressors.paths import AlphaPath
+
+__all__ = ["FIR", "FIRPath", "PENALTIES", "fir_penalty"]
+
+PENALTIES = ("ridge", "triangular", "difference-triangular")
+
+
+def _penalty_root(penalty: str, size: int, dtype: torch.dtype, device: Any) -> Tensor:
+    """Lower-triangular ``G`` with ``G'G = M`` for one channel's lag axis."""
+    eye = torch.eye(size, dtype=dtype, device=device)
+    if penalty == "ridge":
+        return eye
+    lags = torch.arange(size, dtype=dtype, device=device)
+    sqrt_w = torch.diag((lags - size // 2).abs().add(1).sqrt())
+    if penalty == "triangular":
+        return sqrt_w
+    diff = eye - torch.diag(torch.ones(size - 1, dtype=dtype, device=device), -1)  # eq. 7.13
+    return sqrt_w @ diff
+
+
+def fir_penalty(
+    penalty: str,
+    size: int,
+    channels: int = 1,
+    *,
+    dtype: torch.dtype = torch.float64,
+    device: Any = None,
+) -> Tensor:
+    """The penalty matrix ``M`` (``Gamma'Gamma = alpha^2 M``) for ``channels`` blocks of lags.
+
+    Shape:
+        - output: ``(channels * size, channels * size)``, block-diagonal.
+    """
+    check_choice(penalty, "penalty", PENALTIES)
+    size = check_int(size, "size", minimum=1)
+    channels = check_int(channels, "channels", minimum=1)
+    g = _penalty_root(penalty, size, dtype, device)
+    return torch.block_diag(*([g.mT @ g] * channels))
+
+
+def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tensor]:
+    """``X G^-1`` per channel block and ``G^-1`` (s, s), turning the penalty into ridge.
+
+    With ``beta~ = G beta``, ``||Y - X beta||^2 + alpha^2 ||G beta||^2`` becomes a ridge
+    problem in ``X G^-1``; G is triangular with a positive diagonal, so always invertible.
+    """
+    n, p = X.shape
+    if p % channels:
+        raise ValueError(
+            f"X has {p} columns, not a multiple of channels={channels}; FIR needs channel-major "
+            "windows of o*s columns and channels=o."
+        )
+    size = p // channels
+    g = _penalty_root(penalty, size, X.dtype, X.device)
+    g_inv = torch.linalg.solve_triangular(
+        g, torch.eye(size, dtype=X.dtype, device=X.device), upper=False
+    )
+    return (X.reshape(n, channels, size) @ g_inv).reshape(n, p), g_inv
+
+
+def _back(v: Tensor, g_inv: Tensor, channels: int) -> Tensor:
+    """Map standard-form coefficients ``(p, k)`` back: ``G^-1 v`` per channel block."""
+    p, k = v.shape
+    return (g_inv @ v.reshape(channels, p // channels, k)).reshape(p, k)
+
+
+class FIR(LinearRegressor):
+    """Non-causal FIR inverse model with a Tikhonov penalty (eqs. 7.8-7.15).
+
+    Solves ``(X'X + alpha^2 M) coef = X'Y`` (eq. 3.21) through the SVD of the standard-form
+    matrix ``X G^-1`` (``G'G = M``), which avoids squaring the condition number. See the
+    module docstring for the penalties and the "centre" target.
+
+    Args:
+        alpha: Regularisation constant ``>= 0`` in singular-value units.
+        penalty: ``"ridge"``, ``"triangular"`` or ``"difference-triangular"``.
+        channels: Number of response channels o in the windows (penalties act per channel).
+
+    Shape:
+        - fit: X ``(n, o*s)`` windows, Y ``(n, q)`` drives at the window centres.
+        - forward: ``(..., o*s) -> (..., q)``.
+    """
+
+    regularisation: ClassVar[str] = "alpha"
+    target: ClassVar[str] = "centre"
+
+    def __init__(self, alpha: float, penalty: str = "ridge", *, channels: int = 1) -> None:
+        super().__init__()
+        self.alpha = check_positive(alpha, "alpha", allow_zero=True)
+        self.penalty = check_choice(penalty, "penalty", PENALTIES)
+        self.channels = check_int(channels, "channels", minimum=1)
+
+    def extra_repr(self) -> str:
+        return f"alpha={self.alpha:g}, penalty={self.penalty!r}, channels={self.channels}"
+
+    def fit(self, X: Tensor, Y: Tensor) -> FIR:
+        """Fit ``coef_`` (o*s, q) from windows X (n, o*s) and centre targets Y (n, q)."""
+        check_xy(X, Y)
+        xt, g_inv = _standard_form(X, self.penalty, self.channels)
+        u, s, v, _ = svd_flipped(xt)
+        d = s / (s**2 + self.alpha**2)
+        self.coef_ = _back(v * d, g_inv, self.channels) @ (u.mT @ Y)
+        return self
+
+    @classmethod
+    def path(cls, penalty: str = "ridge", *, channels: int = 1) -> FIRPath:
+        """An unfitted path over alpha for one penalty."""
+        return FIRPath(penalty, channels=channels)
+
+
+class FIRPath(AlphaPath):
+    """FIR for a whole grid of alpha from one SVD of the standard-form matrix ``X G^-1``.
+
+    ``default_grid`` uses that matrix's singular values (section 7.1 range). Only
+    :meth:`predict` is offered: FIR predicts centre samples, which are placed, not ADA-merged.
+
+    Buffers: ``singular_values_`` ``(K,)``, ``weights_ = G^-1 V`` ``(p, K)``,
+    ``loadings_ = U'Y`` ``(K, q)``.
+    """
+
+    estimator = FIR
+
+    def __init__(self, penalty: str = "ridge", *, channels: int = 1) -> None:
+        super().__init__()
+        self.penalty = check_choice(penalty, "penalty", PENALTIES)
+        self.channels = check_int(channels, "channels", minimum=1)
+
+    def extra_repr(self) -> str:
+        return f"penalty={self.penalty!r}, channels={self.channels}"
+
+    def _make_estimator(self, value: Any) -> FIR:
+        return FIR(value, self.penalty, channels=self.channels)
+
+    def _decompose(self, X: Tensor, Y: Tensor) -> None:
+        xt, g_inv = _standard_form(X, self.penalty, self.channels)
+        u, s, v, _ = svd_flipped(xt)
+        self.singular_values_ = s
+        self.weights_ = _back(v, g_inv, self.channels)
+        self.loadings_ = u.mT @ Y
+
+    def predict_merged(self, *args: Any, **kwargs: Any) -> Tensor:
+        """Not available: FIR targets are window centres, placed rather than ADA-merged.
+
+        Use :meth:`predict` and place window w's prediction at ``w*stride + size//2``.
+        """
+        check_fitted(self, "weights_")
+        raise NotImplementedError(
+            "FIRPath has no ADA predict_merged: FIR predicts the drive at each window centre "
+            "(target='centre'); use predict(X, grid) and merge with method 'centre'."
+        )

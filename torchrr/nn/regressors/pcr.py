@@ -1,0 +1,73 @@
+"""Principal Component Regression (dissertation section 3.2)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from torch import Tensor
+
+from torchrr._checks import check_int
+from torchrr.nn.regressors.base import LinearRegressor, check_n_components, check_xy, svd_flipped
+from torchrr.nn.regressors.paths import LatentPath
+
+__all__ = ["PCR", "PCRPath"]
+
+
+class PCR(LinearRegressor):
+    """PCR: regress Y on the first L principal-component scores of X (eqs. 3.15-3.19).
+
+    ``coef_ = V_L S_L^-1 U_L' Y`` from the thin SVD ``X = U S V'`` (eq. 3.19). With
+    ``n_components`` equal to the rank of X this is the minimum-norm least-squares solution.
+
+    Args:
+        n_components: Number of retained latent variables L, ``1 <= L <= rank(X)``; a larger
+            value raises ``ValueError`` at ``fit`` (it is never clipped).
+
+    Shape:
+        - fit: X ``(n, p)``, Y ``(n, r)``.
+        - forward: ``(..., p) -> (..., r)``.
+
+    Example:
+        >>> X, Y = torch.randn(50, 8, dtype=torch.float64), torch.randn(50, 3, dtype=torch.float64)
+        >>> PCR(4).fit(X, Y)(X).shape
+        torch.Size([50, 3])
+    """
+
+    regularisation: ClassVar[str] = "n_components"
+    target: ClassVar[str] = "window"
+
+    def __init__(self, n_components: int) -> None:
+        super().__init__()
+        self.n_components = check_int(n_components, "n_components", minimum=1)
+
+    def extra_repr(self) -> str:
+        return f"n_components={self.n_components}"
+
+    def fit(self, X: Tensor, Y: Tensor) -> PCR:
+        """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
+        check_xy(X, Y)
+        u, s, v, rank = svd_flipped(X)
+        check_n_components(self.n_components, rank, "the numerical rank of X")
+        L = self.n_components
+        self.coef_ = (v[:, :L] / s[:L]) @ (u[:, :L].mT @ Y)
+        return self
+
+    @classmethod
+    def _path_class(cls) -> type[PCRPath]:
+        return PCRPath
+
+
+class PCRPath(LatentPath):
+    """PCR for a whole grid of L from one SVD of X (see :mod:`~.paths`).
+
+    Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V S^-1`` ``(p, K)``,
+    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X).
+    """
+
+    estimator = PCR
+
+    def _decompose(self, X: Tensor, Y: Tensor) -> None:
+        u, s, v, _ = svd_flipped(X)
+        self.singular_values_ = s
+        self.weights_ = v / s
+        self.loadings_ = u.mT @ Y

@@ -1,0 +1,70 @@
+"""Ridge regression, the Tikhonov form with Gamma = alpha I (dissertation section 3.3)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from torch import Tensor
+
+from torchrr._checks import check_positive
+from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
+from torchrr.nn.regressors.paths import AlphaPath
+
+__all__ = ["Ridge", "RidgePath"]
+
+
+class Ridge(LinearRegressor):
+    """Ridge regression through the SVD of X (eqs. 3.21-3.23).
+
+    ``coef_ = V D U' Y`` with ``D_ii = s_i / (s_i^2 + alpha^2)``, i.e. the solution of
+    ``(X'X + alpha^2 I) coef = X'Y``. ``alpha`` is in units of singular values, as in the
+    dissertation; scikit-learn's ``Ridge(alpha=a)`` corresponds to ``Ridge(alpha=sqrt(a))``
+    here (its penalty is ``a * ||coef||^2``). ``alpha = 0`` gives the pseudo-inverse.
+    Directions with singular values below the rank cutoff (:func:`~.base.matrix_rank_tol`)
+    are dropped; they would contribute at most ``s_i / alpha^2`` with ``s_i`` at rounding level.
+
+    Args:
+        alpha: Regularisation constant, ``>= 0``.
+
+    Shape:
+        - fit: X ``(n, p)``, Y ``(n, r)``.
+        - forward: ``(..., p) -> (..., r)``.
+    """
+
+    regularisation: ClassVar[str] = "alpha"
+    target: ClassVar[str] = "window"
+
+    def __init__(self, alpha: float) -> None:
+        super().__init__()
+        self.alpha = check_positive(alpha, "alpha", allow_zero=True)
+
+    def extra_repr(self) -> str:
+        return f"alpha={self.alpha:g}"
+
+    def fit(self, X: Tensor, Y: Tensor) -> Ridge:
+        """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
+        check_xy(X, Y)
+        u, s, v, _ = svd_flipped(X)
+        d = s / (s**2 + self.alpha**2)
+        self.coef_ = (v * d) @ (u.mT @ Y)
+        return self
+
+    @classmethod
+    def _path_class(cls) -> type[RidgePath]:
+        return RidgePath
+
+
+class RidgePath(AlphaPath):
+    """Ridge for a whole grid of alpha from one SVD of X (see :mod:`~.paths`).
+
+    Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V`` ``(p, K)``,
+    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X).
+    """
+
+    estimator = Ridge
+
+    def _decompose(self, X: Tensor, Y: Tensor) -> None:
+        u, s, v, _ = svd_flipped(X)
+        self.singular_values_ = s
+        self.weights_ = v
+        self.loadings_ = u.mT @ Y
