@@ -15,7 +15,7 @@ $(VENV)/.installed: pyproject.toml
 test: $(VENV)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -q
 
 demo: $(VENV)/.installed
 	$(BIN)/python -m torchrr.demo

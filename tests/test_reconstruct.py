@@ -100,3 +100,28 @@ def test_bad_input_messages(mimo_data):
         ResponseReconstructor(12, merge="mean", regressor=Ridge(alpha=0.1))
     with pytest.raises(RuntimeError, match="fit"):
         rec(z)
+
+
+@pytest.mark.parametrize("name", ["fir_ridge", "fir_triangular", "fir_difference_triangular"])
+def test_fir_path_equals_separate_fits(mimo_data, name):
+    from torchrr.nn import REGRESSORS
+
+    u, z, _, z_test = mimo_data
+    size, grid = 15, [1e-3, 0.5]
+    path = ReconstructionPath(size, regressor=name).fit(z, u)
+    assert path.merge == "centre"
+    drives = path.reconstruct_path(z_test, grid)
+    for g, alpha in enumerate(grid):
+        rec = ResponseReconstructor(size, regressor=REGRESSORS[name](alpha, channels=3))
+        expected = rec.fit(z, u)(z_test)
+        torch.testing.assert_close(drives[g], expected, rtol=1e-8, atol=1e-10)
+        # Centre predictions cover all but the first and last half windows.
+        assert torch.all(expected[..., : size // 2] == 0)
+
+
+def test_fir_channel_mismatch_is_reported(mimo_data):
+    from torchrr.nn import FIRRidge
+
+    u, z, _, _ = mimo_data
+    with pytest.raises(ValueError, match="channels=3"):
+        ResponseReconstructor(15, regressor=FIRRidge(0.1)).fit(z, u)

@@ -44,7 +44,16 @@ ALL = [("pcr", 3), ("ridge", 0.7), ("plssvd", 3), ("sbtr", 3), ("fir", 0.7)]
 
 
 def test_registry_and_attributes():
-    assert set(REGRESSORS) == {"pcr", "ridge", "plssvd", "sbtr", "fir"}
+    assert set(REGRESSORS) == {
+        "pcr",
+        "ridge",
+        "plssvd",
+        "sbtr",
+        "fir",
+        "fir_ridge",
+        "fir_triangular",
+        "fir_difference_triangular",
+    }
     for name in LATENT:
         assert REGRESSORS[name].regularisation == "n_components"
         assert REGRESSORS[name].target == "window"

@@ -123,3 +123,18 @@ def test_bad_input(mimo_rig, mimo_sets):
         grid_search(mimo_rig, train=train, val=val, cost="spring_defl", **kw)
     with pytest.raises(ValueError, match="valid names"):
         grid_search(mimo_rig, train=train, val=val, window_sizes=[10], regressors=("lasso",))
+
+
+def test_grid_search_compares_fir_with_ada(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    result = grid_search(
+        mimo_rig,
+        train=train,
+        val=val,
+        window_sizes=[11, 21],
+        regressors=("ridge", "fir_ridge", "fir_difference_triangular"),
+        verbose=False,
+    )
+    merges = {(r["regressor"], r["merge"]) for r in result.table}
+    assert ("FIRRidge", "centre") in merges and ("Ridge", "ada") in merges
+    assert result.model is not None

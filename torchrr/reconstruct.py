@@ -26,7 +26,7 @@ from torchrr.nn.regressors import REGRESSORS
 
 Recordings = Tensor | Sequence[Tensor]
 
-_MERGES = ("none", "first", "middle", "last", "average", "sigmoid", "ada")
+_MERGES = ("none", "first", "middle", "last", "average", "sigmoid", "ada", "centre")
 
 
 def resolve_regressor(regressor: Any) -> type[nn.Module]:
@@ -76,6 +76,19 @@ def check_pairs(z: list[Tensor], u: list[Tensor], z_name: str = "z", u_name: str
                 "(resample one of them)."
             )
     _checks.check_same_dtype_device((z_name, z[0]), (u_name, u[0]))
+
+
+def resolve_merge(merge: str, target: str) -> str:
+    """Centre-target regressors (FIR) are always merged by placing centre samples."""
+    _checks.check_choice(merge, "merge", _MERGES)
+    if target == "centre":
+        return "centre"
+    if merge == "centre":
+        raise ValueError(
+            "merge='centre' needs a regressor that predicts window centres (an FIR model); "
+            "use 'ada' or another window merge."
+        )
+    return merge
 
 
 def resolve_stride(window_size: int, stride: int | None, merge: str) -> int:
@@ -134,7 +147,8 @@ class ResponseReconstructor(nn.Module):
     Args:
         window_size: window length ``s`` in samples.
         stride: window stride in samples; default 1, and ``window_size`` for merge ``"none"``.
-        merge: one of ``none, first, middle, last, average, sigmoid, ada``.
+        merge: one of ``none, first, middle, last, average, sigmoid, ada``; FIR models
+            always use ``centre``.
         regressor: the map, e.g. ``torchrr.nn.Ridge(alpha=1.0)``.
         fill: value of uncovered drive samples.
 
@@ -159,11 +173,10 @@ class ResponseReconstructor(nn.Module):
     ) -> None:
         super().__init__()
         self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
-        _checks.check_choice(merge, "merge", _MERGES)
         if not isinstance(regressor, nn.Module):
             raise TypeError(f"regressor must be an nn.Module, got {type(regressor).__name__}.")
         self.target = getattr(regressor, "target", "window")
-        self.merge = "centre" if self.target == "centre" else merge
+        self.merge = resolve_merge(merge, self.target)
         self.stride = resolve_stride(self.window_size, stride, self.merge)
         self.fill = float(fill)
         self.regressor = regressor
@@ -198,6 +211,12 @@ class ResponseReconstructor(nn.Module):
         """
         zs, us = as_recordings(z, "z"), as_recordings(u, "u")
         check_pairs(zs, us)
+        channels = getattr(self.regressor, "channels", None)
+        if self.target == "centre" and channels != zs[0].shape[0]:
+            raise ValueError(
+                f"{type(self.regressor).__name__} was built for {channels} response channel(s) "
+                f"but z has {zs[0].shape[0]}; pass channels={zs[0].shape[0]}."
+            )
         X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
         Xs = self.x_scaler.fit(X)(X)
         Ys = self.y_scaler.fit(Y)(Y)
@@ -240,7 +259,8 @@ class ReconstructionPath(nn.Module):
     Args:
         window_size: window length ``s`` in samples.
         stride: window stride; default 1, and ``window_size`` for merge ``"none"``.
-        merge: one of ``none, first, middle, last, average, sigmoid, ada``.
+        merge: one of ``none, first, middle, last, average, sigmoid, ada``; FIR models
+            always use ``centre``.
         regressor: a regressor class or its registry name (``"pcr"``, ``"ridge"``, ...).
         fill: value of uncovered drive samples.
 
@@ -261,14 +281,13 @@ class ReconstructionPath(nn.Module):
         super().__init__()
         self.regressor_cls = resolve_regressor(regressor)
         self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
-        _checks.check_choice(merge, "merge", _MERGES)
         self.target = getattr(self.regressor_cls, "target", "window")
-        self.merge = "centre" if self.target == "centre" else merge
+        self.merge = resolve_merge(merge, self.target)
         self.stride = resolve_stride(self.window_size, stride, self.merge)
         self.fill = float(fill)
         self.x_scaler = Standardize()
         self.y_scaler = Standardize()
-        self.path = self.regressor_cls.path()
+        self.path: nn.Module | None = None
 
     def extra_repr(self) -> str:
         return (
@@ -287,22 +306,30 @@ class ReconstructionPath(nn.Module):
         _checks.check_fitted(self.x_scaler, "mean_")
         return self.x_scaler.mean_.numel() // self.window_size
 
+    def _fitted_path(self) -> nn.Module:
+        if self.path is None:
+            raise RuntimeError("ReconstructionPath is not fitted yet: call .fit(z, u) first.")
+        return self.path
+
     @property
     def max_components(self) -> int:
         """Latent variables available, ``L_max`` (Table 5.16)."""
-        return int(self.path.max_components_)
+        return int(self._fitted_path().max_components_)
 
     def fit(self, z: Recordings, u: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once."""
         zs, us = as_recordings(z, "z"), as_recordings(u, "u")
         check_pairs(zs, us)
         X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
+        # FIR penalties act per response channel, so their path needs the channel count.
+        channels = {"channels": zs[0].shape[0]} if self.target == "centre" else {}
+        self.path = self.regressor_cls.path(**channels)
         self.path.fit(self.x_scaler.fit(X)(X), self.y_scaler.fit(Y)(Y))
         return self
 
     def default_grid(self) -> list:
         """Eq. 5.1 latent grid, or the 30-value ridge grid of section 7.1."""
-        return list(self.path.default_grid())
+        return list(self._fitted_path().default_grid())
 
     def reconstruct_path(self, z: Tensor, grid: Sequence[Any], *, chunk: int = 8) -> Tensor:
         """Reconstruct drives for every grid value.
@@ -315,12 +342,13 @@ class ReconstructionPath(nn.Module):
         Returns:
             ``(G, B, q, m)`` drives, equal to separately fitted ``ResponseReconstructor``\\ s.
         """
+        path = self._fitted_path()
         _checks.check_signal(z, "z", channels=self.n_outputs)
         grid = list(_checks.check_nonempty(list(grid), "grid"))
         X = self.x_scaler(unfold(z, self.window_size, self.stride))
         q, m = self.n_inputs, z.shape[-1]
         if self.merge == "ada":
-            return self.path.predict_merged(
+            return path.predict_merged(
                 X,
                 grid,
                 size=self.window_size,
@@ -332,7 +360,7 @@ class ReconstructionPath(nn.Module):
             )
         out = []
         for start in range(0, len(grid), chunk):
-            Y = self.y_scaler.inverse(self.path.predict(X, grid[start : start + chunk]))
+            Y = self.y_scaler.inverse(path.predict(X, grid[start : start + chunk]))
             G, B, n, r = Y.shape
             merged = merge_windows(
                 Y.reshape(G * B, n, r),
@@ -356,8 +384,8 @@ class ReconstructionPath(nn.Module):
         rec = ResponseReconstructor(
             self.window_size,
             stride=self.stride,
-            merge="ada" if self.merge == "centre" else self.merge,
-            regressor=self.path.regressor(value),
+            merge=self.merge,
+            regressor=self._fitted_path().regressor(value),
             fill=self.fill,
         )
         rec.x_scaler.load_state_dict(self.x_scaler.state_dict())

@@ -385,14 +385,15 @@ def grid_search(
     if refit:
         t0 = time.perf_counter()
         cls = next(c for c in classes if c.__name__ == best["regressor"])
+        fir_channels = {"channels": o} if getattr(cls, "target", "window") == "centre" else {}
         z_all = z_fit + (list(z_val_model.unbind(0)))
         u_val_model = resample(u_val, rig.fs, fs_model) if reduced else u_val
         u_all = u_fit + list(u_val_model.unbind(0))
         model = ResponseReconstructor(
             best["window_size"],
             stride=best["stride"],
-            merge="ada" if best["merge"] == "centre" else best["merge"],
-            regressor=cls(**{best["regularisation"]: best["value"]}),
+            merge=best["merge"],
+            regressor=cls(**{best["regularisation"]: best["value"]}, **fir_channels),
         ).fit([r[None] for r in z_all], [r[None] for r in u_all])
         if reduced:
             model = ResampledReconstructor(model, fs_rig=float(rig.fs), fs_model=fs_model)

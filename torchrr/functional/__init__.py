@@ -4,7 +4,7 @@ All state (window size, stride, fitted means) is passed in explicitly; the modul
 :mod:`torchrr.nn` hold it and delegate here.
 """
 
-from torchrr.functional.lowrank import ada_lowrank as ada_lowrank
+from torchrr.functional.lowrank import ada_lowrank
 from torchrr.functional.metrics import mffe
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.windows import (
@@ -18,6 +18,7 @@ from torchrr.functional.windows import (
 
 __all__ = [
     "MERGE_METHODS",
+    "ada_lowrank",
     "coverage",
     "merge",
     "mffe",

@@ -1,8 +1,32 @@
-"""Modules: windowing, merging and scaling layers (and the regressors) that hold
+"""Modules: windowing, merging and scaling layers and the closed-form regressors, which hold
 configuration and fitted buffers and delegate to :mod:`torchrr.functional`."""
 
 from torchrr.nn.layers import ADA, Merge, Window
-from torchrr.nn.regressors import FIR, PCR, PLSSVD, REGRESSORS, SBTR, Ridge  # noqa: F401
+from torchrr.nn.regressors import (
+    FIR,
+    PCR,
+    PLSSVD,
+    REGRESSORS,
+    SBTR,
+    FIRDifferenceTriangular,
+    FIRRidge,
+    FIRTriangular,
+    Ridge,
+)
 from torchrr.nn.scaling import Standardize
 
-__all__ = ["ADA", "Merge", "Standardize", "Window"]
+__all__ = [
+    "ADA",
+    "FIR",
+    "FIRDifferenceTriangular",
+    "FIRRidge",
+    "FIRTriangular",
+    "Merge",
+    "PCR",
+    "PLSSVD",
+    "REGRESSORS",
+    "Ridge",
+    "SBTR",
+    "Standardize",
+    "Window",
+]

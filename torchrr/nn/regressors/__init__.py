@@ -6,7 +6,15 @@ classmethod returning a path that predicts a whole grid from one decomposition.
 """
 
 from torchrr.nn.regressors.base import LinearRegressor
-from torchrr.nn.regressors.fir import FIR, PENALTIES, FIRPath, fir_penalty
+from torchrr.nn.regressors.fir import (
+    FIR,
+    PENALTIES,
+    FIRDifferenceTriangular,
+    FIRPath,
+    FIRRidge,
+    FIRTriangular,
+    fir_penalty,
+)
 from torchrr.nn.regressors.paths import (
     AlphaPath,
     LatentPath,
@@ -25,10 +33,16 @@ REGRESSORS: dict[str, type[LinearRegressor]] = {
     "plssvd": PLSSVD,
     "sbtr": SBTR,
     "fir": FIR,
+    "fir_ridge": FIRRidge,
+    "fir_triangular": FIRTriangular,
+    "fir_difference_triangular": FIRDifferenceTriangular,
 }
 
 __all__ = [
     "FIR",
+    "FIRDifferenceTriangular",
+    "FIRRidge",
+    "FIRTriangular",
     "PCR",
     "PENALTIES",
     "PLSSVD",

@@ -33,7 +33,15 @@ from torchrr._checks import check_choice, check_fitted, check_int, check_positiv
 from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
 from torchrr.nn.regressors.paths import AlphaPath
 
-__all__ = ["FIR", "FIRPath", "PENALTIES", "fir_penalty"]
+__all__ = [
+    "FIR",
+    "FIRDifferenceTriangular",
+    "FIRPath",
+    "FIRRidge",
+    "FIRTriangular",
+    "PENALTIES",
+    "fir_penalty",
+]
 
 PENALTIES = ("ridge", "triangular", "difference-triangular")
 
@@ -181,3 +189,36 @@ class FIRPath(AlphaPath):
             "FIRPath has no ADA predict_merged: FIR predicts the drive at each window centre "
             "(target='centre'); use predict(X, grid) and merge with method 'centre'."
         )
+
+
+class _FixedPenaltyFIR(FIR):
+    """An :class:`FIR` whose penalty is part of the class, so grids can name it."""
+
+    fixed_penalty: ClassVar[str] = "ridge"
+
+    def __init__(self, alpha: float, *, channels: int = 1) -> None:
+        super().__init__(alpha, self.fixed_penalty, channels=channels)
+
+    @classmethod
+    def path(cls, *, channels: int = 1) -> FIRPath:  # type: ignore[override]
+        """An unfitted path over alpha for this class's penalty."""
+        return FIRPath(cls.fixed_penalty, channels=channels)
+
+
+class FIRRidge(_FixedPenaltyFIR):
+    """FIR with the ridge penalty of eq. 7.15 (registry name ``"fir_ridge"``)."""
+
+    fixed_penalty: ClassVar[str] = "ridge"
+
+
+class FIRTriangular(_FixedPenaltyFIR):
+    """FIR with the triangular penalty of eqs. 7.11-7.12 (``"fir_triangular"``)."""
+
+    fixed_penalty: ClassVar[str] = "triangular"
+
+
+class FIRDifferenceTriangular(_FixedPenaltyFIR):
+    """FIR with the difference-triangular penalty of eqs. 7.13-7.14
+    (``"fir_difference_triangular"``)."""
+
+    fixed_penalty: ClassVar[str] = "difference-triangular"
