@@ -1,0 +1,188 @@
+"""Regularisation path vs. refitting per grid value, at the dissertation's sizes.
+
+Sizes follow the nonlinear case at 350 Hz (section 7.1): two response channels and one
+drive, windows of s = 1925 samples (5.5 s), n = 7000 windows, so X is 7000 x 3850 and Y is
+7000 x 1925. The signals are random smooth drives pushed through two resonant filters plus
+1 % sensor noise, windowed with ``torch.nn.functional.unfold`` (Hankel structure) and
+z-scored per column (eqs. 3.50-3.52); predictions are unscaled before ADA.
+
+(a) the dissertation's loop: for each grid value build beta from the truncated SVD
+    (eq. 3.19) or the ridge filter (eq. 3.23), predict X_val @ beta, unscale, and ADA-merge
+    with fold(Y) / fold(ones);
+(b) the path: ``PCR.path().fit(X, Y).predict_merged(...)`` for the whole grid.
+
+Both share the decomposition, which is timed on its own (torch SVD of X, numpy SVD on
+request, and the eigendecomposition of the Gram matrix X'X). Accuracy is the largest, over the
+grid, of ``max|a - b| / max|b|``.
+
+Usage: ``python benchmarks/path.py [--small] [--subset K] [--numpy-svd]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+import scipy.signal
+import torch
+import torch.nn.functional as tF
+
+from torchrr.nn.regressors import PCR, Ridge
+
+
+def simulate(n: int, size: int, fs: float, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Drive u (1, 1, m) and responses z (1, 2, m) with m = n + size - 1 samples."""
+    rng = np.random.default_rng(seed)
+    m = n + size - 1
+    b, a = scipy.signal.butter(4, 15.0, fs=fs)
+    u = scipy.signal.lfilter(b, a, rng.standard_normal(m + 500))[500:]
+    z = []
+    for f0, zeta in [(1.5, 0.3), (10.0, 0.1)]:  # body and wheel-hop like resonances
+        w0 = 2 * math.pi * f0
+        num, den = scipy.signal.bilinear([w0**2], [1, 2 * zeta * w0, w0**2], fs=fs)
+        zc = scipy.signal.lfilter(num, den, u)
+        z.append(zc + 0.01 * zc.std() * rng.standard_normal(m))
+    return torch.from_numpy(u[None, None].copy()), torch.from_numpy(np.stack(z)[None])
+
+
+def windows(x: torch.Tensor, size: int) -> torch.Tensor:
+    """(B, C, m) -> (B, n, C*size), channel-major, stride 1."""
+    return tF.unfold(x[..., None], (size, 1)).transpose(1, 2)
+
+
+def ada(y: torch.Tensor, size: int, length: int) -> torch.Tensor:
+    def fold(t: torch.Tensor) -> torch.Tensor:
+        return tF.fold(t.transpose(1, 2), (length, 1), (size, 1))[..., 0]
+
+    return fold(y) / fold(torch.ones_like(y))
+
+
+def timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def rel_diff(a: torch.Tensor, b: torch.Tensor) -> float:
+    return max(float((ai - bi).abs().max() / bi.abs().max()) for ai, bi in zip(a, b))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--small", action="store_true", help="quick run at n=700, s=100")
+    parser.add_argument(
+        "--subset",
+        type=int,
+        default=None,
+        help="time (a) on this many grid values and extrapolate (default: all for --small, "
+        "8 otherwise)",
+    )
+    parser.add_argument("--numpy-svd", action="store_true", help="also time numpy's SVD")
+    args = parser.parse_args()
+
+    fs = 350.0
+    n, size = (700, 100) if args.small else (7000, 1925)
+    u, z = simulate(n, size, fs, seed=0)
+    uv, zv = simulate(n, size, fs, seed=1)
+    length = u.shape[-1]
+    x, y = windows(z, size)[0], windows(u, size)[0]
+    mx, sx, my, sy = x.mean(0), x.std(0), y.mean(0), y.std(0)
+    x, y = (x - mx) / sx, (y - my) / sy
+    xv = ((windows(zv, size) - mx) / sx).contiguous()
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, float64")
+    print(f"X {tuple(x.shape)}, Y {tuple(y.shape)}, validation windows {tuple(xv.shape)}")
+
+    # --- decomposition ---------------------------------------------------------------
+    print("\n== decomposition of X ==")
+    ridge, t_svd = timed(lambda: Ridge.path().fit(x, y))
+    # PCR and Ridge share the SVD of X: the PCR path's buffers are V S^-1 and U'Y.
+    pcr = PCR.path()
+    pcr.load_state_dict(
+        {
+            "singular_values_": ridge.singular_values_,
+            "weights_": ridge.weights_ / ridge.singular_values_,
+            "loadings_": ridge.loadings_,
+        }
+    )
+    paths = {"PCR": pcr, "Ridge": ridge}
+    ss = paths["PCR"].singular_values_
+    rank = ss.numel()
+    print(f"torch SVD of X (RidgePath.fit, + U'Y):  {t_svd:8.2f} s   rank {rank}")
+    if args.numpy_svd or args.small:
+        _, t_np = timed(lambda: np.linalg.svd(x.numpy(), full_matrices=False))
+        print(f"numpy SVD (thin):                       {t_np:8.2f} s")
+    else:
+        print("numpy SVD: skipped (about 4x torch's on 2 cores; pass --numpy-svd)")
+    (gram, t_gram) = timed(lambda: x.mT @ x)
+    (evals, _), t_eig = timed(lambda: torch.linalg.eigh(gram))
+    s_eig = evals.flip(0).clamp_min(0).sqrt()[:rank]
+    print(
+        f"Gram X'X + eigh:                        {t_gram + t_eig:8.2f} s   "
+        f"({t_gram:.2f} + {t_eig:.2f}); ratio SVD / Gram {t_svd / (t_gram + t_eig):.1f}x"
+    )
+    err = (s_eig - ss).abs() / ss
+    print(
+        f"  Gram singular values rel. error: top half {float(err[: rank // 2].max()):.1e}, "
+        f"at s_min {float(err[-1]):.1e} (s_max/s_min = {float(ss[0] / ss[-1]):.1e})"
+    )
+
+    scale, offset = sy, my
+    kw = dict(size=size, stride=1, channels=1, length=length, y_scale=scale, y_offset=offset)
+
+    for name in ("PCR", "Ridge"):
+        path = paths[name]
+        grid = path.default_grid()
+        print(f"\n== {name}: grid of {len(grid)} values ({grid[0]:.4g} .. {grid[-1]:.4g}) ==")
+        merged, t_path = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
+
+        k = len(grid) if (args.small and args.subset is None) else (args.subset or 8)
+        k = min(k, len(grid))
+        pick = sorted({round(i * (len(grid) - 1) / max(1, k - 1)) for i in range(k)})
+        # (a) reuses the path's SVD factors: V, s and U'Y (the decomposition is shared).
+        vv = paths["Ridge"].weights_
+        uty = paths["Ridge"].loadings_
+
+        def loop(pick=pick, grid=grid, name=name, vv=vv, uty=uty):
+            out = []
+            for i in pick:
+                g = grid[i]
+                if name == "PCR":
+                    beta = (vv[:, :g] / ss[:g]) @ uty[:g]  # eq. 3.19
+                else:
+                    beta = (vv * (ss / (ss**2 + g**2))) @ uty  # eqs. 3.22-3.23
+                out.append(ada(xv @ beta * scale + offset, size, length))
+            return torch.stack(out)
+
+        ref, t_loop = timed(loop)
+        # (b) again after (a): on a shared machine the load drifts, so (b) is the mean of
+        # one run before and one after (a).
+        _, t_path2 = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
+        t_path = 0.5 * (t_path + t_path2)
+        t_loop_all = t_loop * len(grid) / len(pick)
+        note = (
+            ""
+            if len(pick) == len(grid)
+            else (
+                f"  [timed on {len(pick)} of {len(grid)} values, "
+                f"extrapolated x{len(grid) / len(pick):.1f}]"
+            )
+        )
+        print(f"(a) refit per value, X@beta, fold:      {t_loop_all:8.2f} s{note}")
+        print(
+            f"(b) path.predict_merged, whole grid:    {t_path:8.2f} s  "
+            f"[mean of runs before/after (a): {2 * t_path - t_path2:.2f}, {t_path2:.2f}]"
+        )
+        print(
+            f"speed-up (a)/(b):                       {t_loop_all / t_path:8.1f}x   "
+            f"(each plus one SVD: {(t_loop_all + t_svd) / (t_path + t_svd):.1f}x)"
+        )
+        print(
+            f"largest relative difference:            {rel_diff(merged[pick], ref):8.1e}"
+            f"   (over the {len(pick)} compared values)"
+        )
+
+
+if __name__ == "__main__":
+    main()
