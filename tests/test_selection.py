@@ -43,7 +43,7 @@ def test_grid_search_on_mimo_linear_rig(mimo_rig, mimo_sets):
     # The refit model reconstructs the validation set at least as well as the best cell.
     scored = evaluate(mimo_rig, result.model, *val)
     assert max(scored["output"].values()) < 2.0
-    assert set(result.timings) >= {"fit_path", "reconstruct", "rig", "total"}
+    assert set(result.timings) >= {"fit_path", "reconstruct", "rig_and_score", "total"}
     assert "val_acc1" in result.to_csv().splitlines()[0]
 
 
@@ -85,10 +85,11 @@ def test_val_mask_excludes_samples(mimo_rig, mimo_sets):
 
 def test_function_rig_and_divergent_candidates(mimo_sets, mimo_rig):
     train, val = mimo_sets
+    stroke = 0.9 * float(val[0].abs().max())
 
     def fragile(u):
         # A lab rig that refuses drives beyond its stroke.
-        if u.abs().max() > 50:
+        if u.abs().max() > stroke:
             raise RuntimeError("stroke exceeded")
         return mimo_rig(u)
 
@@ -96,7 +97,9 @@ def test_function_rig_and_divergent_candidates(mimo_sets, mimo_rig):
     result = grid_search(
         rig, train=train, val=val, window_sizes=[10], regressors=("ridge",), verbose=False
     )
-    assert math.isfinite(result.best["cost"])
+    costs = [r["cost"] for r in result.table]
+    assert any(math.isinf(c) for c in costs), "no candidate exceeded the stroke"
+    assert math.isfinite(result.best["cost"]) and result.best["cost"] == min(costs)
 
 
 def test_default_cost_follows_section_5_1():

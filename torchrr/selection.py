@@ -116,6 +116,54 @@ class ResampledReconstructor(nn.Module):
         return to_rig_rate(self.reconstructor(z_model), self.fs_model, self.fs_rig, z.shape[-1])
 
 
+def score_drives(
+    rig: Any,
+    u_hat: Tensor,
+    u: Tensor,
+    z: Tensor,
+    *,
+    mask: Tensor | None = None,
+    batch_size: int = 16,
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Run candidate drives through the rig and score drives and responses (eq. 4.2).
+
+    Candidates whose simulation diverged score ``inf``. The one scoring path shared by :func:`grid_search`, :func:`evaluate` and the Lightning
+    validation: simulate, then MFFE against the targets on the masked samples, averaged over
+    the recordings.
+
+    Args:
+        rig: any rig of the protocol.
+        u_hat: candidate drives, one set of ``B`` recordings per leading index.
+        u: target drives.
+        z: target responses.
+        mask: bool ``(m,)``, True on the scored samples.
+        batch_size: drives simulated per rig call.
+
+    Returns:
+        ``(input_mffe, output_mffe, z_hat)``.
+
+    Shape:
+        - u_hat: ``(*G, B, q, m)``; u: ``(B, q, m)``; z: ``(B, o, m)``.
+        - input_mffe: ``(*G, q)``; output_mffe: ``(*G, o)``; z_hat: ``(*G, B, o, m)``.
+    """
+    lead, (b, q, m), o = u_hat.shape[:-3], u_hat.shape[-3:], z.shape[1]
+    flat = u_hat.reshape(-1, q, m)
+    z_hat = simulate(rig, flat, batch_size=batch_size)
+    reps = flat.shape[0] // b
+    # A drive that made the rig diverge scores inf instead of failing the whole grid.
+    ok = torch.isfinite(z_hat).flatten(1).all(1) & torch.isfinite(flat).flatten(1).all(1)
+    bad = ~ok[:, None]
+    out_err = mffe(z.expand(reps, *z.shape).reshape(-1, o, m), z_hat.nan_to_num(0.0), mask)
+    in_err = mffe(u.expand(reps, *u.shape).reshape(-1, q, m), flat.nan_to_num(0.0), mask)
+    out_err = out_err.masked_fill(bad, math.inf)
+    in_err = in_err.masked_fill(bad, math.inf)
+    return (
+        in_err.reshape(*lead, b, q).mean(-2),
+        out_err.reshape(*lead, b, o).mean(-2),
+        z_hat.reshape(*lead, b, o, m),
+    )
+
+
 def evaluate(
     rig: Any, model: nn.Module, u: Tensor, z: Tensor, *, mask: Tensor | None = None
 ) -> dict[str, Any]:
@@ -127,9 +175,7 @@ def evaluate(
     """
     with torch.no_grad():
         u_hat = model(z)
-        z_hat = simulate(rig, u_hat)
-    in_err = mffe(u, u_hat, mask).mean(0)
-    out_err = mffe(z, z_hat, mask).mean(0)
+    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask)
     return {
         "input": {f"u{j}" if in_err.numel() > 1 else "u": float(v) for j, v in enumerate(in_err)},
         "output": {s: float(v) for s, v in zip(rig.sensors, out_err)},
@@ -310,7 +356,7 @@ def grid_search(
                     configs.append((size, resolve_stride(size, stride, eff_merge), eff_merge, cls))
     configs = list(dict.fromkeys(configs))  # "none" and FIR models repeat across strides/merges
 
-    timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig": 0.0, "score": 0.0, "refit": 0.0}
+    timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig_and_score": 0.0, "refit": 0.0}
     table: list[dict[str, Any]] = []
     for size, stride, merge, cls in tqdm(configs, disable=not verbose, desc="grid_search"):
         t0 = time.perf_counter()
@@ -326,28 +372,10 @@ def grid_search(
         if reduced:
             u_hat = to_rig_rate(u_hat, fs_model, float(rig.fs), m_val)
         t2 = time.perf_counter()
-        G, B = u_hat.shape[:2]
-        z_hat = simulate(rig, u_hat.reshape(G * B, q, m_val), batch_size=rig_batch)
-        z_hat = z_hat.reshape(G, B, o, m_val)
+        in_err, out_err, _ = score_drives(
+            rig, u_hat, u_val, z_val, mask=val_mask, batch_size=rig_batch
+        )
         t3 = time.perf_counter()
-        out_err = (
-            mffe(
-                z_val.expand(G, *z_val.shape).reshape(G * B, o, m_val),
-                z_hat.reshape(G * B, o, m_val),
-                val_mask,
-            )
-            .reshape(G, B, o)
-            .mean(1)
-        )
-        in_err = (
-            mffe(
-                u_val.expand(G, *u_val.shape).reshape(G * B, q, m_val),
-                u_hat.reshape(G * B, q, m_val),
-                val_mask,
-            )
-            .reshape(G, B, q)
-            .mean(1)
-        )
         costs = out_err[:, cost_idx].mean(1)
         for g, value in enumerate(grid):
             c = float(costs[g])
@@ -369,8 +397,7 @@ def grid_search(
             )
         timings["fit_path"] += t1 - t0
         timings["reconstruct"] += t2 - t1
-        timings["rig"] += t3 - t2
-        timings["score"] += time.perf_counter() - t3
+        timings["rig_and_score"] += t3 - t2
 
     if not table:
         raise ValueError(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -12,7 +11,7 @@ from torch import Tensor, nn
 
 from torchrr import _checks
 from torchrr.nn import Merge, Standardize, Window
-from torchrr.selection import default_cost, evaluate, simulate
+from torchrr.selection import default_cost, evaluate
 
 __all__ = ["LOSSES", "ReconstructionModule"]
 
@@ -241,17 +240,8 @@ class ReconstructionModule(L.LightningModule):
 
     def _evaluate(self, batch: dict[str, Tensor]) -> tuple[dict[str, float], float]:
         u, z, mask = batch["u"], batch["z"], batch.get("mask")
-        rig = self.rig
-        try:
-            res = evaluate(rig, self, u, z, mask=mask)
-        except ValueError:
-            # A diverged (NaN) drive or response scores inf; anything else is a real error.
-            with torch.no_grad():
-                u_hat = self(z)
-                z_hat = simulate(rig, u_hat, batch_size=self.rig_batch)
-            if bool(torch.isfinite(u_hat).all()) and bool(torch.isfinite(z_hat).all()):
-                raise
-            return {s: math.inf for s in rig.sensors}, math.inf
+        # Diverged candidates score inf inside evaluate, as they do in grid_search.
+        res = evaluate(self.rig, self, u, z, mask=mask)
         return res["output"], sum(res["input"].values()) / len(res["input"])
 
     def _common_step(self, batch: dict[str, Tensor], stage: str) -> Tensor | None:
