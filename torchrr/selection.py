@@ -127,9 +127,9 @@ def score_drives(
 ) -> tuple[Tensor, Tensor, Tensor]:
     """Run candidate drives through the rig and score drives and responses (eq. 4.2).
 
-    Candidates whose simulation diverged score ``inf``. The one scoring path shared by :func:`grid_search`, :func:`evaluate` and the Lightning
+    The one scoring path shared by :func:`grid_search`, :func:`evaluate` and the Lightning
     validation: simulate, then MFFE against the targets on the masked samples, averaged over
-    the recordings.
+    the recordings. Candidates whose simulation diverged score ``inf``.
 
     Args:
         rig: any rig of the protocol.

@@ -10,17 +10,25 @@ channel, the full convolution of the stride-upsampled score ``t_k`` with that ch
 of ``b_k``. So all components are merged once by FFT and every grid value is a weighted sum of
 the per-component spectra: one ``(G, K) @ (K, ...)`` product instead of G folds of
 ``(n, C*s)`` matrices.
+
+The scores themselves, ``t_k = zscore(unfold(z)) @ a_k``, are per-channel cross-correlations of
+the raw signal with the columns of ``a_k`` (divided by the column scales), sampled every
+``stride`` samples and shifted by a constant: :func:`window_scores` computes them by FFT
+without forming the ``(n, o*s)`` window matrix.
 """
 
 from __future__ import annotations
+
+import math
 
 import scipy.fft
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_int, check_same_dtype_device, check_tensor
+from torchrr._checks import check_choice, check_int, check_same_dtype_device, check_tensor
+from torchrr.functional.windows import n_windows, unfold
 
-__all__ = ["ada_lowrank"]
+__all__ = ["ada_lowrank", "window_scores", "window_scores_use_fft"]
 
 # Upper bound on complex entries per chunk of components (about 256 MiB in complex128).
 _CHUNK_ELEMENTS = 1 << 24
@@ -125,3 +133,133 @@ def ada_lowrank(
     covered = cov[:span] > 0
     out[..., :span] = torch.where(covered, num / cov[:span].clamp_min(1), out[..., :span])
     return out
+
+
+def window_scores_use_fft(
+    batch: int, channels: int, length: int, size: int, stride: int, components: int
+) -> bool:
+    """Whether :func:`window_scores` by FFT is cheaper than the window-matrix product.
+
+    Compares rough operation counts: ``2 B n p K`` for ``unfold(z) @ weights`` against
+    ``K (o + B) * 5 nfft log2(nfft) + 8 B K o (nfft / 2 + 1)`` for the filter and inverse FFTs
+    and the spectral products, the latter weighted by 4 as FFTs run at a lower rate than a
+    matrix product. ``components`` (K) cancels except for its effect on neither side; it is
+    kept for clarity.
+    """
+    n = n_windows(length, size, stride)
+    span = (n - 1) * stride + size
+    nfft = scipy.fft.next_fast_len(span, real=True)
+    k = components
+    matmul = 2.0 * batch * n * channels * size * k
+    fft = k * (channels + batch) * 5.0 * nfft * math.log2(max(nfft, 2))
+    fft += 8.0 * batch * k * channels * (nfft // 2 + 1)
+    return 4.0 * fft < matmul
+
+
+def window_scores(
+    z: Tensor,
+    weights: Tensor,
+    *,
+    size: int,
+    stride: int = 1,
+    mean: Tensor | None = None,
+    std: Tensor | None = None,
+    method: str = "auto",
+) -> Tensor:
+    """Scores ``zscore(unfold(z, size, stride), mean, std) @ weights`` from the raw signal.
+
+    With channel-major window columns ``(c, j)``, entry ``(b, w, k)`` is
+
+        sum_{c,j} z[b, c, w*stride + j] * weights[(c,j), k] / std[c,j]
+            - sum_{c,j} mean[c,j] * weights[(c,j), k] / std[c,j],
+
+    a cross-correlation of every channel with per-component filters, sampled every ``stride``
+    samples, minus a constant. ``method="fft"`` evaluates it by FFT (one transform of the
+    signal, one per component filter and one inverse per component and recording), chunked
+    over components to bound memory; the signal is shifted by a per-channel mean first (an
+    exact identity) so that a large offset does not cost accuracy. Only the ``n`` complete
+    windows are returned. ``method="matmul"`` forms the window matrix and multiplies;
+    ``"auto"`` (default) picks the FFT only when :func:`window_scores_use_fft` says it is
+    cheaper, i.e. for long windows and many components (``o*s*n`` large against
+    ``(o + B) nfft log nfft``), and falls back to the product otherwise.
+
+    The FFT route's rounding error is about ``eps * log2(nfft)`` relative to
+    ``||z|| * ||weights / std||`` per score, comparable to the product's.
+
+    Args:
+        z: Raw (unstandardized) signals of B recordings with o channels.
+        weights: Per-component column weights ``a_k`` of the standardized windows.
+        size: Window length ``s``; ``weights`` has ``o * s`` rows.
+        stride: Window step.
+        mean: Column means of :func:`~torchrr.functional.zscore`; default 0.
+        std: Column scales of :func:`~torchrr.functional.zscore`; default 1.
+        method: ``"auto"``, ``"fft"`` or ``"matmul"``.
+
+    Returns:
+        The scores, stored component-major (a transposed view of ``(B, K, n)``, the layout
+        :func:`ada_lowrank` reads fastest).
+
+    Shape:
+        - z: ``(B, o, m)``.
+        - weights: ``(o * s, K)``.
+        - mean, std: ``(o * s,)``.
+        - output: ``(B, n, K)`` with ``n = floor((m - s) / stride) + 1``.
+    """
+    check_tensor(z, "z", ndim=3)
+    check_tensor(weights, "weights", ndim=2)
+    named = [("z", z), ("weights", weights)]
+    for name, v in (("mean", mean), ("std", std)):
+        if v is not None:
+            check_tensor(v, name)
+            named.append((name, v))
+    check_same_dtype_device(*named)
+    method = check_choice(method, "method", ("auto", "fft", "matmul"))
+    size = check_int(size, "size", minimum=1)
+    stride = check_int(stride, "stride", minimum=1)
+    b, o, m = z.shape
+    p, k = weights.shape
+    if p != o * size:
+        raise ValueError(
+            f"weights must have channels*size = {o}*{size} = {o * size} rows, got "
+            f"{tuple(weights.shape)}."
+        )
+    for name, v in (("mean", mean), ("std", std)):
+        if v is not None and v.numel() not in (1, p):
+            raise ValueError(
+                f"{name} must hold one value per window column ({p}) or a single value, "
+                f"got shape {tuple(v.shape)}."
+            )
+    n = n_windows(m, size, stride)
+    if method == "auto":
+        method = "fft" if window_scores_use_fft(b, o, m, size, stride, k) else "matmul"
+    if method == "matmul":
+        x = unfold(z, size, stride)
+        if mean is not None:
+            x = x - mean.reshape(-1)
+        if std is not None:
+            x = x / std.reshape(-1)
+        return (weights.mT @ x.mT).mT
+    w = weights if std is None else weights / std.reshape(-1, 1).expand(p, 1)
+    w = w.mT.reshape(k, o, size)  # per-component, per-channel correlation filters
+    # Exact shift z -> z - c0 per channel: scores = corr(z - c0, w) - sum (mean - c0) * w.
+    if mean is None:
+        mu = z.new_zeros(o, size)
+        c0 = z.detach().mean(dim=(0, 2))
+    else:
+        mu = mean.reshape(-1).expand(p).reshape(o, size)
+        c0 = mu.detach().mean(dim=1)
+    const = ((mu - c0[:, None]) * w).sum(dim=(1, 2))  # (K,)
+    span = (n - 1) * stride + size
+    nfft = scipy.fft.next_fast_len(span, real=True)
+    nfreq = nfft // 2 + 1
+    z_hat = torch.fft.rfft(z[..., :span] - c0[:, None], n=nfft)  # (B, o, F)
+    out = z.new_empty(b, k, n)
+    chunk = max(1, _CHUNK_ELEMENTS // max(1, b * o * nfreq))
+    last = (n - 1) * stride + 1
+    for k0 in range(0, k, chunk):
+        k1 = min(k, k0 + chunk)
+        w_hat = torch.fft.rfft(w[k0:k1], n=nfft).conj()  # (k, o, F)
+        prod = (z_hat[:, None] * w_hat[None]).sum(dim=2)  # (B, k, F)
+        corr = torch.fft.irfft(prod, n=nfft)[..., :last:stride]  # complete windows only
+        out[:, k0:k1] = corr - const[k0:k1, None]
+    return out.transpose(1, 2)

@@ -19,13 +19,20 @@ from torch import Tensor, nn
 from torchrr._checks import check_fitted, check_same_dtype_device, check_tensor
 
 __all__ = [
+    "DECOMPOSITIONS",
     "FittedModule",
     "LinearRegressor",
     "check_n_components",
+    "check_decomposition",
     "check_xy",
+    "gram_svd_flipped",
     "matrix_rank_tol",
     "svd_flipped",
+    "thin_svd",
 ]
+
+#: Ways of computing the thin SVD of X accepted by ``decomposition=`` (see :func:`thin_svd`).
+DECOMPOSITIONS: tuple[str, ...] = ("svd", "gram")
 
 
 class FittedModule(nn.Module):
@@ -86,13 +93,99 @@ def svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
         - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``, the numerical rank.
     """
     u, s, vh = torch.linalg.svd(a, full_matrices=False)
-    idx = u.abs().argmax(dim=0)
-    signs = torch.sign(u.gather(0, idx[None]).squeeze(0))
-    signs = torch.where(signs == 0, torch.ones_like(signs), signs)
+    signs = _flip_signs(u)
     u = u * signs
     vh = vh * signs[:, None]
     rank = int((s > matrix_rank_tol(s, tuple(a.shape))).sum())
     return u[:, :rank], s[:rank], vh[:rank].mT, rank
+
+
+def _flip_signs(u: Tensor) -> Tensor:
+    """Signs making the largest-magnitude entry of every column of ``u`` positive."""
+    idx = u.abs().argmax(dim=0)
+    signs = torch.sign(u.gather(0, idx[None]).squeeze(0))
+    return torch.where(signs == 0, torch.ones_like(signs), signs)
+
+
+def gram_rank_tol(s_max: float, shape: tuple[int, ...], dtype: torch.dtype) -> float:
+    """Singular-value cutoff of :func:`gram_svd_flipped`: ``s_max * sqrt(min(n, p) * eps)``.
+
+    The eigenvalues of the Gram matrix carry absolute errors of about ``eps * s_max^2`` (times
+    a modest factor of its order ``min(n, p)``), so ``s_i = sqrt(lambda_i)`` has relative error
+    about ``eps * (s_max / s_i)^2``; at this cutoff that is ``1 / min(n, p)`` and below it the
+    component is dominated by rounding.
+    """
+    return s_max * (min(shape) * torch.finfo(dtype).eps) ** 0.5
+
+
+def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
+    """Thin SVD of ``a`` from the eigendecomposition of its Gram matrix, signs as :func:`svd_flipped`.
+
+    For ``n >= p``: ``a'a = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)``
+    and ``U = a V / s``; for ``n < p`` the roles swap (``a a'`` gives ``U``, ``V = a'U / s``).
+    A ``p x p`` product and eigendecomposition cost far less than a bidiagonalising SVD
+    when ``n >> p`` (about 7x at 7000 x 3850 on a CPU).
+
+    Accuracy trade-off: forming ``a'a`` squares the condition number. Singular values and
+    vectors of component ``i`` carry relative errors of about ``eps * (s_max / s_i)^2``
+    instead of the SVD's ``eps * s_max / s_i``, so components with ``s_i`` below about
+    ``s_max * sqrt(eps)`` (``1.5e-8 * s_max`` in float64, ``3.5e-4 * s_max`` in float32) are
+    lost. They are dropped: the returned rank counts the ``s_i`` above
+    :func:`gram_rank_tol`, ``s_max * sqrt(min(n, p) * eps)``, which is lower than the SVD
+    rank whenever ``s_max / s_min`` exceeds about ``1 / sqrt(min(n, p) * eps)`` (``1.1e6`` for
+    ``p = 3850`` in float64). On well-conditioned ``a`` the factors equal
+    :func:`svd_flipped`'s to about ``eps * (s_max / s_min)^2`` (for distinct singular values).
+
+    Shape:
+        - a: ``(n, p)``.
+        - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``, the retained rank.
+    """
+    n, p = a.shape
+    tall = n >= p
+    gram = a.mT @ a if tall else a @ a.mT
+    evals, vecs = torch.linalg.eigh(gram)
+    evals, vecs = evals.flip(0), vecs.flip(1)  # descending, as the SVD
+    s = evals.clamp_min(0).sqrt()
+    if s.numel() == 0:
+        return a.new_zeros(n, 0), s, a.new_zeros(p, 0), 0
+    rank = int((s > gram_rank_tol(float(s[0]), (n, p), a.dtype)).sum())
+    s, vecs = s[:rank], vecs[:, :rank]
+    if tall:
+        v = vecs
+        u = (a @ v) / s
+    else:
+        u = vecs
+        v = (a.mT @ u) / s
+    signs = _flip_signs(u)
+    return u * signs, s, v * signs, rank
+
+
+def check_decomposition(value: Any) -> str:
+    """Validate a ``decomposition=`` argument (one of :data:`DECOMPOSITIONS`)."""
+    if value not in DECOMPOSITIONS:
+        raise ValueError(
+            f"decomposition must be one of {', '.join(map(repr, DECOMPOSITIONS))}, got {value!r}."
+        )
+    return value
+
+
+def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Tensor, int]:
+    """Thin, sign-flipped, rank-truncated SVD by :func:`svd_flipped` or :func:`gram_svd_flipped`.
+
+    Args:
+        a: The matrix.
+        decomposition: ``"svd"`` (LAPACK SVD, accurate to ``eps * s_max / s_i``) or ``"gram"``
+            (eigendecomposition of the Gram matrix: faster for ``n >> p``, accurate to
+            ``eps * (s_max / s_i)^2``, and drops components below ``s_max * sqrt(min(n, p) *
+            eps)``).
+
+    Shape:
+        - a: ``(n, p)``.
+        - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``.
+    """
+    if check_decomposition(decomposition) == "gram":
+        return gram_svd_flipped(a)
+    return svd_flipped(a)
 
 
 def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:

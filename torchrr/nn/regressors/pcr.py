@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from torch import Tensor
 
 from torchrr._checks import check_int
-from torchrr.nn.regressors.base import LinearRegressor, check_n_components, check_xy, svd_flipped
+from torchrr.nn.regressors.base import (
+    LinearRegressor,
+    check_decomposition,
+    check_n_components,
+    check_xy,
+    thin_svd,
+)
 from torchrr.nn.regressors.paths import LatentPath
 
 __all__ = ["PCR", "PCRPath"]
@@ -22,6 +28,10 @@ class PCR(LinearRegressor):
     Args:
         n_components: Number of retained latent variables L, ``1 <= L <= rank(X)``; a larger
             value raises ``ValueError`` at ``fit`` (it is never clipped).
+        decomposition: How the thin SVD of X is computed: ``"svd"`` (default) or ``"gram"``,
+            the eigendecomposition of ``X'X``, faster when ``n >> p`` but accurate only for
+            components with ``s_i`` well above ``s_max * sqrt(eps)`` (see
+            :func:`~.base.gram_svd_flipped`, which also drops the smaller ones).
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
@@ -36,17 +46,19 @@ class PCR(LinearRegressor):
     regularisation: ClassVar[str] = "n_components"
     target: ClassVar[str] = "window"
 
-    def __init__(self, n_components: int) -> None:
+    def __init__(self, n_components: int, decomposition: str = "svd") -> None:
         super().__init__()
         self.n_components = check_int(n_components, "n_components", minimum=1)
+        self.decomposition = check_decomposition(decomposition)
 
     def extra_repr(self) -> str:
-        return f"n_components={self.n_components}"
+        extra = "" if self.decomposition == "svd" else f", decomposition={self.decomposition!r}"
+        return f"n_components={self.n_components}{extra}"
 
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         check_xy(X, Y)
-        u, s, v, rank = svd_flipped(X)
+        u, s, v, rank = thin_svd(X, self.decomposition)
         check_n_components(self.n_components, rank, "the numerical rank of X")
         L = self.n_components
         self.coef_ = (v[:, :L] / s[:L]) @ (u[:, :L].mT @ Y)
@@ -61,13 +73,30 @@ class PCRPath(LatentPath):
     """PCR for a whole grid of L from one SVD of X (see :mod:`~.paths`).
 
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V S^-1`` ``(p, K)``,
-    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X).
+    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X) (or the
+    retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
+
+    Args:
+        decomposition: ``"svd"`` (default) or ``"gram"``, as for :class:`PCR`.
+
+    Shape:
+        - fit: X ``(n, p)``, Y ``(n, r)``.
     """
 
     estimator = PCR
 
+    def __init__(self, decomposition: str = "svd") -> None:
+        super().__init__()
+        self.decomposition = check_decomposition(decomposition)
+
+    def extra_repr(self) -> str:
+        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
+
+    def _make_estimator(self, value: Any) -> PCR:
+        return PCR(value, decomposition=self.decomposition)
+
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = svd_flipped(X)
+        u, s, v, _ = thin_svd(X, self.decomposition)
         self.singular_values_ = s
         self.weights_ = v / s
         self.loadings_ = u.mT @ Y

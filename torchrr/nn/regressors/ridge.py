@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from torch import Tensor
 
 from torchrr._checks import check_positive
-from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
+from torchrr.nn.regressors.base import LinearRegressor, check_decomposition, check_xy, thin_svd
 from torchrr.nn.regressors.paths import AlphaPath
 
 __all__ = ["Ridge", "RidgePath"]
@@ -25,6 +25,10 @@ class Ridge(LinearRegressor):
 
     Args:
         alpha: Regularisation constant, ``>= 0``.
+        decomposition: How the thin SVD of X is computed: ``"svd"`` (default) or ``"gram"``,
+            the eigendecomposition of ``X'X``, faster when ``n >> p`` but accurate only for
+            components with ``s_i`` well above ``s_max * sqrt(eps)`` (see
+            :func:`~.base.gram_svd_flipped`, which also drops the smaller ones).
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
@@ -34,17 +38,19 @@ class Ridge(LinearRegressor):
     regularisation: ClassVar[str] = "alpha"
     target: ClassVar[str] = "window"
 
-    def __init__(self, alpha: float) -> None:
+    def __init__(self, alpha: float, decomposition: str = "svd") -> None:
         super().__init__()
         self.alpha = check_positive(alpha, "alpha", allow_zero=True)
+        self.decomposition = check_decomposition(decomposition)
 
     def extra_repr(self) -> str:
-        return f"alpha={self.alpha:g}"
+        extra = "" if self.decomposition == "svd" else f", decomposition={self.decomposition!r}"
+        return f"alpha={self.alpha:g}{extra}"
 
     def fit(self, X: Tensor, Y: Tensor) -> Ridge:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         check_xy(X, Y)
-        u, s, v, _ = svd_flipped(X)
+        u, s, v, _ = thin_svd(X, self.decomposition)
         d = s / (s**2 + self.alpha**2)
         self.coef_ = (v * d) @ (u.mT @ Y)
         return self
@@ -58,13 +64,30 @@ class RidgePath(AlphaPath):
     """Ridge for a whole grid of alpha from one SVD of X (see :mod:`~.paths`).
 
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V`` ``(p, K)``,
-    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X).
+    ``loadings_ = U'Y`` ``(K, r)``, K = rank(X) (or the
+    retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
+
+    Args:
+        decomposition: ``"svd"`` (default) or ``"gram"``, as for :class:`Ridge`.
+
+    Shape:
+        - fit: X ``(n, p)``, Y ``(n, r)``.
     """
 
     estimator = Ridge
 
+    def __init__(self, decomposition: str = "svd") -> None:
+        super().__init__()
+        self.decomposition = check_decomposition(decomposition)
+
+    def extra_repr(self) -> str:
+        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
+
+    def _make_estimator(self, value: Any) -> Ridge:
+        return Ridge(value, decomposition=self.decomposition)
+
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = svd_flipped(X)
+        u, s, v, _ = thin_svd(X, self.decomposition)
         self.singular_values_ = s
         self.weights_ = v
         self.loadings_ = u.mT @ Y
