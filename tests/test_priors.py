@@ -351,3 +351,95 @@ def test_shape_errors():
         suggest(z[None].repeat(2, 1, 1), z[None].repeat(2, 1, 1), FS)
     with pytest.raises(ValueError, match=r"sensors must name the 1 channel"):
         suggest(z, z, FS, sensors=("a", "b"))
+
+
+# --------------------------------------------------------------------------- window: bands
+
+
+def fir_response(u: torch.Tensor, taps: int) -> torch.Tensor:
+    """z(k) = u(k) + ... + u(k - taps + 1), zero initial history; (C, N) -> (C, N)."""
+    kernel = torch.ones(1, 1, taps, dtype=u.dtype)
+    return torch.nn.functional.conv1d(torch.nn.functional.pad(u[:, None], (taps - 1, 0)), kernel)[
+        :, 0
+    ]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("taps", [10, 40])
+def test_bartlett_window_of_fir_driven_by_white_noise_is_its_length(seed, taps):
+    g = torch.Generator().manual_seed(seed)
+    u = torch.randn(1, 4000, dtype=torch.float64, generator=g)
+    z = fir_response(u, taps)
+    t_w = float(correlation_window_length(u, z, FS, method="bartlett")[0, 0])
+    assert abs(t_w * FS - taps) <= 3
+
+
+def test_white_band_over_every_lag_lands_far_beyond_the_fir_length():
+    # The pointwise band is crossed by ~5% of the null lags: the literal rule reports a lag
+    # set by the record, not by the 10-tap system.
+    g = torch.Generator().manual_seed(0)
+    u = torch.randn(1, 4000, dtype=torch.float64, generator=g)
+    z = fir_response(u, 10)
+    assert float(correlation_window_length(u, z, FS)[0, 0]) * FS > 1000
+
+
+def ar1(m: int, a: float, seed: int) -> torch.Tensor:
+    e = np.random.default_rng(seed).standard_normal(m)
+    return torch.from_numpy(scipy.signal.lfilter([1.0], [1.0, -a], e))[None]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_prewhitened_coloured_drive_recovers_the_fir_length(seed):
+    u = ar1(6000, 0.95, seed)
+    z = fir_response(u, 30)
+    # Coloured input: phi(u, z) is the FIR smeared by u's long autocorrelation.
+    raw = float(correlation_window_length(u, z, FS, method="bartlett")[0, 0]) * FS
+    pw = float(correlation_window_length(u, z, FS, method="bartlett", prewhiten=2)[0, 0]) * FS
+    assert abs(pw - 30) <= 3
+    assert raw >= pw + 5
+
+
+def test_prewhitening_matches_scipy_reference():
+    u = ar1(2000, 0.8, 3)
+    z = fir_response(u, 5)
+    order = 3
+    x = u[0].numpy() - u[0].numpy().mean()
+    lagged = np.column_stack([x[order - i - 1 : len(x) - i - 1] for i in range(order)])
+    a = np.linalg.lstsq(lagged, x[order:], rcond=None)[0]
+    filt = np.concatenate([[1.0], -a])
+    uw = scipy.signal.lfilter(filt, [1.0], x)[order:]
+    zc = z[0].numpy() - z[0].numpy().mean()
+    zw = scipy.signal.lfilter(filt, [1.0], zc)[order:]
+    n = len(uw)
+    phi = eq_6_1_reference(uw, zw, n - 1)
+    expected = (np.nonzero(np.abs(phi) > 1.96 / math.sqrt(n))[0][-1] + 1) / FS
+    got = float(correlation_window_length(u, z, FS, prewhiten=order)[0, 0])
+    assert got == pytest.approx(expected)
+
+
+def test_window_bands_are_deterministic_and_batch_consistent():
+    u = torch.stack([ar1(1500, 0.9, 4), ar1(1500, 0.5, 5)])  # (2, 1, N)
+    z = torch.cat([fir_response(u[:, 0], 20)[:, None], fir_response(u[:, 0], 7)[:, None]], 1)
+    for kwargs in ({"method": "bartlett"}, {"method": "bartlett", "prewhiten": 2}, {}):
+        first = correlation_window_length(u, z, FS, **kwargs)
+        assert first.shape == (2, 1, 2)
+        torch.testing.assert_close(correlation_window_length(u, z, FS, **kwargs), first)
+        for b in range(2):
+            torch.testing.assert_close(
+                correlation_window_length(u[b], z[b], FS, **kwargs), first[b]
+            )
+
+
+def test_window_band_options_bad_input():
+    u = ar1(200, 0.5, 6)
+    z = fir_response(u, 5)
+    with pytest.raises(
+        ValueError, match=r"Unknown method 'sidak'; valid names are: white, bartlett"
+    ):
+        correlation_window_length(u, z, FS, method="sidak")
+    with pytest.raises(ValueError, match=r"prewhiten"):
+        correlation_window_length(u, z, FS, prewhiten=-1)
+    with pytest.raises(TypeError, match=r"prewhiten must be an integer"):
+        correlation_window_length(u, z, FS, prewhiten=2.0)
+    with pytest.raises(ValueError, match=r"prewhiten=60 needs a record of at least 240 samples"):
+        correlation_window_length(u, z, FS, prewhiten=60)

@@ -28,8 +28,10 @@ import torch
 from torch import Tensor
 
 from torchrr._checks import (
+    check_choice,
     check_duration,
     check_fs,
+    check_int,
     check_positive,
     check_real,
     check_same_dtype_device,
@@ -44,6 +46,7 @@ __all__ = [
     "correlation",
     "autocorrelation_frequency",
     "correlation_window_length",
+    "WINDOW_METHODS",
     "suggest",
     "RULES",
 ]
@@ -397,33 +400,109 @@ def autocorrelation_frequency(
     return freq[0] if added else freq
 
 
+#: Choices of ``correlation_window_length(method=...)``.
+WINDOW_METHODS = ("white", "bartlett")
+
+
+def _prewhiten(u: Tensor, z: Tensor, order: int) -> tuple[Tensor, Tensor]:
+    """Fit AR(``order``) to each drive by least squares and filter drive and responses with it.
+
+    Returns ``u_w`` of shape ``(B, q, 1, N - order)`` and ``z_w`` of shape
+    ``(B, q, o, N - order)``: every response filtered with each drive's whitening filter
+    ``e(k) = x(k) - sum_i a_i x(k - i)``, the first ``order`` samples (no full history) dropped.
+    """
+    uc = u - u.mean(-1, keepdim=True)
+    zc = z - z.mean(-1, keepdim=True)
+    n = u.shape[-1]
+    # past[..., k, i] = uc[k + order - 1 - i], the regressors of target uc[k + order].
+    past = uc.unfold(-1, order, 1)[..., : n - order, :].flip(-1)
+    target = uc[..., order:, None]
+    coef = torch.linalg.lstsq(past, target).solution[..., 0]  # (B, q, order)
+    # Whitening FIR [1, -a_1, ..., -a_p] applied as a correlation with the flipped taps.
+    taps = torch.cat([-coef.flip(-1), torch.ones_like(coef[..., :1])], -1)  # (B, q, order + 1)
+    u_w = (uc.unfold(-1, order + 1, 1) * taps[..., None, :]).sum(-1)[:, :, None, :]
+    z_w = torch.einsum("bokp,bqp->bqok", zc.unfold(-1, order + 1, 1), taps)
+    return u_w, z_w
+
+
 def correlation_window_length(
-    u: Tensor, z: Tensor, fs: float, *, max_lag: float | None = None
+    u: Tensor,
+    z: Tensor,
+    fs: float,
+    *,
+    max_lag: float | None = None,
+    method: str = "white",
+    prewhiten: int = 0,
 ) -> Tensor:
     r"""Window length suggestion from the input-output correlation :math:`\phi(u, z)`.
 
-    The lag after which :math:`|\phi(u, z)|` (eq. 6.1, ``z`` lagging ``u``) stays inside the
-    95% band :math:`\pm 1.96/\sqrt{N}` of an uncorrelated pair (section 6.2): one sample
-    past the last lag outside the band. Only causal lags (``tau >= 0``) are searched.
+    The lag after which :math:`|\phi(u, z)|` (eq. 6.1, ``z`` lagging ``u``) stays inside a
+    95% band (section 6.2): one sample past the last lag outside the band. Only causal lags
+    (``tau >= 0``) up to ``max_lag`` are searched.
+
+    Two bands are offered:
+
+    - ``method="white"`` (default): the dissertation's pointwise band
+      :math:`\pm 1.96/\sqrt{N}` (section 6.2). It is the 95% interval of one lag of the
+      biased estimate when the true correlation there is zero and at least one signal is
+      white. Two caveats make its figure a property of the record rather than of the rig:
+      a coloured drive such as the APRBS widens the spread of :math:`\phi` at every lag
+      (Bartlett's formula below), and a pointwise band over thousands of lags is crossed
+      by about 5% of the null lags, so the last crossing lands near ``max_lag`` (or near
+      ~0.9 N with every lag). On the 26.3 s training APRBS at 350/400 Hz, with every lag,
+      this gives 19-24 s for every b_A, linear or nonlinear; with ``max_lag`` = 10 s it
+      gives 9.7-10.0 s, also for every b_A. Table 6.4's 9.3-12.4 s, nearly constant over a
+      16-fold range of b_A while the settling times change 6-fold, fits this reading.
+    - ``method="bartlett"``: a band valid for coloured signals and for the "stays inside
+      after" rule. The spread of the biased estimate at lag :math:`\tau` is Bartlett's
+      :math:`\sigma^2(\tau) = (1 - \tau/N)\,N^{-1} \sum_{|k| \le L} \rho_u(k)\rho_z(k)`
+      (sum floored at 1, autocorrelations :math:`\rho` from the record, ``L`` the largest
+      lag searched), and the level is simultaneous over the ``L + 1`` lags searched
+      (Sidak: :math:`z = \Phi^{-1}(1 - (1 - 0.95^{1/(L+1)})/2)`, e.g. 4.3 for 10^4 lags),
+      so that with no correlation beyond some lag the answer exceeds it with 5%
+      probability only. For white drives it reduces to :math:`z/\sqrt{N}` with the taper.
+
+    ``prewhiten = p > 0`` first fits an AR(p) model to each drive by least squares and
+    filters the drive and every response with its whitening filter (the standard
+    system-identification practice, which makes :math:`\phi(u_w, z_w)` proportional to the
+    impulse response). It whitens Gaussian-like coloured drives well; an APRBS is not an
+    AR process: whitened, it becomes a sparse pulse train at the hold-time grid, whose
+    autocorrelation keeps spikes of size ~1/sqrt(number of steps) at multiples of the hold
+    time, so neither band is then exact.
 
     Args:
         u: drives of a rig test, e.g. an APRBS.
         z: the rig's responses to ``u``, same batch and samples.
         fs: sampling rate in Hz, ``> 0``.
-        max_lag: largest lag searched, in s; ``None`` means every lag, ``(N - 1) / fs``.
+        max_lag: largest lag searched, in s; ``None`` means every lag, ``(N - 1) / fs``
+            (after prewhitening, ``N`` counts the samples left).
+        method: the band, one of ``"white"`` (default) or ``"bartlett"``.
+        prewhiten: order of the AR whitening filter fitted to ``u``; 0 (default) uses the
+            signals as recorded.
 
     Returns:
         The window length in s for each (drive, sensor) pair, in ``z``'s dtype.
 
     Raises:
-        ValueError: for ``fs <= 0``, mismatched shapes, a constant channel, or a record
-            whose correlation is still outside the band at ``max_lag``.
+        ValueError: for ``fs <= 0``, mismatched shapes, a constant channel, an unknown
+            ``method``, a negative ``prewhiten`` or one the record is too short for, or a
+            record whose correlation is still outside the band at ``max_lag``.
 
     Shape:
         - ``u``: :math:`(B, q, N)` or :math:`(q, N)`; ``z``: :math:`(B, o, N)` or :math:`(o, N)`.
         - Output: :math:`(B, q, o)` or :math:`(q, o)`.
+
+    Example:
+        >>> g = torch.Generator().manual_seed(0)
+        >>> u = torch.randn(1, 4000, dtype=torch.float64, generator=g)
+        >>> z = torch.nn.functional.conv1d(u[None], torch.ones(1, 1, 25, dtype=u.dtype))[0]
+        >>> z = torch.nn.functional.pad(z, (24, 0))  # z(k) = u(k - 24) + ... + u(k)
+        >>> correlation_window_length(u, z, 100.0, method="bartlett")
+        tensor([[0.2500]], dtype=torch.float64)
     """
     fs = check_fs(fs)
+    method = check_choice(method, "method", WINDOW_METHODS)
+    order = check_int(prewhiten, "prewhiten", minimum=0)
     u3, added_u = _as_batched(u, "u")
     z3, added_z = _as_batched(z, "z")
     check_same_dtype_device(("u", u3), ("z", z3))
@@ -432,12 +511,32 @@ def correlation_window_length(
             f"u and z need the same batch and sample count, got shapes {tuple(u.shape)} and "
             f"{tuple(z.shape)}."
         )
-    n = z3.shape[-1]
-    lags = _max_lag_samples(max_lag, fs, n, default=n - 1, least=1)
     _check_not_constant(u3, "u")
     _check_not_constant(z3, "z")
-    phi = correlation(u3[:, :, None, :], z3[:, None, :, :], lags)  # (B, q, o, lags + 1)
-    outside = phi.abs() > CONFIDENCE_Z / math.sqrt(n)
+    if order > 0:
+        if 4 * order > u3.shape[-1]:
+            raise ValueError(
+                f"prewhiten={order} needs a record of at least {4 * order} samples to fit the "
+                f"AR model, got {u3.shape[-1]}. Lower prewhiten or record longer."
+            )
+        uu, zz = _prewhiten(u3, z3, order)  # (B, q, 1, n), (B, q, o, n)
+    else:
+        uu, zz = u3[:, :, None, :], z3[:, None, :, :]
+    n = zz.shape[-1]
+    lags = _max_lag_samples(max_lag, fs, n, default=n - 1, least=1)
+    phi = correlation(uu, zz, lags)  # (B, q, o, lags + 1)
+    if method == "white":
+        band = torch.full_like(phi[..., :1], CONFIDENCE_Z / math.sqrt(n))
+    else:
+        rho_u = correlation(uu, uu, lags)[..., 1:]
+        rho_z = correlation(zz, zz, lags)[..., 1:]
+        spread = (1.0 + 2.0 * (rho_u * rho_z).sum(-1, keepdim=True)).clamp_min(1.0)
+        tau = torch.arange(lags + 1, dtype=phi.dtype, device=phi.device)
+        # Two-sided Sidak level: 95% for all lags 0..lags together.
+        tail = torch.tensor(-math.expm1(math.log(0.95) / (lags + 1)) / 2, dtype=phi.dtype)
+        crit = -torch.special.ndtri(tail).item()
+        band = crit * torch.sqrt(spread * (1.0 - tau / n) / n)
+    outside = phi.abs() > band
     # Index of the last lag outside the band, or -1 when every lag is inside it.
     last = lags - outside.flip(-1).to(torch.int8).argmax(-1)
     last = torch.where(outside.any(-1), last, torch.full_like(last, -1))
