@@ -9,11 +9,15 @@ z-scored per column (eqs. 3.50-3.52); predictions are unscaled before ADA.
 (a) the dissertation's loop: for each grid value build beta from the truncated SVD
     (eq. 3.19) or the ridge filter (eq. 3.23), predict X_val @ beta, unscale, and ADA-merge
     with fold(Y) / fold(ones);
-(b) the path: ``PCR.path().fit(X, Y).predict_merged(...)`` for the whole grid.
+(b) the path from the raw validation signal:
+    ``PCR.path().fit(X, Y).predict_merged_signal(z_val, grid, x_mean=..., x_std=...)`` for the
+    whole grid; the scores ``X_val @ weights_`` come from FFT cross-correlations of z_val
+    instead of the window matrix. For reference, the window-matrix route
+    ``predict_merged(X_val, ...)`` is timed once as well.
 
 Both share the decomposition, which is timed on its own (torch SVD of X, numpy SVD on
-request, and the eigendecomposition of the Gram matrix X'X). Accuracy is the largest, over the
-grid, of ``max|a - b| / max|b|``.
+request, and the Gram-matrix route ``decomposition="gram"``: eigendecomposition of X'X).
+Accuracy is the largest, over the grid, of ``max|a - b| / max|b|``.
 
 Usage: ``python benchmarks/path.py [--small] [--subset K] [--numpy-svd]``.
 """
@@ -21,6 +25,7 @@ Usage: ``python benchmarks/path.py [--small] [--subset K] [--numpy-svd]``.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 
@@ -115,27 +120,41 @@ def main() -> None:
         print(f"numpy SVD (thin):                       {t_np:8.2f} s")
     else:
         print("numpy SVD: skipped (about 4x torch's on 2 cores; pass --numpy-svd)")
-    (gram, t_gram) = timed(lambda: x.mT @ x)
-    (evals, _), t_eig = timed(lambda: torch.linalg.eigh(gram))
-    s_eig = evals.flip(0).clamp_min(0).sqrt()[:rank]
+    gram, t_gram = timed(lambda: x.mT @ x)
+    _, t_eig = timed(functools.partial(torch.linalg.eigh, gram))
+    del gram, _
+    ridge_gram, t_gram_fit = timed(lambda: Ridge.path(decomposition="gram").fit(x, y))
+    rank_gram = ridge_gram.max_components_
     print(
         f"Gram X'X + eigh:                        {t_gram + t_eig:8.2f} s   "
         f"({t_gram:.2f} + {t_eig:.2f}); ratio SVD / Gram {t_svd / (t_gram + t_eig):.1f}x"
     )
-    err = (s_eig - ss).abs() / ss
     print(
-        f"  Gram singular values rel. error: top half {float(err[: rank // 2].max()):.1e}, "
-        f"at s_min {float(err[-1]):.1e} (s_max/s_min = {float(ss[0] / ss[-1]):.1e})"
+        f"RidgePath(decomposition='gram').fit:    {t_gram_fit:8.2f} s   (+ U = XV/s, U'Y); "
+        f"ratio SVD / Gram {t_svd / t_gram_fit:.1f}x; retained rank {rank_gram} of {rank}"
     )
+    s_gram = ridge_gram.singular_values_
+    err = (s_gram - ss[:rank_gram]).abs() / ss[:rank_gram]
+    print(
+        f"  Gram singular values rel. error: top half {float(err[: rank_gram // 2].max()):.1e}, "
+        f"at the smallest kept {float(err[-1]):.1e} (s_max/s_min = {float(ss[0] / ss[-1]):.1e}, "
+        f"kept down to s_max/{float(ss[0] / s_gram[-1]):.1e})"
+    )
+    del ridge_gram
 
     scale, offset = sy, my
     kw = dict(size=size, stride=1, channels=1, length=length, y_scale=scale, y_offset=offset)
+    kw_signal = dict(kw, x_mean=mx, x_std=sx)
+    zv = zv.contiguous()
 
     for name in ("PCR", "Ridge"):
         path = paths[name]
         grid = path.default_grid()
         print(f"\n== {name}: grid of {len(grid)} values ({grid[0]:.4g} .. {grid[-1]:.4g}) ==")
-        merged, t_path = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
+        merged, t_path = timed(
+            lambda path=path, grid=grid: path.predict_merged_signal(zv, grid, **kw_signal)
+        )
+        merged_x, t_path_x = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
 
         k = len(grid) if (args.small and args.subset is None) else (args.subset or 8)
         k = min(k, len(grid))
@@ -158,7 +177,9 @@ def main() -> None:
         ref, t_loop = timed(loop)
         # (b) again after (a): on a shared machine the load drifts, so (b) is the mean of
         # one run before and one after (a).
-        _, t_path2 = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
+        _, t_path2 = timed(
+            lambda path=path, grid=grid: path.predict_merged_signal(zv, grid, **kw_signal)
+        )
         t_path = 0.5 * (t_path + t_path2)
         t_loop_all = t_loop * len(grid) / len(pick)
         note = (
@@ -171,8 +192,12 @@ def main() -> None:
         )
         print(f"(a) refit per value, X@beta, fold:      {t_loop_all:8.2f} s{note}")
         print(
-            f"(b) path.predict_merged, whole grid:    {t_path:8.2f} s  "
+            f"(b) path.predict_merged_signal, grid:   {t_path:8.2f} s  "
             f"[mean of runs before/after (a): {2 * t_path - t_path2:.2f}, {t_path2:.2f}]"
+        )
+        print(
+            f"    (window-matrix predict_merged:      {t_path_x:8.2f} s, "
+            f"{t_loop_all / t_path_x:.1f}x; vs (b) {rel_diff(merged, merged_x):.1e})"
         )
         print(
             f"speed-up (a)/(b):                       {t_loop_all / t_path:8.1f}x   "

@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as tF
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from torchrr.functional.lowrank import ada_lowrank
+import torchrr.functional.lowrank as lowrank
+import torchrr.nn.regressors.paths as paths_mod
+from torchrr.functional import unfold, zscore
+from torchrr.functional.lowrank import ada_lowrank, window_scores, window_scores_use_fft
 from torchrr.nn.regressors import (
     FIR,
     PCR,
@@ -23,6 +28,7 @@ from torchrr.nn.regressors import (
     alpha_grid,
     latent_grid,
 )
+from torchrr.nn.regressors.base import gram_svd_flipped, svd_flipped, thin_svd
 
 F64 = torch.float64
 
@@ -137,6 +143,8 @@ def test_fir_path_entries(penalty):
         assert reg.penalty == penalty and rel(reg.coef_, est.coef_) <= 1e-9
     with pytest.raises(NotImplementedError, match="centre"):
         path.predict_merged(x[None], sub, size=s, stride=1, channels=Q, length=70)
+    with pytest.raises(NotImplementedError, match="centre"):
+        path.predict_merged_signal(z, sub, x_mean=None, x_std=None, size=s, stride=1, channels=Q)
 
 
 def test_latent_grid_eq_5_1():
@@ -214,3 +222,180 @@ def test_ada_lowrank_fill_and_gaps():
         assert bool((out[0, 0, 0, 5 * w + 3 : 5 * w + 5] == -7.0).all())
     with pytest.raises(ValueError, match="more than length"):
         ada_lowrank(t, b, f, size=3, stride=5, channels=1, length=10)
+
+
+# -- scores from the raw signal ------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    batch=st.integers(1, 3),
+    channels=st.integers(1, 3),
+    size=st.integers(1, 12),
+    stride=st.integers(1, 5),
+    extra=st.integers(0, 30),
+    components=st.integers(1, 9),
+    standardize=st.sampled_from(["none", "mean", "std", "both", "scalar"]),
+    seed=st.integers(0, 2**16),
+)
+def test_window_scores_equal_unfold_matmul(
+    batch, channels, size, stride, extra, components, standardize, seed
+):
+    g = torch.Generator().manual_seed(seed)
+    m = size + extra
+    p = channels * size
+    # A large offset checks that the per-channel shift keeps the FFT route accurate.
+    z = 3.0 * torch.randn(batch, channels, m, generator=g, dtype=F64) + 50.0
+    w = torch.randn(p, components, generator=g, dtype=F64)
+    mean = torch.randn(p, generator=g, dtype=F64) + 50.0
+    std = torch.rand(p, generator=g, dtype=F64) + 0.5
+    if standardize == "scalar":
+        mean, std = mean[:1], std[:1]
+    mean = mean if standardize in ("mean", "both", "scalar") else None
+    std = std if standardize in ("std", "both", "scalar") else None
+    x = unfold(z, size, stride)
+    x = x - mean if mean is not None else x
+    x = x / std if std is not None else x
+    ref = x @ w
+    for method in ("fft", "matmul", "auto"):
+        out = window_scores(z, w, size=size, stride=stride, mean=mean, std=std, method=method)
+        assert out.shape == ref.shape
+        assert rel(out, ref) <= 1e-12
+
+
+def test_window_scores_chunks_and_choice(monkeypatch):
+    g = torch.Generator().manual_seed(3)
+    z = torch.randn(2, 2, 90, generator=g, dtype=F64)
+    w = torch.randn(20, 13, generator=g, dtype=F64)
+    mean, std = torch.randn(20, generator=g, dtype=F64), torch.rand(20, generator=g, dtype=F64) + 1
+    ref = zscore(unfold(z, 10, 4), mean, std) @ w
+    monkeypatch.setattr(lowrank, "_CHUNK_ELEMENTS", 500)  # several chunks of components
+    out = window_scores(z, w, size=10, stride=4, mean=mean, std=std, method="fft")
+    assert rel(out, ref) <= 1e-12
+    # Component-major storage, as ada_lowrank reads it.
+    assert out.transpose(1, 2).is_contiguous()
+    # Small problems use the product; the dissertation's sizes use the FFT.
+    assert not window_scores_use_fft(1, 2, 70, 7, 1, 14)
+    assert window_scores_use_fft(1, 2, 8924, 1925, 1, 3850)
+    with pytest.raises(ValueError, match="rows"):
+        window_scores(z, w[:-1], size=10, stride=4)
+    with pytest.raises(ValueError, match="method"):
+        window_scores(z, w, size=10, stride=4, method="conv")
+    with pytest.raises(ValueError, match="mean"):
+        window_scores(z, w, size=10, stride=4, mean=mean[:3])
+
+
+@pytest.mark.parametrize("name", list(GRIDS))
+@pytest.mark.parametrize("stride", [1, 3])
+def test_predict_merged_signal_equals_predict_merged(name, stride, monkeypatch):
+    z, u = signals()
+    x, y = windows(z, SIZE, stride), windows(u, SIZE, stride)
+    x = x.reshape(-1, x.shape[-1])
+    mean, std = x.mean(0), x.std(0)
+    ym, ys = y.reshape(-1, y.shape[-1]).mean(0), y.reshape(-1, y.shape[-1]).std(0)
+    path = REGRESSORS[name].path().fit((x - mean) / std, ((y - ym) / ys).reshape(-1, y.shape[-1]))
+    zv, _ = signals(b=2, seed=1)
+    grid = GRIDS[name]
+    kw = dict(size=SIZE, stride=stride, channels=Q, length=zv.shape[-1], y_scale=ys, y_offset=ym)
+    ref = path.predict_merged(zscore(unfold(zv, SIZE, stride), mean, std), grid, **kw)
+    # These sizes would pick the product: force the FFT route too.
+    out = path.predict_merged_signal(zv, grid, x_mean=mean, x_std=std, **kw)
+    assert rel(out, ref) <= 1e-10
+    orig = paths_mod.window_scores
+    monkeypatch.setattr(paths_mod, "window_scores", lambda *a, **k: orig(*a, method="fft", **k))
+    out = path.predict_merged_signal(zv, grid, x_mean=mean, x_std=std, **kw)
+    assert out.shape == ref.shape
+    assert rel(out, ref) <= 1e-10
+
+
+def test_predict_merged_signal_checks():
+    x, y, _, _ = setup(1)
+    path = PCRPath().fit(x, y)
+    zv, _ = signals(b=1, o=3)
+    with pytest.raises(ValueError, match="channels"):
+        path.predict_merged_signal(
+            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
+        )
+    zv, _ = signals(b=1)
+    with pytest.raises(ValueError, match="channels \\* size"):
+        path.predict_merged_signal(
+            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=3
+        )
+    with pytest.raises(RuntimeError, match=r"call \.fit"):
+        PCRPath().predict_merged_signal(
+            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
+        )
+    out = path.predict_merged_signal(
+        zv, [2, 5], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
+    )
+    ref = path.predict_merged(
+        windows(zv, SIZE, 1), [2, 5], size=SIZE, stride=1, channels=Q, length=zv.shape[-1]
+    )
+    assert rel(out, ref) <= 1e-12
+
+
+# -- Gram-matrix decomposition -------------------------------------------------------------
+
+
+def well_conditioned(n=300, p=20, cond=10.0, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    q1, _ = torch.linalg.qr(torch.randn(n, p, generator=g, dtype=F64))
+    q2, _ = torch.linalg.qr(torch.randn(p, p, generator=g, dtype=F64))
+    s = torch.logspace(0, -torch.log10(torch.tensor(cond)).item(), p, dtype=F64)
+    return (q1 * s) @ q2.mT
+
+
+@pytest.mark.parametrize("transpose", [False, True])
+def test_gram_svd_equals_svd_well_conditioned(transpose):
+    # s_max / s_min = 10: factors agree to ~eps * cond^2; 1e-11 leaves a wide margin.
+    a = well_conditioned()
+    a = a.mT.contiguous() if transpose else a
+    u, s, v, k = svd_flipped(a)
+    u2, s2, v2, k2 = gram_svd_flipped(a)
+    assert k == k2 == 20
+    assert rel(s2, s) <= 1e-12
+    assert float((u2 - u).abs().max()) <= 1e-11
+    assert float((v2 - v).abs().max()) <= 1e-11
+    assert thin_svd(a, "gram")[3] == k
+    with pytest.raises(ValueError, match="decomposition"):
+        thin_svd(a, "qr")
+
+
+def test_gram_svd_ill_conditioned_drops_components():
+    # s spans 1 .. 1e-12: the Gram route keeps only s_i > s_max * sqrt(min(n, p) * eps)
+    # (about 6.7e-8 here), and those it keeps lose accuracy as eps * (s_max / s_i)^2.
+    a = well_conditioned(cond=1e12)
+    _, s, _, k = svd_flipped(a)
+    _, s2, _, k2 = gram_svd_flipped(a)
+    cutoff = float(s[0]) * (20 * torch.finfo(F64).eps) ** 0.5
+    assert k == 20
+    assert k2 == int((s > cutoff).sum()) == 12
+    err = (s2 - s[:k2]).abs() / s[:k2]
+    bound = 100 * torch.finfo(F64).eps * (s[0] / s[:k2]) ** 2
+    assert bool((err <= bound.clamp_min(1e-15)).all())
+
+
+@pytest.mark.parametrize("cls", [PCR, Ridge])
+def test_gram_decomposition_regressors_and_paths(cls):
+    a = well_conditioned(n=200, p=14, cond=30.0)
+    g = torch.Generator().manual_seed(1)
+    y = a @ torch.randn(14, 3, generator=g, dtype=F64) + 0.1 * torch.randn(
+        200, 3, generator=g, dtype=F64
+    )
+    grid = [1, 5, 14] if cls is PCR else [0.0, 0.1, 1.0]
+    path = cls.path(decomposition="gram").fit(a, y)
+    ref_path = cls.path().fit(a, y)
+    assert path.decomposition == "gram" and "gram" in repr(path)
+    for key in ("singular_values_", "weights_", "loadings_"):
+        assert rel(getattr(path, key), getattr(ref_path, key)) <= 1e-10
+    pred = path.predict(a, grid)
+    for i, v in enumerate(grid):
+        est = cls(v, decomposition="gram").fit(a, y)
+        ref = cls(v).fit(a, y)
+        assert rel(est.coef_, ref.coef_) <= 1e-10
+        assert rel(pred[i], ref(a)) <= 1e-10
+        assert path.regressor(v).decomposition == "gram"
+    with pytest.raises(ValueError, match="decomposition"):
+        cls(grid[0], decomposition="eig")
+    with pytest.raises(ValueError, match="decomposition"):
+        cls.path(decomposition="eig")

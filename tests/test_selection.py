@@ -141,3 +141,27 @@ def test_grid_search_compares_fir_with_ada(mimo_rig, mimo_sets):
     merges = {(r["regressor"], r["merge"]) for r in result.table}
     assert ("FIRRidge", "centre") in merges and ("Ridge", "ada") in merges
     assert result.model is not None
+
+
+def test_gram_decomposition_matches_svd(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    kw = dict(
+        train=train,
+        val=val,
+        window_sizes=[10],
+        regressors=("ridge", "sbtr"),
+        alpha_grid=[1e-6, 1e-3, 0.1, 0.3, 1.0, 3.0, 10.0],
+        verbose=False,
+    )
+    svd = grid_search(mimo_rig, refit=False, **kw)
+    gram = grid_search(mimo_rig, refit=False, decomposition="gram", **kw)
+    # SBTR has no Gram route and keeps its SVD. The Gram route drops directions below
+    # s_max * sqrt(p * eps), so only cells regularised well above that level must agree.
+    compared = 0
+    for a, b in zip(svd.table, gram.table, strict=True):
+        assert (a["regressor"], a["value"]) == (b["regressor"], b["value"])
+        if a["regressor"] == "SBTR" or a["value"] < 0.1:
+            continue
+        assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
+        compared += 1
+    assert compared == 5

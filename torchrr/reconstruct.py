@@ -263,6 +263,9 @@ class ReconstructionPath(nn.Module):
             always use ``centre``.
         regressor: a regressor class or its registry name (``"pcr"``, ``"ridge"``, ...).
         fill: value of uncovered drive samples.
+        decomposition: ``"svd"`` or ``"gram"`` (eigendecomposition of ``X'X``: faster when
+            windows far outnumber columns, less accurate for tiny singular values); PCR and
+            Ridge only. ``None`` keeps the regressor's default.
 
     Shape:
         - fit: as :meth:`ResponseReconstructor.fit`.
@@ -277,9 +280,11 @@ class ReconstructionPath(nn.Module):
         merge: str = "ada",
         regressor: Any = "ridge",
         fill: float = 0.0,
+        decomposition: str | None = None,
     ) -> None:
         super().__init__()
         self.regressor_cls = resolve_regressor(regressor)
+        self.decomposition = decomposition
         self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
         self.target = getattr(self.regressor_cls, "target", "window")
         self.merge = resolve_merge(merge, self.target)
@@ -322,8 +327,18 @@ class ReconstructionPath(nn.Module):
         check_pairs(zs, us)
         X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
         # FIR penalties act per response channel, so their path needs the channel count.
-        channels = {"channels": zs[0].shape[0]} if self.target == "centre" else {}
-        self.path = self.regressor_cls.path(**channels)
+        kwargs: dict[str, Any] = {}
+        if self.target == "centre":
+            kwargs["channels"] = zs[0].shape[0]
+        if self.decomposition is not None:
+            kwargs["decomposition"] = self.decomposition
+        try:
+            self.path = self.regressor_cls.path(**kwargs)
+        except TypeError as err:
+            raise TypeError(
+                f"{self.regressor_cls.__name__}'s path does not accept {sorted(kwargs)}: "
+                f"{err}. The 'gram' decomposition is offered by PCR and Ridge."
+            ) from None
         self.path.fit(self.x_scaler.fit(X)(X), self.y_scaler.fit(Y)(Y))
         return self
 
@@ -345,12 +360,14 @@ class ReconstructionPath(nn.Module):
         path = self._fitted_path()
         _checks.check_signal(z, "z", channels=self.n_outputs)
         grid = list(_checks.check_nonempty(list(grid), "grid"))
-        X = self.x_scaler(unfold(z, self.window_size, self.stride))
         q, m = self.n_inputs, z.shape[-1]
         if self.merge == "ada":
-            return path.predict_merged(
-                X,
+            # Scores straight from the signal (by FFT when cheaper): no window matrix.
+            return path.predict_merged_signal(
+                z,
                 grid,
+                x_mean=self.x_scaler.mean_,
+                x_std=self.x_scaler.std_,
                 size=self.window_size,
                 stride=self.stride,
                 channels=q,
@@ -358,6 +375,7 @@ class ReconstructionPath(nn.Module):
                 y_scale=self.y_scaler.std_,
                 y_offset=self.y_scaler.mean_,
             )
+        X = self.x_scaler(unfold(z, self.window_size, self.stride))
         out = []
         for start in range(0, len(grid), chunk):
             Y = self.y_scaler.inverse(path.predict(X, grid[start : start + chunk]))

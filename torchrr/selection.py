@@ -264,6 +264,7 @@ def grid_search(
     rig_batch: int = 16,
     refit: bool = True,
     verbose: bool = True,
+    decomposition: str | None = None,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -287,6 +288,8 @@ def grid_search(
         rig_batch: drives simulated per rig call.
         refit: refit the best cell on training + validation (section 4.4.3).
         verbose: show a progress bar.
+        decomposition: ``"svd"`` or ``"gram"`` for the PCR and Ridge paths (see
+            :class:`~torchrr.reconstruct.ReconstructionPath`); ``None``: their default.
 
     Returns:
         A :class:`GridSearchResult`.
@@ -360,9 +363,13 @@ def grid_search(
     table: list[dict[str, Any]] = []
     for size, stride, merge, cls in tqdm(configs, disable=not verbose, desc="grid_search"):
         t0 = time.perf_counter()
-        path = ReconstructionPath(size, stride=stride, merge=merge, regressor=cls).fit(
-            [r[None] for r in z_fit], [r[None] for r in u_fit]
-        )
+        path = ReconstructionPath(
+            size,
+            stride=stride,
+            merge=merge,
+            regressor=cls,
+            decomposition=decomposition if cls.__name__ in ("PCR", "Ridge") else None,
+        ).fit([r[None] for r in z_fit], [r[None] for r in u_fit])
         t1 = time.perf_counter()
         kind = cls.regularisation
         grid = _resolve_grid(path, latent_grid if kind == "n_components" else alpha_grid, kind)

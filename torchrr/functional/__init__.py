@@ -4,7 +4,7 @@ All state (window size, stride, fitted means) is passed in explicitly; the modul
 :mod:`torchrr.nn` hold it and delegate here.
 """
 
-from torchrr.functional.lowrank import ada_lowrank
+from torchrr.functional.lowrank import ada_lowrank, window_scores
 from torchrr.functional.metrics import mffe
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.windows import (
@@ -25,6 +25,7 @@ __all__ = [
     "n_windows",
     "unfold",
     "unfold_centre",
+    "window_scores",
     "zscore",
     "zscore_inverse",
     "zscore_stats",

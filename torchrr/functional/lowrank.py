@@ -143,8 +143,12 @@ def window_scores_use_fft(
     Compares rough operation counts: ``2 B n p K`` for ``unfold(z) @ weights`` against
     ``K (o + B) * 5 nfft log2(nfft) + 8 B K o (nfft / 2 + 1)`` for the filter and inverse FFTs
     and the spectral products, the latter weighted by 4 as FFTs run at a lower rate than a
-    matrix product. ``components`` (K) cancels except for its effect on neither side; it is
-    kept for clarity.
+    matrix product. K appears on both sides, so in effect long windows (``o * s``) and many
+    windows favour the FFT.
+
+    Shape:
+        - arguments: the sizes of ``z`` ``(batch, channels, length)`` and ``weights``
+          ``(channels * size, components)``.
     """
     n = n_windows(length, size, stride)
     span = (n - 1) * stride + size
@@ -239,8 +243,10 @@ def window_scores(
         if std is not None:
             x = x / std.reshape(-1)
         return (weights.mT @ x.mT).mT
-    w = weights if std is None else weights / std.reshape(-1, 1).expand(p, 1)
-    w = w.mT.reshape(k, o, size)  # per-component, per-channel correlation filters
+    w = weights if std is None else weights / std.reshape(-1, 1)
+    # Per-component, per-channel filters, reversed: the correlation at lag t is the
+    # convolution at t + size - 1, which needs no conjugated spectra.
+    w = w.mT.reshape(k, o, size).flip(-1)
     # Exact shift z -> z - c0 per channel: scores = corr(z - c0, w) - sum (mean - c0) * w.
     if mean is None:
         mu = z.new_zeros(o, size)
@@ -248,18 +254,21 @@ def window_scores(
     else:
         mu = mean.reshape(-1).expand(p).reshape(o, size)
         c0 = mu.detach().mean(dim=1)
-    const = ((mu - c0[:, None]) * w).sum(dim=(1, 2))  # (K,)
+    const = ((mu - c0[:, None]).flip(-1) * w).sum(dim=(1, 2))  # (K,)
     span = (n - 1) * stride + size
     nfft = scipy.fft.next_fast_len(span, real=True)
     nfreq = nfft // 2 + 1
     z_hat = torch.fft.rfft(z[..., :span] - c0[:, None], n=nfft)  # (B, o, F)
     out = z.new_empty(b, k, n)
     chunk = max(1, _CHUNK_ELEMENTS // max(1, b * o * nfreq))
-    last = (n - 1) * stride + 1
+    # With nfft >= span, circular wrap-around only reaches lags below size - 1.
+    lags = slice(size - 1, size - 1 + (n - 1) * stride + 1, stride)  # complete windows only
     for k0 in range(0, k, chunk):
         k1 = min(k, k0 + chunk)
-        w_hat = torch.fft.rfft(w[k0:k1], n=nfft).conj()  # (k, o, F)
-        prod = (z_hat[:, None] * w_hat[None]).sum(dim=2)  # (B, k, F)
-        corr = torch.fft.irfft(prod, n=nfft)[..., :last:stride]  # complete windows only
+        w_hat = torch.fft.rfft(w[k0:k1], n=nfft)  # (k, o, F)
+        prod = w_hat[:, 0] * z_hat[:, None, 0]  # (B, k, F), summed over channels in place
+        for c in range(1, o):
+            prod.addcmul_(w_hat[:, c], z_hat[:, None, c])
+        corr = torch.fft.irfft(prod, n=nfft)[..., lags]
         out[:, k0:k1] = corr - const[k0:k1, None]
     return out.transpose(1, 2)

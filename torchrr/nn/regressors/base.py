@@ -119,7 +119,7 @@ def gram_rank_tol(s_max: float, shape: tuple[int, ...], dtype: torch.dtype) -> f
 
 
 def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
-    """Thin SVD of ``a`` from the eigendecomposition of its Gram matrix, signs as :func:`svd_flipped`.
+    """Thin SVD of ``a`` via the eigendecomposition of its Gram matrix, signs of svd_flipped.
 
     For ``n >= p``: ``a'a = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)``
     and ``U = a V / s``; for ``n < p`` the roles swap (``a a'`` gives ``U``, ``V = a'U / s``).

@@ -190,6 +190,10 @@ class FIRPath(AlphaPath):
             "(target='centre'); use predict(X, grid) and merge with method 'centre'."
         )
 
+    def predict_merged_signal(self, *args: Any, **kwargs: Any) -> Tensor:
+        """Not available, as :meth:`predict_merged`: FIR targets are window centres."""
+        return self.predict_merged(*args, **kwargs)
+
 
 class _FixedPenaltyFIR(FIR):
     """An :class:`FIR` whose penalty is part of the class, so grids can name it."""

@@ -38,7 +38,7 @@ from torchrr._checks import (
     check_same_dtype_device,
     check_tensor,
 )
-from torchrr.functional.lowrank import ada_lowrank
+from torchrr.functional.lowrank import ada_lowrank, window_scores
 from torchrr.nn.regressors.base import FittedModule, LinearRegressor, check_xy
 
 __all__ = ["AlphaPath", "LatentPath", "RegularisationPath", "alpha_grid", "latent_grid"]
@@ -180,6 +180,75 @@ class RegularisationPath(FittedModule):
                 "recording."
             )
         self._check_x(X, ndim=3)
+        self._check_merge(size, channels)
+        # (W'X')' keeps the scores component-major, as the FFT over windows wants them.
+        scores = (self.weights_.mT @ X.mT).mT
+        return self._merge(scores, grid, size, stride, channels, length, y_scale, y_offset, fill)
+
+    def predict_merged_signal(
+        self,
+        z: Tensor,
+        grid: Sequence[Any],
+        *,
+        x_mean: Tensor | None,
+        x_std: Tensor | None,
+        size: int,
+        stride: int,
+        channels: int,
+        length: int | None = None,
+        y_scale: Tensor | None = None,
+        y_offset: Tensor | None = None,
+        fill: float = 0.0,
+    ) -> Tensor:
+        """:meth:`predict_merged` of the standardized windows of raw signals ``z``.
+
+        Equals ``predict_merged(zscore(unfold(z, size, stride), x_mean, x_std), grid, ...)``
+        (to about ``1e-12`` relative in float64, tested to ``1e-10``) without forming the
+        window matrix: the scores ``X @ weights_`` are cross-correlations of each channel of
+        ``z`` with the component filters, computed by FFT
+        (:func:`~torchrr.functional.lowrank.window_scores`).
+        The FFT route is used only when it is cheaper by the operation count of
+        :func:`~torchrr.functional.lowrank.window_scores_use_fft` (long windows, many
+        components); otherwise this falls back to unfolding ``z`` and the matrix product.
+        Input and target windows share ``size`` and ``stride``. The correlation spectra are
+        not reused by the ADA transform: only the ``n`` complete windows (every ``stride``-th
+        lag) may enter the merge, a time-domain mask, so the scores return to the time
+        domain in between (both transforms use the same FFT length).
+
+        Args:
+            z: Raw responses of B recordings with o channels, ``o * size = p``.
+            grid: Hyper-parameter values (see :meth:`default_grid`).
+            x_mean: Window-column means of the input z-score (``None``: 0).
+            x_std: Window-column scales of the input z-score (``None``: 1).
+            size: Window length ``s``; the number of columns r must equal ``channels * size``.
+            stride: Window step.
+            channels: Number of target channels.
+            length: Samples per merged recording; default ``m``, the length of ``z``.
+            y_scale: Per-column scale of the targets, ``(r,)`` or one value; default 1.
+            y_offset: Per-column offset of the targets, ``(r,)`` or one value; default 0.
+            fill: Value of samples no window covers.
+
+        Shape:
+            - z: ``(B, o, m)``.
+            - x_mean, x_std: ``(p,)`` with ``p = o * size``.
+            - output: ``(G, B, channels, length)``.
+        """
+        check_fitted(self, "weights_", "loadings_")
+        check_tensor(z, "z", ndim=3)
+        check_same_dtype_device(("weights_", self.weights_), ("z", z))
+        size = check_int(size, "size", minimum=1)
+        p = self.weights_.shape[0]
+        if z.shape[1] * size != p:
+            raise ValueError(
+                f"z must have p / size = {p} / {size} channels (the fitted p), got shape "
+                f"{tuple(z.shape)}."
+            )
+        self._check_merge(size, channels)
+        scores = window_scores(z, self.weights_, size=size, stride=stride, mean=x_mean, std=x_std)
+        length = z.shape[-1] if length is None else length
+        return self._merge(scores, grid, size, stride, channels, length, y_scale, y_offset, fill)
+
+    def _check_merge(self, size: int, channels: int) -> None:
         r = self.loadings_.shape[1]
         size = check_int(size, "size", minimum=1)
         channels = check_int(channels, "channels", minimum=1)
@@ -188,19 +257,32 @@ class RegularisationPath(FittedModule):
                 f"channels * size must equal the number of target columns r={r}, got "
                 f"{channels} * {size} = {channels * size}."
             )
+
+    def _merge(
+        self,
+        scores: Tensor,
+        grid: Sequence[Any],
+        size: int,
+        stride: int,
+        channels: int,
+        length: int,
+        y_scale: Tensor | None,
+        y_offset: Tensor | None,
+        fill: float,
+    ) -> Tensor:
+        """ADA of ``scores * F[g] @ loadings_``, unscaled; scores ``(B, n, K)``."""
+        r = self.loadings_.shape[1]
         f = self._filters(grid)
         loadings = self.loadings_
-        # (W'X')' keeps the scores component-major, as the FFT over windows wants them.
-        scores = (self.weights_.mT @ X.mT).mT
         if y_scale is not None:
-            loadings = loadings * _as_column_vector(y_scale, "y_scale", r, X)
+            loadings = loadings * _as_column_vector(y_scale, "y_scale", r, scores)
         kw = dict(size=size, stride=stride, channels=channels, length=length)
         out = ada_lowrank(scores, loadings, f, fill=fill, **kw)
         if y_offset is not None:
             # ADA of ones(n) * offset' is one more rank-one term, the same for every g and
             # recording; uncovered samples get fill + 0.
-            offset = _as_column_vector(y_offset, "y_offset", r, X)
-            ones = X.new_ones(1, X.shape[1], 1)
+            offset = _as_column_vector(y_offset, "y_offset", r, scores)
+            ones = scores.new_ones(1, scores.shape[1], 1)
             out = out + ada_lowrank(ones, offset[None], f.new_ones(1, 1), fill=0.0, **kw)
         return out
 
