@@ -49,7 +49,15 @@ def build_sets(rig: QuarterCar, *, dead_time: float, seed: int) -> dict[str, tup
     drives = {
         "train": aprbs(26.3, fs, seed=seed),
         "val": aprbs(15.9, fs, seed=seed + 1),
-        "test": iso8608(10.0, fs, road_class=ROAD_CLASS, speed=ROAD_SPEED, seed=seed + 2),
+        # Spatial band 0.01-10 cycles/m (section 4.1.2), cut at the Nyquist rate.
+        "test": iso8608(
+            10.0,
+            fs,
+            road_class=ROAD_CLASS,
+            speed=ROAD_SPEED,
+            band=(0.01, min(10.0, fs / (2 * ROAD_SPEED))),
+            seed=seed + 2,
+        ),
     }
     sets = {}
     for name, u in drives.items():
