@@ -131,7 +131,43 @@ def window_pairs(
     return torch.cat(xs, 0), (torch.cat(ys, 0) if u is not None else None)
 
 
-class ResponseReconstructor(nn.Module):
+class _WindowedPipeline(nn.Module):
+    """What both pipelines share: window configuration, scalers and channel counts."""
+
+    def __init__(
+        self, window_size: int, stride: int | None, merge: str, target: str, fill: float
+    ) -> None:
+        super().__init__()
+        self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
+        self.target = target
+        self.merge = resolve_merge(merge, target)
+        self.stride = resolve_stride(self.window_size, stride, self.merge)
+        self.fill = float(fill)
+        self.x_scaler = Standardize()
+        self.y_scaler = Standardize()
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of drive channels ``q`` seen by ``fit``."""
+        _checks.check_fitted(self.y_scaler, "mean_")
+        width = self.y_scaler.mean_.numel()
+        return width if self.target == "centre" else width // self.window_size
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of response channels ``o`` seen by ``fit``."""
+        _checks.check_fitted(self.x_scaler, "mean_")
+        return self.x_scaler.mean_.numel() // self.window_size
+
+    def _scaled_training_windows(self, z: Recordings, u: Recordings) -> tuple[Tensor, Tensor]:
+        """Window every recording, fit both scalers, return the scaled ``X`` and ``Y``."""
+        zs, us = as_recordings(z, "z"), as_recordings(u, "u")
+        check_pairs(zs, us)
+        X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
+        return self.x_scaler.fit(X)(X), self.y_scaler.fit(Y)(Y)
+
+
+class ResponseReconstructor(_WindowedPipeline):
     """Direct-inverse response reconstruction: ``z (B, o, m) -> u_hat (B, q, m)``.
 
     The pipeline of Fig. 4.4: ``Window`` -> ``Standardize`` (fit on the training windows) ->
@@ -171,33 +207,13 @@ class ResponseReconstructor(nn.Module):
         regressor: nn.Module,
         fill: float = 0.0,
     ) -> None:
-        super().__init__()
-        self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
         if not isinstance(regressor, nn.Module):
             raise TypeError(f"regressor must be an nn.Module, got {type(regressor).__name__}.")
-        self.target = getattr(regressor, "target", "window")
-        self.merge = resolve_merge(merge, self.target)
-        self.stride = resolve_stride(self.window_size, stride, self.merge)
-        self.fill = float(fill)
+        super().__init__(window_size, stride, merge, getattr(regressor, "target", "window"), fill)
         self.regressor = regressor
-        self.x_scaler = Standardize()
-        self.y_scaler = Standardize()
 
     def extra_repr(self) -> str:
         return f"window_size={self.window_size}, stride={self.stride}, merge={self.merge!r}"
-
-    @property
-    def n_inputs(self) -> int:
-        """Number of drive channels ``q`` seen by :meth:`fit`."""
-        _checks.check_fitted(self.y_scaler, "mean_")
-        width = self.y_scaler.mean_.numel()
-        return width if self.target == "centre" else width // self.window_size
-
-    @property
-    def n_outputs(self) -> int:
-        """Number of response channels ``o`` seen by :meth:`fit`."""
-        _checks.check_fitted(self.x_scaler, "mean_")
-        return self.x_scaler.mean_.numel() // self.window_size
 
     def fit(self, z: Recordings, u: Recordings) -> ResponseReconstructor:
         """Fit scalers and the regressor on windows of every training recording.
@@ -209,17 +225,13 @@ class ResponseReconstructor(nn.Module):
         Returns:
             self
         """
-        zs, us = as_recordings(z, "z"), as_recordings(u, "u")
-        check_pairs(zs, us)
+        Xs, Ys = self._scaled_training_windows(z, u)
         channels = getattr(self.regressor, "channels", None)
-        if self.target == "centre" and channels != zs[0].shape[0]:
+        if self.target == "centre" and channels != self.n_outputs:
             raise ValueError(
                 f"{type(self.regressor).__name__} was built for {channels} response channel(s) "
-                f"but z has {zs[0].shape[0]}; pass channels={zs[0].shape[0]}."
+                f"but z has {self.n_outputs}; pass channels={self.n_outputs}."
             )
-        X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
-        Xs = self.x_scaler.fit(X)(X)
-        Ys = self.y_scaler.fit(Y)(Y)
         if not hasattr(self.regressor, "fit"):
             raise TypeError(
                 f"{type(self.regressor).__name__} has no closed-form fit; train it with "
@@ -248,7 +260,7 @@ class ResponseReconstructor(nn.Module):
         )
 
 
-class ReconstructionPath(nn.Module):
+class ReconstructionPath(_WindowedPipeline):
     """Reconstructed drives along a whole regularisation path, from one decomposition.
 
     Windows and scalers are built as in :class:`ResponseReconstructor`; the regressor's path
@@ -282,16 +294,12 @@ class ReconstructionPath(nn.Module):
         fill: float = 0.0,
         decomposition: str | None = None,
     ) -> None:
-        super().__init__()
-        self.regressor_cls = resolve_regressor(regressor)
+        regressor_cls = resolve_regressor(regressor)
+        super().__init__(
+            window_size, stride, merge, getattr(regressor_cls, "target", "window"), fill
+        )
+        self.regressor_cls = regressor_cls
         self.decomposition = decomposition
-        self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
-        self.target = getattr(self.regressor_cls, "target", "window")
-        self.merge = resolve_merge(merge, self.target)
-        self.stride = resolve_stride(self.window_size, stride, self.merge)
-        self.fill = float(fill)
-        self.x_scaler = Standardize()
-        self.y_scaler = Standardize()
         self.path: nn.Module | None = None
 
     def extra_repr(self) -> str:
@@ -299,17 +307,6 @@ class ReconstructionPath(nn.Module):
             f"window_size={self.window_size}, stride={self.stride}, merge={self.merge!r}, "
             f"regressor={self.regressor_cls.__name__}"
         )
-
-    @property
-    def n_inputs(self) -> int:
-        _checks.check_fitted(self.y_scaler, "mean_")
-        width = self.y_scaler.mean_.numel()
-        return width if self.target == "centre" else width // self.window_size
-
-    @property
-    def n_outputs(self) -> int:
-        _checks.check_fitted(self.x_scaler, "mean_")
-        return self.x_scaler.mean_.numel() // self.window_size
 
     def _fitted_path(self) -> nn.Module:
         if self.path is None:
@@ -323,13 +320,11 @@ class ReconstructionPath(nn.Module):
 
     def fit(self, z: Recordings, u: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once."""
-        zs, us = as_recordings(z, "z"), as_recordings(u, "u")
-        check_pairs(zs, us)
-        X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
+        Xs, Ys = self._scaled_training_windows(z, u)
         # FIR penalties act per response channel, so their path needs the channel count.
         kwargs: dict[str, Any] = {}
         if self.target == "centre":
-            kwargs["channels"] = zs[0].shape[0]
+            kwargs["channels"] = self.n_outputs
         if self.decomposition is not None:
             kwargs["decomposition"] = self.decomposition
         try:
@@ -339,7 +334,7 @@ class ReconstructionPath(nn.Module):
                 f"{self.regressor_cls.__name__}'s path does not accept {sorted(kwargs)}: "
                 f"{err}. The 'gram' decomposition is offered by PCR and Ridge."
             ) from None
-        self.path.fit(self.x_scaler.fit(X)(X), self.y_scaler.fit(Y)(Y))
+        self.path.fit(Xs, Ys)
         return self
 
     def default_grid(self) -> list:
