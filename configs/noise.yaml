@@ -11,7 +11,7 @@ description: >
   the dissertation's baseline. Repeats shift every signal and noise seed by 1000. Latent
   variables or ridge alpha chosen by the mean validation MFFE of both sensors (section 5.1).
   P(MFFE < MFFE_SBTR) needs the SBTR case of the same rig and noise level as baseline; the
-  runner takes one baseline per study, so run it per group (see docs/results_ch6_ch7.md).
+  runner takes one baseline per study, so run it per group (see docs/results.md, chapter 7.2).
 reduced: >
   Sampling rate 250 Hz (linear) / 350 Hz (nonlinear) -> 50 Hz for both. 3 repeats instead
   of 30. No eta = 0 rows (see the mismatch study's m = 0 cases). Latent grid eq. 5.1 and the
