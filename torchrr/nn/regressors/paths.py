@@ -39,9 +39,22 @@ from torchrr._checks import (
     check_tensor,
 )
 from torchrr.functional.lowrank import ada_lowrank, window_scores
-from torchrr.nn.regressors.base import FittedModule, LinearRegressor, check_xy
+from torchrr.nn.regressors.base import (
+    FittedModule,
+    LinearRegressor,
+    check_decomposition,
+    check_xy,
+    thin_svd,
+)
 
-__all__ = ["AlphaPath", "LatentPath", "RegularisationPath", "alpha_grid", "latent_grid"]
+__all__ = [
+    "AlphaPath",
+    "DecompositionOption",
+    "LatentPath",
+    "RegularisationPath",
+    "alpha_grid",
+    "latent_grid",
+]
 
 
 def latent_grid(max_components: int) -> list[int]:
@@ -352,3 +365,26 @@ class AlphaPath(RegularisationPath):
             device=s.device,
         )
         return s[None, :] / (s[None, :] ** 2 + alphas[:, None] ** 2)
+
+
+class DecompositionOption:
+    """Mixin of the paths whose one decomposition is a thin SVD of X (PCR and Ridge).
+
+    Args:
+        decomposition: ``"svd"`` (default) or ``"gram"`` (see :func:`~.base.thin_svd`).
+    """
+
+    estimator: ClassVar[type[LinearRegressor]]
+
+    def __init__(self, decomposition: str = "svd") -> None:
+        super().__init__()
+        self.decomposition = check_decomposition(decomposition)
+
+    def extra_repr(self) -> str:
+        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
+
+    def _make_estimator(self, value: Any) -> LinearRegressor:
+        return self.estimator(value, decomposition=self.decomposition)
+
+    def _thin_svd(self, X: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
+        return thin_svd(X, self.decomposition)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from torch import Tensor
 
@@ -14,7 +14,7 @@ from torchrr.nn.regressors.base import (
     check_xy,
     thin_svd,
 )
-from torchrr.nn.regressors.paths import LatentPath
+from torchrr.nn.regressors.paths import DecompositionOption, LatentPath
 
 __all__ = ["PCR", "PCRPath"]
 
@@ -69,7 +69,7 @@ class PCR(LinearRegressor):
         return PCRPath
 
 
-class PCRPath(LatentPath):
+class PCRPath(DecompositionOption, LatentPath):
     """PCR for a whole grid of L from one SVD of X (see :mod:`~.paths`).
 
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V S^-1`` ``(p, K)``,
@@ -85,18 +85,8 @@ class PCRPath(LatentPath):
 
     estimator = PCR
 
-    def __init__(self, decomposition: str = "svd") -> None:
-        super().__init__()
-        self.decomposition = check_decomposition(decomposition)
-
-    def extra_repr(self) -> str:
-        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
-
-    def _make_estimator(self, value: Any) -> PCR:
-        return PCR(value, decomposition=self.decomposition)
-
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = thin_svd(X, self.decomposition)
+        u, s, v, _ = self._thin_svd(X)
         self.singular_values_ = s
         self.weights_ = v / s
         self.loadings_ = u.mT @ Y

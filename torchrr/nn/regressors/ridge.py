@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import ClassVar
 
 from torch import Tensor
 
 from torchrr._checks import check_positive
 from torchrr.nn.regressors.base import LinearRegressor, check_decomposition, check_xy, thin_svd
-from torchrr.nn.regressors.paths import AlphaPath
+from torchrr.nn.regressors.paths import AlphaPath, DecompositionOption
 
 __all__ = ["Ridge", "RidgePath"]
 
@@ -60,7 +60,7 @@ class Ridge(LinearRegressor):
         return RidgePath
 
 
-class RidgePath(AlphaPath):
+class RidgePath(DecompositionOption, AlphaPath):
     """Ridge for a whole grid of alpha from one SVD of X (see :mod:`~.paths`).
 
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = V`` ``(p, K)``,
@@ -76,18 +76,8 @@ class RidgePath(AlphaPath):
 
     estimator = Ridge
 
-    def __init__(self, decomposition: str = "svd") -> None:
-        super().__init__()
-        self.decomposition = check_decomposition(decomposition)
-
-    def extra_repr(self) -> str:
-        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
-
-    def _make_estimator(self, value: Any) -> Ridge:
-        return Ridge(value, decomposition=self.decomposition)
-
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = thin_svd(X, self.decomposition)
+        u, s, v, _ = self._thin_svd(X)
         self.singular_values_ = s
         self.weights_ = v
         self.loadings_ = u.mT @ Y
