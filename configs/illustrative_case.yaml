@@ -11,6 +11,8 @@ description: >
   [1e-16, 1e5] (FIR alpha is in singular-value units); ADA-RR keeps section 7.1's grid.
   Registry names: fir_ridge (FIR-RR), fir_triangular (FIR-T), fir_difference_triangular
   (FIR-DT), ridge (ADA-RR).
+  The final refit (section 4.4.3) uses the lab training set alone (refit: train), since the
+  validation set is recorded on the real-world system (see configs/mismatch.yaml).
 reduced: >
   Sampling rate 350 Hz -> 50 Hz. Window lengths: 3 values {2, 6, 12} s instead of 50 in
   [0.1, 12] s. One noise realisation. Road: ISO 8608 class C at 10 m/s, band cut at 25 Hz.
@@ -18,6 +20,7 @@ rig: {kind: quarter_car, fs: 50.0, linear: false, mismatch: 10.0}
 sensors: [sprung_acc, spring_defl]
 noise: {percent: 5.0}
 sources: {val: field, test: field}
+refit: train
 signals:
   dead_time: auto
   train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0}

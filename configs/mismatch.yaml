@@ -10,6 +10,10 @@ description: >
   real-world validation recording (sources.val: field). Sprung acceleration + spring
   deflection, ADA at stride 1, fixed window T_w = 5.5 s (Table 7.7), no noise; latent
   variables or alpha chosen by the mean validation MFFE of both sensors (section 5.1).
+  The final model is refit (section 4.4.3) on train + validation for "Lab." cases, as the
+  dissertation does, but on the lab training set alone for "Real." cases (refit: train):
+  their validation pairs come from the real-world system and would otherwise teach the lab
+  model the field system's inverse, while the test drive is played on the lab rig.
 reduced: >
   Sampling rate 250 Hz (linear) / 350 Hz (nonlinear) -> 50 Hz. Mismatch levels
   m in {0, 5, 20} % instead of {0, 2, 5, 10, 20}. PLS-SVD dropped (Table 7.8-7.9: identical
@@ -31,30 +35,30 @@ cases:
   - {name: 'linear m=5 Lab. SBTR', rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
   - {name: 'linear m=5 Lab. PCR', rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
   - {name: 'linear m=5 Lab. RR', rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
-  - {name: 'linear m=5 Real. SBTR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [sbtr]}}
-  - {name: 'linear m=5 Real. PCR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [pcr]}}
-  - {name: 'linear m=5 Real. RR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [ridge]}}
+  - {name: 'linear m=5 Real. SBTR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+  - {name: 'linear m=5 Real. PCR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+  - {name: 'linear m=5 Real. RR', rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
   - {name: 'linear m=20 Lab. SBTR', rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
   - {name: 'linear m=20 Lab. PCR', rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
   - {name: 'linear m=20 Lab. RR', rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
-  - {name: 'linear m=20 Real. SBTR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [sbtr]}}
-  - {name: 'linear m=20 Real. PCR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [pcr]}}
-  - {name: 'linear m=20 Real. RR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [ridge]}}
+  - {name: 'linear m=20 Real. SBTR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+  - {name: 'linear m=20 Real. PCR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+  - {name: 'linear m=20 Real. RR', rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
   - {name: 'nonlinear m=0 Lab. SBTR', rig: {linear: false, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
   - {name: 'nonlinear m=0 Lab. PCR', rig: {linear: false, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
   - {name: 'nonlinear m=0 Lab. RR', rig: {linear: false, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
   - {name: 'nonlinear m=5 Lab. SBTR', rig: {linear: false, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
   - {name: 'nonlinear m=5 Lab. PCR', rig: {linear: false, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
   - {name: 'nonlinear m=5 Lab. RR', rig: {linear: false, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
-  - {name: 'nonlinear m=5 Real. SBTR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [sbtr]}}
-  - {name: 'nonlinear m=5 Real. PCR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [pcr]}}
-  - {name: 'nonlinear m=5 Real. RR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, grid: {regressors: [ridge]}}
+  - {name: 'nonlinear m=5 Real. SBTR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+  - {name: 'nonlinear m=5 Real. PCR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+  - {name: 'nonlinear m=5 Real. RR', rig: {linear: false, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
   - {name: 'nonlinear m=20 Lab. SBTR', rig: {linear: false, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
   - {name: 'nonlinear m=20 Lab. PCR', rig: {linear: false, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
   - {name: 'nonlinear m=20 Lab. RR', rig: {linear: false, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
-  - {name: 'nonlinear m=20 Real. SBTR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [sbtr]}}
-  - {name: 'nonlinear m=20 Real. PCR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [pcr]}}
-  - {name: 'nonlinear m=20 Real. RR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, grid: {regressors: [ridge]}}
+  - {name: 'nonlinear m=20 Real. SBTR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+  - {name: 'nonlinear m=20 Real. PCR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+  - {name: 'nonlinear m=20 Real. RR', rig: {linear: false, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
 table: {sets: [val, test], digits: 2}
 figures: {test: false, map: false, latent: false}
 quick:

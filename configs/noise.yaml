@@ -8,10 +8,11 @@ description: >
   eta % of each channel's standard deviation (eq. 5.25) corrupts the recorded sensors of all
   three sets; the rig in the validation loop is noise-free. Test MFFE is against the noisy
   recorded targets; the runner's noise_floor (MFFE between clean and noisy test targets) is
-  the dissertation's baseline. Repeats shift every signal and noise seed by 1000. Latent
+  the dissertation's baseline (mean over the repeats). Latent
   variables or ridge alpha chosen by the mean validation MFFE of both sensors (section 5.1).
-  P(MFFE < MFFE_SBTR) needs the SBTR case of the same rig and noise level as baseline; the
-  runner takes one baseline per study, so run it per group (see docs/results.md, chapter 7.2).
+  Each case's group is its (rig, eta); P(MFFE < MFFE_SBTR) pairs every case with its
+  group's SBTR case (baseline: true) over the repeats. Repeats keep the Table 5.1 APRBS and
+  the road fixed and redraw only the measurement noise (reseed: noise, section 7.2).
 reduced: >
   Sampling rate 250 Hz (linear) / 350 Hz (nonlinear) -> 50 Hz for both. 3 repeats instead
   of 30. No eta = 0 rows (see the mismatch study's m = 0 cases). Latent grid eq. 5.1 and the
@@ -26,32 +27,32 @@ signals:
   test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
 grid: {window_lengths: [5.5], strides: [1], merges: [ada], latent_grid: eq5.1, alpha_grid: dissertation}
 repeats: 3
-baseline: linear eta=2 SBTR
+reseed: noise
 cases:
-  - {name: linear eta=2 SBTR, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
-  - {name: linear eta=2 PCR, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
-  - {name: linear eta=2 RR, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
-  - {name: linear eta=2 PLS-SVD, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
-  - {name: linear eta=5 SBTR, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
-  - {name: linear eta=5 PCR, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
-  - {name: linear eta=5 RR, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
-  - {name: linear eta=5 PLS-SVD, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
-  - {name: linear eta=20 SBTR, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
-  - {name: linear eta=20 PCR, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
-  - {name: linear eta=20 RR, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
-  - {name: linear eta=20 PLS-SVD, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}
-  - {name: nonlinear eta=2 SBTR, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
-  - {name: nonlinear eta=2 PCR, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
-  - {name: nonlinear eta=2 RR, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
-  - {name: nonlinear eta=2 PLS-SVD, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
-  - {name: nonlinear eta=5 SBTR, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
-  - {name: nonlinear eta=5 PCR, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
-  - {name: nonlinear eta=5 RR, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
-  - {name: nonlinear eta=5 PLS-SVD, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
-  - {name: nonlinear eta=20 SBTR, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
-  - {name: nonlinear eta=20 PCR, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
-  - {name: nonlinear eta=20 RR, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
-  - {name: nonlinear eta=20 PLS-SVD, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}
+  - {name: linear eta=2 SBTR, group: linear eta=2, baseline: true, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
+  - {name: linear eta=2 PCR, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
+  - {name: linear eta=2 RR, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
+  - {name: linear eta=2 PLS-SVD, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
+  - {name: linear eta=5 SBTR, group: linear eta=5, baseline: true, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
+  - {name: linear eta=5 PCR, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
+  - {name: linear eta=5 RR, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
+  - {name: linear eta=5 PLS-SVD, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
+  - {name: linear eta=20 SBTR, group: linear eta=20, baseline: true, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
+  - {name: linear eta=20 PCR, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
+  - {name: linear eta=20 RR, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
+  - {name: linear eta=20 PLS-SVD, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}
+  - {name: nonlinear eta=2 SBTR, group: nonlinear eta=2, baseline: true, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
+  - {name: nonlinear eta=2 PCR, group: nonlinear eta=2, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
+  - {name: nonlinear eta=2 RR, group: nonlinear eta=2, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
+  - {name: nonlinear eta=2 PLS-SVD, group: nonlinear eta=2, rig: {linear: false}, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
+  - {name: nonlinear eta=5 SBTR, group: nonlinear eta=5, baseline: true, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
+  - {name: nonlinear eta=5 PCR, group: nonlinear eta=5, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
+  - {name: nonlinear eta=5 RR, group: nonlinear eta=5, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
+  - {name: nonlinear eta=5 PLS-SVD, group: nonlinear eta=5, rig: {linear: false}, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
+  - {name: nonlinear eta=20 SBTR, group: nonlinear eta=20, baseline: true, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
+  - {name: nonlinear eta=20 PCR, group: nonlinear eta=20, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
+  - {name: nonlinear eta=20 RR, group: nonlinear eta=20, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
+  - {name: nonlinear eta=20 PLS-SVD, group: nonlinear eta=20, rig: {linear: false}, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}
 table: {sets: [test], digits: 2}
 figures: {test: false, map: false, latent: false}
 quick:

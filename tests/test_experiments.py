@@ -12,7 +12,8 @@ import torch
 
 from torchrr.experiments import load_config, main, run_study, validate
 from torchrr.experiments.outputs import fmt, write_text
-from torchrr.experiments.runner import _strides_for
+from torchrr.experiments.runner import _strides_for, refit_model, run_case
+from torchrr.selection import grid_search
 from torchrr.signals.integrate import cumulative_trapezoid, integrate
 
 TINY = """
@@ -133,6 +134,9 @@ def test_shipped_configs_validate() -> None:
         ({"sources": {"test": "moon"}}, r"sources.test must be one of lab, field"),
         ({"baseline": "b"}, r"baseline 'b' is not a case"),
         ({"repeats": 0}, r"repeats must be an integer >= 1"),
+        ({"reseed": "signals"}, r"reseed must be one of noise, all"),
+        ({"refit": "val"}, r"case 'a': refit must be one of train\+val, train"),
+        ({"grid": {"decomposition": "qr"}}, r"decomposition must be null, 'svd' or 'gram'"),
     ],
 )
 def test_bad_config_errors(patch: dict, match: str) -> None:
@@ -228,3 +232,175 @@ def test_integrate_errors() -> None:
         integrate(torch.zeros(10, dtype=torch.float64), 10.0)
     with pytest.raises(ValueError, match=">= 1"):
         integrate(x, 10.0, order=0)
+
+
+# A tiny study with two (rig, noise) groups, each with its own baseline case.
+GROUPED = """
+name: grouped
+rig: {fs: 40.0, linear: true}
+signals:
+  dead_time: 0.5
+  train: {duration: 5.0}
+  val: {duration: 3.0}
+  test: {duration: 2.5, band: [0.01, 2.0]}
+grid: {window_lengths: [0.2], latent_grid: [1, 2, 4]}
+repeats: 2
+table: {sets: [test]}
+figures: {test: false, map: false, latent: false}
+cases:
+  - {name: lo SBTR, group: lo, baseline: true, noise: {percent: 2.0}}
+  - {name: lo PCR, group: lo, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
+  - {name: hi SBTR, group: hi, baseline: true, noise: {percent: 20.0}}
+  - {name: hi PCR, group: hi, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
+"""
+
+
+def test_baselines_per_group_and_per_repeat_mffe(tmp_path: Path) -> None:
+    config = load_config(write_config(tmp_path, GROUPED))
+    assert config["baselines"] == {
+        "lo SBTR": None,
+        "lo PCR": "lo SBTR",
+        "hi SBTR": None,
+        "hi PCR": "hi SBTR",
+    }
+    doc = run_study(config, out=tmp_path / "out")
+    saved = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert saved["reseed"] == "noise" and saved["baselines"]["hi PCR"] == "hi SBTR"
+    cases = saved["cases"]
+    assert "p_beats_baseline" not in cases["lo SBTR"]
+    for name, base in (("lo PCR", "lo SBTR"), ("hi PCR", "hi SBTR")):
+        assert cases[name]["baseline"] == base
+        runs, base_runs = cases[name]["repeats"]["mffe"], cases[base]["repeats"]["mffe"]
+        assert len(runs) == len(base_runs) == 2
+        for signal in ("u", "sprung_acc", "spring_defl"):
+            values = [r["test"][signal] for r in runs]
+            # The saved per-repeat MFFEs give the mean and recompute P for this pairing.
+            assert cases[name]["mffe"]["test"][signal] == pytest.approx(sum(values) / 2)
+            p = sum(c < b["test"][signal] for c, b in zip(values, base_runs)) / 2
+            assert cases[name]["p_beats_baseline"]["test"][signal] == p
+    # The noise floor (section 7.2's baseline) is the mean over repeats, and tracks eta.
+    floor = cases["hi SBTR"]["noise_floor"]["test"]["spring_defl"]
+    per_repeat = [r["test"]["spring_defl"] for r in cases["hi SBTR"]["repeats"]["noise_floor"]]
+    assert floor == pytest.approx(sum(per_repeat) / 2)
+    assert floor > 5 * cases["lo SBTR"]["noise_floor"]["test"]["spring_defl"]
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert "- hi PCR (vs hi SBTR):" in md and "redraw the noise only" in md
+    assert doc["cases"]["hi PCR"]["baseline"] == "hi SBTR"
+
+
+def test_baseline_group_errors(tmp_path: Path) -> None:
+    import yaml
+
+    base = yaml.safe_load(GROUPED)
+
+    def check(match: str, edit) -> None:
+        config = yaml.safe_load(GROUPED)
+        edit(config)
+        with pytest.raises(ValueError, match=match):
+            validate(config)
+
+    check("either the top-level baseline", lambda c: c.update(baseline="lo SBTR"))
+    check("case 'hi PCR' has no group", lambda c: c["cases"][3].pop("group"))
+    check(
+        r"group 'hi' needs exactly one 'baseline: true' case, got 2",
+        lambda c: c["cases"][3].update(baseline=True),
+    )
+    check(
+        r"group 'lo' needs exactly one 'baseline: true' case, got 0",
+        lambda c: c["cases"][0].pop("baseline"),
+    )
+    check(
+        r"'lo PCR' differs from its group 'lo' baseline 'lo SBTR' in noise",
+        lambda c: c["cases"][1]["noise"].update(percent=5.0),
+    )
+    check(
+        r"'lo PCR' differs .* in rig",
+        lambda c: c["cases"][1].update(rig={"linear": False}),
+    )
+    check(
+        r"cases\[0\].baseline must be true or false", lambda c: c["cases"][0].update(baseline="x")
+    )
+    check(r"cases\[1\].group must be a non-empty string", lambda c: c["cases"][1].update(group=3))
+    # The study-wide baseline still pairs every case with one case.
+    for case in base["cases"]:
+        case.pop("group"), case.pop("baseline", None)
+    base["baseline"] = "lo SBTR"
+    assert validate(base)["baselines"]["hi PCR"] == "lo SBTR"
+
+
+def test_repeats_redraw_noise_only_by_default(tmp_path: Path) -> None:
+    config = load_config(write_config(tmp_path, GROUPED))
+    run = config["runs"]["lo SBTR"]
+    first = run_case(run)
+    noise_only = run_case(run, seed_offset=1000, signal_seed_offset=0)
+    everything = run_case(run, seed_offset=1000)
+    # Same drive and road, new noise: the test drive is identical, the recording is not.
+    assert torch.equal(first["signals"]["u"], noise_only["signals"]["u"])
+    assert not torch.equal(first["signals"]["z"], noise_only["signals"]["z"])
+    assert not torch.equal(first["signals"]["u"], everything["signals"]["u"])
+    # reseed: all redraws the signals too.
+    text = GROUPED.replace("repeats: 2", "repeats: 2\nreseed: all")
+    doc = run_study(
+        load_config(write_config(tmp_path, text)), out=tmp_path / "o", cases=["hi SBTR"]
+    )
+    assert doc["reseed"] == "all"
+    inputs = [r["test"]["u"] for r in doc["cases"]["hi SBTR"]["repeats"]["mffe"]]
+    assert inputs[0] != inputs[1]
+
+
+def test_refit_source_and_decomposition(tmp_path: Path) -> None:
+    text = """
+name: refit
+rig: {fs: 40.0, linear: true, mismatch: 20.0}
+signals:
+  dead_time: 0.5
+  train: {duration: 5.0}
+  val: {duration: 3.0}
+  test: {duration: 2.5, band: [0.01, 2.0]}
+sources: {val: field, test: field}
+grid:
+  {window_lengths: [0.2], latent_grid: [1, 2, 4], regressors: [ridge], alpha_grid: [1.0e-3, 1.0]}
+cases:
+  - {name: literal}
+  - {name: train only, refit: train}
+  - {name: gram, refit: train, grid: {decomposition: gram}}
+"""
+    config = load_config(write_config(tmp_path, text))
+    assert config["runs"]["literal"]["refit"] == "train+val"
+    assert config["runs"]["train only"]["refit"] == "train"
+    runs = {n: run_case(config["runs"][n]) for n in config["runs"]}
+    ref = runs["literal"]
+    assert ref["refit"] == "train+val" and runs["train only"]["refit"] == "train"
+    # Field-validated, the train-only refit gives a different model from train + val.
+    assert not torch.equal(ref["signals"]["u_hat"], runs["train only"]["signals"]["u_hat"])
+    # gram and svd paths choose the same cell and agree to round-off on these tiny problems.
+    assert runs["gram"]["best"]["value"] == runs["train only"]["best"]["value"]
+    torch.testing.assert_close(
+        runs["gram"]["signals"]["u_hat"], runs["train only"]["signals"]["u_hat"]
+    )
+
+
+def test_refit_model_matches_grid_search_refit() -> None:
+    from torchrr.rig import QuarterCar, QuarterCarParams
+    from torchrr.signals import aprbs
+
+    rig = QuarterCar(QuarterCarParams().linear(), fs=40.0)
+    sets = {}
+    for name, seed, dur in (("train", 0, 5.0), ("val", 1, 3.0)):
+        u = aprbs(dur, 40.0, seed=seed)
+        sets[name] = {"u": u, "z": rig(u)}
+    found = grid_search(
+        rig,
+        train=(sets["train"]["u"], sets["train"]["z"]),
+        val=(sets["val"]["u"], sets["val"]["z"]),
+        window_sizes=[8],
+        regressors=["pcr"],
+        latent_grid=[2, 4],
+        verbose=False,
+    )
+    mine = refit_model(rig, found.best, "pcr", sets, data="train+val")
+    z = sets["val"]["z"]
+    with torch.no_grad():
+        torch.testing.assert_close(mine(z), found.model(z))
+        train_only = refit_model(rig, found.best, "pcr", sets, data="train")
+        assert not torch.allclose(train_only(z), found.model(z))

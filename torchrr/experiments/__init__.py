@@ -14,7 +14,9 @@ atomically:
 
 - ``results.md``: the MFFE table (rows: cases, columns: set x signal), the chosen
   hyper-parameters and the settings; ``results.csv`` (long format) and ``results.json``
-  (everything, including per-case resolved settings);
+  (everything, including per-case resolved settings, each case's baseline and, under
+  ``cases.<name>.repeats``, the per-repeat ``mffe``, ``mffe_clean`` and ``noise_floor``, so
+  that P can be recomputed for any other pairing);
 - ``hyperparameters.json``: chosen window, stride, merge, regressor, regularisation and
   timings per case; ``grid_<case>.csv``: every grid cell's validation MFFE;
 - ``test_reconstruction*.png`` (cf. Figs. 5.13, 7.3), ``mffe_map.png`` (validation cost over
@@ -64,17 +66,34 @@ the valid ones). Top level:
     the model rate), ``strides`` (samples) or ``overlaps`` (proportions gamma, eqs. 5.2-5.3,
     giving a stride per window length), ``merges`` (none, first, middle, last, average,
     sigmoid, ada), ``regressors`` (pcr, ridge, plssvd, sbtr, ...), ``latent_grid``
-    (``eq5.1`` or a list), ``alpha_grid`` (``dissertation`` or a list), ``rig_batch``.
+    (``eq5.1`` or a list), ``alpha_grid`` (``dissertation`` or a list), ``rig_batch``,
+    ``decomposition`` (``null`` | ``svd`` | ``gram``, PCR and Ridge paths only; ``gram``
+    eigendecomposes ``X'X``: faster when windows far outnumber columns, but it squares the
+    condition number, so singular values below about ``1e-8 s_max`` lose their accuracy).
 ``cost``
     Sensor name(s) whose mean validation MFFE is minimised; default as section 5.1.
+``refit``
+    What the final model (section 4.4.3) is refit on: ``train+val`` (default, the
+    dissertation's procedure: training and validation recordings concatenated) or ``train``
+    (training recordings alone). With ``sources.val: field`` the validation pairs come from
+    the real-world system; ``train`` keeps them out of the model of the lab rig, so that they
+    only choose the hyper-parameters.
 ``cases`` (required)
-    A list of ``{name: ..., <overrides>}``: each case deep-merges any of ``rig, sensors,
-    fs_model, signals, noise, transform, sources, grid, cost`` over the study settings.
-    Cases are the table's rows.
-``repeats``, ``baseline``
-    Repeat every case with seeds offset by ``1000 * repeat``; tables show mean ± standard
-    deviation, and ``baseline`` (a case name) adds P(MFFE < MFFE_baseline) over paired
-    repeats (section 7.2).
+    A list of ``{name: ..., group: ..., baseline: ..., <overrides>}``: each case deep-merges
+    any of ``rig, sensors, fs_model, signals, noise, transform, sources, grid, cost, refit``
+    over the study settings. Cases are the table's rows. ``group`` (a label) and
+    ``baseline: true`` (one case per group) define per-group baselines, below.
+``repeats``, ``reseed``, ``baseline``
+    Repeat every case; tables show mean ± standard deviation. ``reseed: noise`` (default)
+    offsets only the noise seeds by ``1000 * repeat`` and keeps the drives and the road, as
+    the repeats of section 7.2 do (Table 7.2 fixes the Table 5.1 APRBS and the road; only the
+    measurement noise is stochastic); ``reseed: all`` offsets the signal seeds too.
+    P(MFFE < MFFE_baseline) over paired repeats (section 7.2) is reported for every case
+    that has a baseline: either the top-level ``baseline`` (a case name, one baseline for
+    the whole study), or per group: every case has a ``group`` and each group marks exactly
+    one case ``baseline: true``; the cases of a group must share the baseline's ``rig`` and
+    ``noise`` settings (e.g. Tables 7.3-7.4: one group per rig and noise level, SBTR as the
+    baseline). The two forms are exclusive. Noise floors are averaged over the repeats.
 ``table``
     ``sets`` (columns, default train, val, test), ``signals`` (subset and order of columns),
     ``digits``.

@@ -27,8 +27,10 @@ TOP_LEVEL: dict[str, Any] = {
     "sources": {},
     "grid": {},
     "cost": None,
+    "refit": "train+val",
     "cases": ...,
     "repeats": 1,
+    "reseed": "noise",
     "baseline": None,
     "table": {},
     "figures": {},
@@ -47,7 +49,20 @@ CASE_KEYS = (
     "sources",
     "grid",
     "cost",
+    "refit",
 )
+
+#: Keys of a case that are not run settings: its table row name and its baseline group.
+CASE_ONLY = ("name", "group", "baseline")
+
+#: What a refit (section 4.4.3) is trained on.
+REFIT_CHOICES = ("train+val", "train")
+
+#: What a repeat redraws: the measurement noise alone, or every signal and noise seed.
+RESEED_CHOICES = ("noise", "all")
+
+#: Decompositions of the PCR and Ridge paths (``None``: the regressor's default).
+DECOMPOSITIONS = (None, "svd", "gram")
 
 RIG: dict[str, Any] = {
     "kind": "quarter_car",
@@ -87,6 +102,7 @@ GRID: dict[str, Any] = {
     "latent_grid": "eq5.1",
     "alpha_grid": "dissertation",
     "rig_batch": 16,
+    "decomposition": None,
 }
 
 TABLE: dict[str, Any] = {"sets": list(SETS), "signals": None, "digits": 2}
@@ -199,6 +215,10 @@ def _check_grid(grid: dict[str, Any], where: str) -> None:
                 raise ValueError(f"{where}.{key} must be {word!r} or a list, got {value!r}.")
         elif not isinstance(value, list) or not value:
             raise ValueError(f"{where}.{key} must be {word!r} or a non-empty list, got {value!r}.")
+    if grid["decomposition"] not in DECOMPOSITIONS:
+        raise ValueError(
+            f"{where}.decomposition must be null, 'svd' or 'gram', got {grid['decomposition']!r}."
+        )
 
 
 def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, Any]:
@@ -207,7 +227,7 @@ def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, 
     """
     where = f"case {case['name']!r}"
     run = {k: copy.deepcopy(study[k]) for k in CASE_KEYS}
-    run = deep_merge(run, {k: v for k, v in case.items() if k != "name"})
+    run = deep_merge(run, {k: v for k, v in case.items() if k not in CASE_ONLY})
     run["rig"] = _with_defaults(run["rig"], RIG, f"{where}: rig")
     rig = run["rig"]
     if rig["kind"] not in RIG_KINDS:
@@ -267,7 +287,64 @@ def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, 
     _check_grid(run["grid"], f"{where}: grid")
     if run["cost"] is not None:
         run["cost"] = _str_list(run["cost"], f"{where}: cost")
+    if run["refit"] not in REFIT_CHOICES:
+        raise ValueError(
+            f"{where}: refit must be one of {', '.join(REFIT_CHOICES)}, got {run['refit']!r}."
+        )
     return run
+
+
+def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
+    """The baseline case of every case (``None``: no P(MFFE < MFFE_baseline) for it).
+
+    Either the top-level ``baseline`` names one case for the whole study, or cases carry a
+    ``group`` label and one case per group is marked ``baseline: true`` (section 7.2 pairs
+    each method with SBTR at the same rig and noise level). Within a group every case must
+    share its baseline's ``rig`` and ``noise`` settings, so that paired repeats see the same
+    rig and the same noise draws.
+    """
+    cases = config["cases"]
+    names = [c["name"] for c in cases]
+    flagged = [c["name"] for c in cases if c.get("baseline")]
+    if config["baseline"] is not None:
+        if flagged:
+            raise ValueError(
+                "Give either the top-level baseline (one case for the whole study) or "
+                "per-case 'baseline: true' with groups, not both; cases marked: "
+                f"{', '.join(flagged)}."
+            )
+        base = config["baseline"]
+        return {n: (base if n != base else None) for n in names}
+    if not flagged:
+        return dict.fromkeys(names)
+    groups: dict[str, list[str]] = {}
+    for case in cases:
+        group = case.get("group")
+        if group is None:
+            raise ValueError(
+                f"case {case['name']!r} has no group; with per-case baselines every case needs "
+                "a group label (e.g. 'linear eta=2') and each group one 'baseline: true' case."
+            )
+        groups.setdefault(group, []).append(case["name"])
+    out: dict[str, str | None] = {}
+    for group, members in groups.items():
+        bases = [n for n in members if n in flagged]
+        if len(bases) != 1:
+            raise ValueError(
+                f"group {group!r} needs exactly one 'baseline: true' case, got "
+                f"{len(bases)}{': ' + ', '.join(bases) if bases else ''}; members: "
+                f"{', '.join(members)}."
+            )
+        base = bases[0]
+        for name in members:
+            for key in ("rig", "noise"):
+                if config["runs"][name][key] != config["runs"][base][key]:
+                    raise ValueError(
+                        f"case {name!r} differs from its group {group!r} baseline {base!r} in "
+                        f"{key}; a group shares rig and noise (move the case to its own group)."
+                    )
+            out[name] = base if name != base else None
+    return out
 
 
 def _apply_quick(config: dict[str, Any]) -> dict[str, Any]:
@@ -329,9 +406,17 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
         raise ValueError("cases must be a non-empty list of {name: ..., <overrides>}.")
     names = []
     for i, case in enumerate(cases):
-        check_keys(case, ("name", *CASE_KEYS), f"cases[{i}]")
+        check_keys(case, (*CASE_ONLY, *CASE_KEYS), f"cases[{i}]")
         if not isinstance(case.get("name"), str) or not case["name"]:
             raise ValueError(f"cases[{i}] needs a non-empty string name.")
+        group = case.get("group")
+        if group is not None and (not isinstance(group, str) or not group):
+            raise ValueError(f"cases[{i}].group must be a non-empty string, got {group!r}.")
+        if not isinstance(case.get("baseline", False), bool):
+            raise ValueError(
+                f"cases[{i}].baseline must be true or false (mark the group's baseline case), "
+                f"got {case['baseline']!r}; the top-level baseline takes a case name."
+            )
         names.append(case["name"])
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -339,6 +424,10 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     repeats = config["repeats"]
     if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
         raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}.")
+    if config["reseed"] not in RESEED_CHOICES:
+        raise ValueError(
+            f"reseed must be one of {', '.join(RESEED_CHOICES)}, got {config['reseed']!r}."
+        )
     if config["baseline"] is not None and config["baseline"] not in names:
         raise ValueError(
             f"baseline {config['baseline']!r} is not a case; cases: {', '.join(names)}."
@@ -352,6 +441,7 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     if quick:
         config = _apply_quick(config)
     config["runs"] = {case["name"]: resolve_run(config, case) for case in config["cases"]}
+    config["baselines"] = resolve_baselines(config)
     return config
 
 

@@ -161,17 +161,28 @@ def markdown(doc: Mapping[str, Any], config: Mapping[str, Any]) -> str:
     ]
     floors = {n: c["noise_floor"] for n, c in doc["cases"].items() if c["noise_floor"]}
     if floors:
-        lines += ["Noise floor, MFFE [%] of the noisy against the noise-free recordings:", ""]
+        lines += [
+            "Noise floor (section 7.2's baseline), MFFE [%] of the noisy against the noise-free "
+            "recordings, mean over the repeats:",
+            "",
+        ]
         for name, floor in floors.items():
             parts = [f"{s} {sig} {fmt(v)}" for s, row in floor.items() for sig, v in row.items()]
             lines.append(f"- {name}: " + ", ".join(parts))
         lines.append("")
-    if doc["baseline"]:
-        lines += [f"P(test MFFE < MFFE of {doc['baseline']}) over paired repeats:", ""]
-        for name, case in doc["cases"].items():
-            if "p_beats_baseline" in case:
-                row = case["p_beats_baseline"]["test"]
-                lines.append(f"- {name}: " + ", ".join(f"{k} {v:.2f}" for k, v in row.items()))
+    paired = {n: c for n, c in doc["cases"].items() if "p_beats_baseline" in c}
+    if paired:
+        lines += [
+            "P(test MFFE < MFFE of the baseline case) over paired repeats "
+            f"({doc['repeats']} pairs; repeats redraw {_reseed_words(doc)}):",
+            "",
+        ]
+        for name, case in paired.items():
+            row = case["p_beats_baseline"]["test"]
+            lines.append(
+                f"- {name} (vs {case['baseline']}): "
+                + ", ".join(f"{k} {v:.2f}" for k, v in row.items())
+            )
         lines.append("")
     lines += ["## Chosen hyper-parameters", "", hyper_table(doc), ""]
     lines += ["## Settings", ""]
@@ -186,12 +197,17 @@ def markdown(doc: Mapping[str, Any], config: Mapping[str, Any]) -> str:
         f"- grid: {first['grid']}",
         f"- signals: {first['signals']}",
         f"- noise: {first['noise']}",
+        f"- refit (section 4.4.3) on: {first['refit']}",
         f"- wall time: {doc['wall_time_s']:.1f} s" + (" (quick mode)" if doc["quick"] else ""),
         "",
         "Per-case overrides are in `results.json` (`settings`).",
         "",
     ]
     return "\n".join(lines)
+
+
+def _reseed_words(doc: Mapping[str, Any]) -> str:
+    return "every signal and noise seed" if doc.get("reseed") == "all" else "the noise only"
 
 
 def results_csv(doc: Mapping[str, Any]) -> str:

@@ -17,10 +17,10 @@ from torch import Tensor
 from torchrr.experiments import config as cfg
 from torchrr.experiments import outputs
 from torchrr.functional import mffe
-from torchrr.reconstruct import resolve_regressor
+from torchrr.reconstruct import ResponseReconstructor, resolve_regressor
 from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams
-from torchrr.selection import evaluate, grid_search
-from torchrr.signals import add_noise, aprbs, iso8608, pad, step, sweep
+from torchrr.selection import ResampledReconstructor, evaluate, grid_search
+from torchrr.signals import add_noise, aprbs, iso8608, pad, resample, step, sweep
 from torchrr.signals.integrate import integrate
 
 #: Signal generators a config's ``signals.<set>.kind`` may name.
@@ -153,10 +153,62 @@ def _grid_value(value: Any) -> Any:
     return value if isinstance(value, (int, float, str)) else float(value)
 
 
+def refit_model(
+    rig: Any,
+    best: Mapping[str, Any],
+    regressor: Any,
+    sets: Mapping[str, Mapping[str, Tensor]],
+    *,
+    data: str = "train+val",
+    fs_model: float | None = None,
+) -> Any:
+    """The final model of section 4.4.3: the winning cell refit on ``data``.
+
+    ``"train+val"`` concatenates the training and validation recordings, as section 4.4.3
+    does (the same fit as ``grid_search(refit=True)``); ``"train"`` refits on the training
+    recordings alone, so that a validation set recorded on another system (``sources.val:
+    field``, section 7.3) only chooses the hyper-parameters and never enters the model of the
+    lab rig.
+    """
+    cls = resolve_regressor(regressor)
+    names = ("train", "val") if data == "train+val" else ("train",)
+    fs = float(rig.fs)
+    reduced = fs_model is not None and float(fs_model) != fs
+    zs, us = [], []
+    for name in names:
+        z, u = sets[name]["z"], sets[name]["u"]
+        if reduced:
+            z, u = resample(z, fs, float(fs_model)), resample(u, fs, float(fs_model))
+        zs += [r[None] for r in z.unbind(0)]
+        us += [r[None] for r in u.unbind(0)]
+    channels = {"channels": zs[0].shape[1]} if getattr(cls, "target", "window") == "centre" else {}
+    model = ResponseReconstructor(
+        best["window_size"],
+        stride=best["stride"],
+        merge=best["merge"],
+        regressor=cls(**{best["regularisation"]: best["value"]}, **channels),
+    ).fit(zs, us)
+    if reduced:
+        model = ResampledReconstructor(model, fs_rig=fs, fs_model=float(fs_model))
+    return model
+
+
 def run_case(
-    run: Mapping[str, Any], *, seed_offset: int = 0, verbose: bool = False
+    run: Mapping[str, Any],
+    *,
+    seed_offset: int = 0,
+    signal_seed_offset: int | None = None,
+    verbose: bool = False,
 ) -> dict[str, Any]:
     """One case: simulate the sets, cross-validate through the rig, refit, evaluate.
+
+    Args:
+        run: the resolved settings of one case (``config["runs"][name]``).
+        seed_offset: added to the noise seeds.
+        signal_seed_offset: added to the drive (signal) seeds; default ``seed_offset``.
+            A study repeat with ``reseed: noise`` keeps the signals (offset 0) and redraws
+            only the noise.
+        verbose: progress bars.
 
     Returns:
         ``mffe`` (set -> signal -> MFFE %, against the recorded targets), ``mffe_clean``
@@ -174,9 +226,10 @@ def run_case(
     # "auto": as long as the longest window, so first/middle/last cover the scored samples.
     dead = max(lengths) + 2.0 / fs_model if dead == "auto" else float(dead)
     noise = run["noise"]
+    signal_offset = seed_offset if signal_seed_offset is None else int(signal_seed_offset)
     sets: dict[str, dict[str, Tensor]] = {}
     for i, name in enumerate(cfg.SETS):
-        u = make_drive(run["signals"][name], fs, f"signals.{name}", seed_offset)
+        u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
         u, mask = pad(u, dead, fs)
         source = "lab" if name == "train" else run["sources"][name]
         physical = systems.lab_physical if source == "lab" else systems.field_physical
@@ -205,6 +258,7 @@ def run_case(
         fs_model=run["fs_model"],
         rig_batch=int(grid["rig_batch"]),
         verbose=verbose,
+        decomposition=grid["decomposition"],
     )
     groups = (
         [(sizes, _strides_for(sizes[0], grid))]
@@ -213,36 +267,25 @@ def run_case(
     )
     table: list[dict[str, Any]] = []
     timings: dict[str, float] = {"data": t_data}
-    found = None
     for window_sizes, strides in groups:
         found = grid_search(
-            systems.lab,
-            window_sizes=window_sizes,
-            strides=strides,
-            refit=len(groups) == 1,
-            **common,
+            systems.lab, window_sizes=window_sizes, strides=strides, refit=False, **common
         )
         table.extend(found.table)
         for key, value in found.timings.items():
             timings[key] = timings.get(key, 0.0) + value
     best = dict(min(table, key=lambda r: r["cost"]))
-    model = found.model if found is not None else None
-    if model is None:
-        # Several window groups: refit the overall winner alone (section 4.4.3).
-        t_refit = time.perf_counter()
-        kind = best["regularisation"]
-        single = dict(common)
-        single.update(
-            merges=[best["merge"] if best["merge"] != "centre" else grid["merges"][0]],
-            regressors=[regressors[best["regressor"]]],
-            latent_grid=[best["value"]] if kind == "n_components" else common["latent_grid"],
-            alpha_grid=[best["value"]] if kind != "n_components" else common["alpha_grid"],
-            verbose=False,
-        )
-        model = grid_search(
-            systems.lab, window_sizes=[best["window_size"]], strides=[best["stride"]], **single
-        ).model
-        timings["refit"] = timings.get("refit", 0.0) + time.perf_counter() - t_refit
+    # The final model (section 4.4.3), refit on the data that ``refit`` names.
+    t_refit = time.perf_counter()
+    model = refit_model(
+        systems.lab,
+        best,
+        regressors[best["regressor"]],
+        sets,
+        data=run["refit"],
+        fs_model=run["fs_model"],
+    )
+    timings["refit"] = timings.get("refit", 0.0) + time.perf_counter() - t_refit
 
     t_eval = time.perf_counter()
     scores: dict[str, dict[str, float]] = {}
@@ -282,6 +325,7 @@ def run_case(
         "fs": fs,
         "fs_model": fs_model,
         "dead_time": dead,
+        "refit": run["refit"],
         "signals": test_signals,
     }
 
@@ -347,10 +391,16 @@ def run_study(
     out_dir = Path(out or config["out"] or Path("runs") / config["name"])
     t0 = time.perf_counter()
     results: dict[str, list[dict[str, Any]]] = {}
+    reseed = config.get("reseed", "noise")
     for name in names:
         results[name] = []
         for r in range(config["repeats"]):
-            res = run_case(config["runs"][name], seed_offset=1000 * r, verbose=verbose)
+            res = run_case(
+                config["runs"][name],
+                seed_offset=1000 * r,
+                signal_seed_offset=1000 * r if reseed == "all" else 0,
+                verbose=verbose,
+            )
             results[name].append(res)
             if verbose:
                 b = res["best"]
@@ -362,22 +412,34 @@ def run_study(
                 )
     wall = time.perf_counter() - t0
 
+    baselines = config.get("baselines") or cfg.resolve_baselines(config)
     summary: dict[str, Any] = {}
     for name, runs in results.items():
         mean, std = _aggregate(runs, "mffe")
         clean, _ = _aggregate(runs, "mffe_clean")
+        floor, floor_std = _aggregate(runs, "noise_floor")
         summary[name] = {
             "mffe": mean,
             "mffe_std": std,
             "mffe_clean": clean,
-            "noise_floor": runs[0]["noise_floor"],
+            # Section 7.2's baseline: the noise floor averaged over the repeats.
+            "noise_floor": floor,
+            "noise_floor_std": floor_std,
+            "repeats": {
+                "mffe": [r["mffe"] for r in runs],
+                "mffe_clean": [r["mffe_clean"] for r in runs],
+                "noise_floor": [r["noise_floor"] for r in runs],
+            },
+            "refit": runs[0]["refit"],
             "best": [r["best"] for r in runs],
             "timings": [r["timings"] for r in runs],
             "sensors": runs[0]["sensors"],
             "inputs": runs[0]["inputs"],
         }
-        if config["baseline"] and config["baseline"] in results and name != config["baseline"]:
-            summary[name]["p_beats_baseline"] = _beats(runs, results[config["baseline"]])
+        base = baselines.get(name)
+        if base is not None and base in results:
+            summary[name]["baseline"] = base
+            summary[name]["p_beats_baseline"] = _beats(runs, results[base])
     doc = {
         "study": config["name"],
         "title": config["title"],
@@ -385,7 +447,9 @@ def run_study(
         "reduced": config["reduced"],
         "quick": bool(quick or config.get("_quick", False)),
         "repeats": config["repeats"],
+        "reseed": reseed,
         "baseline": config["baseline"],
+        "baselines": {n: b for n, b in baselines.items() if n in results},
         "wall_time_s": wall,
         "cases": summary,
         "settings": {n: _jsonable(config["runs"][n]) for n in names},
