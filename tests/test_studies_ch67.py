@@ -15,6 +15,7 @@ NAMES = (
     "illustrative_case",
     "sampling_frequency",
     "window_length",
+    "ada_stride_nonlinear",
 )
 
 
