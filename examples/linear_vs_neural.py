@@ -3,10 +3,16 @@
 The future work of dissertation chapter 8: replace the linear direct-inverse map by a neural
 network and keep everything else. Two cases (``configs/linear_vs_neural.yaml``):
 
-- ``nonlinear``: the nonlinear quarter car (k_NL = 1.28e7, Table 2.1) at a reduced rate;
+- ``nonlinear``: the nonlinear quarter car (k_NL = 1.28e7, Table 2.1) in the setting of
+  ``make demo`` (:mod:`torchrr.demo`): 100 Hz, APRBS training and validation sets, an
+  ISO 8608 class D road at 20 m/s as the test, ADA-Ridge windows 1-6 s;
 - ``illustrative``: Table 7.14, with 5 % measurement noise (eq. 5.25) and a laboratory rig
   mismatched by 10 % (eqs. 7.1-7.5); validation and test responses come from the
-  "real-world" (default) rig, reconstructions are scored through the laboratory rig.
+  "real-world" (default) rig, reconstructions are scored through the laboratory rig. It
+  keeps its earlier signals and windows (``overrides`` in the config).
+
+Every method trains on the training set only (no refit on training + validation, unlike
+``make demo``), so ADA-Ridge's test MFFE here is above the demo's.
 
 Methods, all inside :class:`torchrr.lightning.ReconstructionModule` and scored by
 :func:`torchrr.selection.evaluate`:
@@ -14,13 +20,18 @@ Methods, all inside :class:`torchrr.lightning.ReconstructionModule` and scored b
 1. ADA-Ridge: window and alpha chosen by :func:`torchrr.selection.grid_search` on the
    validation output MFFE, then fitted in closed form on the training set;
 2. ADA-MLP, "input" loss, at the Ridge window;
-3. ADA-conv (or ADA-MLP), "response" loss through the differentiable rig.
+3. ADA-conv (or ADA-MLP), "response" loss through the differentiable rig, fine-tuned
+   from the Ridge solution.
+
+Both neural maps start at the Ridge solution (their linear skip), so they can only add a
+nonlinear correction, e.g. the cubic spring's amplitude dependence that a linear inverse
+cannot represent.
 
 Writes ``table.md``, ``results.json``, ``curves.png`` into ``--out`` and prints the table of
 training, validation and test output MFFE with wall times.
 
-    python examples/linear_vs_neural.py            # about 10 minutes on 2 cores
-    python examples/linear_vs_neural.py --quick    # about 1 minute
+    python examples/linear_vs_neural.py            # a few minutes on 2 cores
+    python examples/linear_vs_neural.py --quick    # under a minute
 """
 
 from __future__ import annotations
@@ -117,15 +128,18 @@ def score(data: dict, model: torch.nn.Module) -> dict[str, dict[str, float]]:
     return out
 
 
-def warm_start(model: ReconstructionModule, ridge: Ridge) -> None:
+def warm_start(model: ReconstructionModule, ridge: Ridge, *, train_skip: bool = True) -> None:
     """Start a map's linear skip at the fitted Ridge coefficients.
 
     Both are fitted on the same training windows, so the data module gives the neural model
-    the scalers the Ridge was fitted with.
+    the scalers the Ridge was fitted with. With ``train_skip=False`` the skip stays at the
+    Ridge solution and only the nonlinear correction trains: the lightly regularised inverse
+    is ill-conditioned, and AdamW's per-weight steps move it far off its optimum.
     """
     skip = model.map.skip
     with torch.no_grad():
         skip.weight.copy_(ridge.coef_.T.to(skip.weight.dtype))
+    skip.requires_grad_(train_skip)
 
 
 def trainer(out: Path, name: str, epochs: int, patience: int) -> tuple[L.Trainer, ModelCheckpoint]:
@@ -141,6 +155,13 @@ def trainer(out: Path, name: str, epochs: int, patience: int) -> tuple[L.Trainer
         log_every_n_steps=1,
     )
     return t, ckpt
+
+
+def case_config(cfg: dict, case_name: str, quick: dict | None = None) -> dict:
+    """The config of one case: its ``overrides`` over the top level, then ``--quick``'s."""
+    case = cfg["cases"][case_name]
+    out = merge_config(cfg, case.get("overrides", {}))
+    return merge_config(out, quick or {})
 
 
 def run_case(cfg: dict, case_name: str, out: Path, verbose: bool) -> list[dict[str, Any]]:
@@ -190,7 +211,7 @@ def run_case(cfg: dict, case_name: str, out: Path, verbose: bool) -> list[dict[s
     )
     dm = data_module(data, size, batch_size=c["batch_size"])
     if c["warm_start"] == "ridge":
-        warm_start(model, ridge_model.map)
+        warm_start(model, ridge_model.map, train_skip=c.get("train_skip", True))
     t, ckpt = trainer(out / case_name, "ada_mlp_input", c["epochs"], c["patience"])
     t.fit(model, dm)
     best = ReconstructionModule.load_from_checkpoint(
@@ -242,7 +263,7 @@ def run_case(cfg: dict, case_name: str, out: Path, verbose: bool) -> list[dict[s
         batch_size=c["batch_size"],
     )
     if c["warm_start"] == "ridge":
-        warm_start(model, ridge_model.map)
+        warm_start(model, ridge_model.map, train_skip=c.get("train_skip", True))
     name = f"ada_{c['map']}_response"
     t, ckpt = trainer(out / case_name, name, c["epochs"], c["patience"])
     t.fit(model, dm)
@@ -316,15 +337,14 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     with open(args.config) as f:
         cfg = yaml.safe_load(f)
     quick = cfg.pop("quick", {})
-    if args.quick:
-        cfg = merge_config(cfg, quick)
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
     cases = args.cases or list(cfg["cases"])
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rows = []
     for case in cases:
-        rows += run_case(cfg, case, args.out, verbose=not args.quiet)
+        ccfg = case_config(cfg, case, quick if args.quick else None)
+        rows += run_case(ccfg, case, args.out, verbose=not args.quiet)
     text = table(rows)
     print("\nOutput MFFE [%] through the laboratory rig (dead time excluded)\n")
     print(text)
