@@ -72,7 +72,13 @@ def test_data_module_windows_and_scalers(rig, sets):
 
 def test_fast_dev_run(rig, sets, tmp_path):
     model = ReconstructionModule(MLP(S, 2, 1, hidden=(16,)), S)
-    _trainer(tmp_path, fast_dev_run=True).fit(model, _dm(rig, sets))
+    before = [p.detach().clone() for p in model.parameters()]
+    trainer = _trainer(tmp_path, fast_dev_run=True)
+    trainer.fit(model, _dm(rig, sets))
+    # One optimizer step and one rig-scored validation pass ran.
+    assert trainer.global_step == 1
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.parameters()))
+    assert torch.isfinite(trainer.callback_metrics["val_mffe"])
 
 
 def test_two_epoch_training_logs_val_mffe(rig, sets):
