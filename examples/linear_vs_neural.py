@@ -41,7 +41,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -52,6 +51,7 @@ import yaml
 from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 
+from torchrr.experiments.outputs import atomic_write
 from torchrr.lightning import ReconstructionModule, WindowDataModule, simulate_split
 from torchrr.models import MLP, TemporalConvMap
 from torchrr.nn.regressors import Ridge
@@ -72,10 +72,7 @@ def merge_config(base: dict, over: dict) -> dict:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def build_case(cfg: dict, case: dict) -> dict[str, Any]:
@@ -321,7 +318,7 @@ def plot_curves(out: Path, cases: list[str]) -> Path:
         ax.legend()
     fig.tight_layout()
     path = out / "curves.png"
-    fig.savefig(path, dpi=110)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
     return path
 

@@ -25,6 +25,12 @@ def two_mass_state_space() -> tuple[torch.Tensor, ...]:
     return A, B, C, D
 
 
+@pytest.fixture(autouse=True)
+def _seed_global_rng():
+    """Every test sees the same global random state, whatever ran before it."""
+    torch.manual_seed(0)
+
+
 @pytest.fixture
 def mimo_rig():
     from torchrr.rig import LinearRig

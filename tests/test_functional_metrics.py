@@ -33,10 +33,12 @@ def test_mffe_matches_numpy(batch, channels, m, seed):
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_mffe_perfect_fit_up_to_offset_is_zero(dtype):
-    z = torch.randn(2, 3, 40, dtype=dtype)
+    z = torch.randn(2, 3, 40, dtype=dtype, generator=torch.Generator().manual_seed(0))
     out = mffe(z, z + 5.0)
     assert out.dtype == dtype
-    torch.testing.assert_close(out, torch.zeros(2, 3, dtype=dtype), atol=1e-4, rtol=0)
+    # Adding 5 rounds each sample by up to eps * 5: about 1e-4 % of MFFE in float32.
+    atol = 1e-3 if dtype == torch.float32 else 1e-10
+    torch.testing.assert_close(out, torch.zeros(2, 3, dtype=dtype), atol=atol, rtol=0)
     torch.testing.assert_close(mffe(z, torch.zeros_like(z)), torch.full((2, 3), 100.0, dtype=dtype))
 
 

@@ -207,6 +207,7 @@ def test_standardize_gradcheck():
         "torchrr.functional.scaling",
         "torchrr.nn.layers",
         "torchrr.nn.scaling",
+        "torchrr.reconstruct",
     ],
 )
 def test_docstring_examples(module):

@@ -208,3 +208,10 @@ def _repo(rel: str) -> str:
     from pathlib import Path
 
     return str(Path(__file__).resolve().parents[1] / rel)
+
+
+def test_centre_target_maps_are_refused():
+    from torchrr.nn import FIRRidge
+
+    with pytest.raises(ValueError, match="window centres"):
+        ReconstructionModule(FIRRidge(0.1, channels=2), S)

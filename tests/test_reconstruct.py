@@ -125,3 +125,27 @@ def test_fir_channel_mismatch_is_reported(mimo_data):
     u, z, _, _ = mimo_data
     with pytest.raises(ValueError, match="channels=3"):
         ResponseReconstructor(15, regressor=FIRRidge(0.1)).fit(z, u)
+
+
+def test_path_fill_and_state_dict_round_trip(mimo_data):
+    u, z, _, z_test = mimo_data
+    # Stride 7 leaves an uncovered tail, which both routes must fill alike.
+    path = ReconstructionPath(12, stride=7, regressor="ridge", fill=5.0).fit(z, u)
+    drives = path.reconstruct_path(z_test, [0.01, 1.0])
+    torch.testing.assert_close(drives[1], path.reconstructor(1.0)(z_test))
+    assert torch.all(drives[..., -1] == 5.0)
+    buf = io.BytesIO()
+    torch.save(path.state_dict(), buf)
+    buf.seek(0)
+    fresh = ReconstructionPath(12, stride=7, regressor="ridge", fill=5.0)
+    fresh.load_state_dict(torch.load(buf, weights_only=True))
+    torch.testing.assert_close(fresh.reconstruct_path(z_test, [0.01, 1.0]), drives)
+
+
+def test_recordings_must_share_dtype(mimo_data):
+    u, z, _, _ = mimo_data
+    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
+    with pytest.raises(TypeError, match="dtype"):
+        rec.fit([z[:1], z[1:].float()], [u[:1], u[1:].float()])
+    with pytest.raises(TypeError, match="fill"):
+        ResponseReconstructor(12, regressor=Ridge(alpha=0.1), fill="3")

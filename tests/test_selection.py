@@ -9,6 +9,7 @@ import torch
 from conftest import smooth_noise
 
 from torchrr.functional import mffe
+from torchrr.nn import Ridge
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import FunctionRig
 from torchrr.selection import default_cost, evaluate, grid_search
@@ -165,3 +166,22 @@ def test_gram_decomposition_matches_svd(mimo_rig, mimo_sets):
         assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
         compared += 1
     assert compared == 5
+
+
+def test_latent_grid_values_are_checked(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    kw = dict(train=train, val=val, window_sizes=[10], regressors=("pcr",), verbose=False)
+    with pytest.raises(TypeError, match="integer"):
+        grid_search(mimo_rig, latent_grid=[2.7], **kw)
+    with pytest.warns(UserWarning, match="skipped"):
+        result = grid_search(mimo_rig, latent_grid=[3, 10_000], refit=False, **kw)
+    assert [r["value"] for r in result.table] == [3]
+
+
+def test_evaluate_checks_shapes(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    model = ResponseReconstructor(10, regressor=Ridge(0.1)).fit(train[1], train[0])
+    with pytest.raises(ValueError, match="same instants"):
+        evaluate(mimo_rig, model, val[0][..., :-1], val[1])
+    with pytest.raises(ValueError, match="channel"):
+        evaluate(mimo_rig, model, val[0][:, :1], val[1])

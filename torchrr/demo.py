@@ -33,6 +33,7 @@ from pathlib import Path
 
 import torch
 
+from torchrr.experiments.outputs import atomic_write
 from torchrr.rig import QuarterCar, QuarterCarParams
 from torchrr.selection import evaluate, grid_search
 from torchrr.signals import aprbs, iso8608, pad
@@ -43,7 +44,14 @@ SENSORS = ("sprung_acc", "spring_defl")
 ROAD_CLASS, ROAD_SPEED = "D", 20.0
 
 
-def build_sets(rig: QuarterCar, *, dead_time: float, seed: int) -> dict[str, tuple]:
+def build_sets(
+    rig: QuarterCar,
+    *,
+    dead_time: float,
+    seed: int,
+    road_class: str = ROAD_CLASS,
+    road_speed: float = ROAD_SPEED,
+) -> dict[str, tuple]:
     """APRBS training (26.3 s) and validation (15.9 s) sets and a 10 s road (section 5.1)."""
     fs = rig.fs
     drives = {
@@ -53,9 +61,9 @@ def build_sets(rig: QuarterCar, *, dead_time: float, seed: int) -> dict[str, tup
         "test": iso8608(
             10.0,
             fs,
-            road_class=ROAD_CLASS,
-            speed=ROAD_SPEED,
-            band=(0.01, min(10.0, fs / (2 * ROAD_SPEED))),
+            road_class=road_class,
+            speed=road_speed,
+            band=(0.01, min(10.0, fs / (2 * road_speed))),
             seed=seed + 2,
         ),
     }
@@ -100,7 +108,7 @@ def plot_test(path: Path, fs: float, sets: dict, results: dict, mask: torch.Tens
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("Nonlinear quarter car: test road reconstruction (grey: dead time)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120))
     plt.close(fig)
 
 
@@ -110,12 +118,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--dead-time", type=float, default=1.0, help="padding [s]")
     parser.add_argument("--out", type=Path, default=Path("demo_output"))
+    parser.add_argument("--road-class", default=ROAD_CLASS, help="ISO 8608 class of the test")
+    parser.add_argument("--road-speed", type=float, default=ROAD_SPEED, help="[m/s]")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
     rig = QuarterCar(QuarterCarParams(), sensors=SENSORS, fs=args.fs)
-    sets = build_sets(rig, dead_time=args.dead_time, seed=args.seed)
+    sets = build_sets(
+        rig,
+        dead_time=args.dead_time,
+        seed=args.seed,
+        road_class=args.road_class,
+        road_speed=args.road_speed,
+    )
     train, val = sets["train"][:2], sets["val"][:2]
     val_mask = sets["val"][2]
     fs = args.fs

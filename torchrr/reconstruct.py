@@ -75,7 +75,10 @@ def check_pairs(z: list[Tensor], u: list[Tensor], z_name: str = "z", u_name: str
                 f"{ui.shape[-1]}; drives and responses must be sampled at the same instants "
                 "(resample one of them)."
             )
-    _checks.check_same_dtype_device((z_name, z[0]), (u_name, u[0]))
+    _checks.check_same_dtype_device(
+        *((f"{z_name}[{i}]", zi) for i, zi in enumerate(z)),
+        *((f"{u_name}[{i}]", ui) for i, ui in enumerate(u)),
+    )
 
 
 def resolve_merge(merge: str, target: str) -> str:
@@ -142,7 +145,7 @@ class _WindowedPipeline(nn.Module):
         self.target = target
         self.merge = resolve_merge(merge, target)
         self.stride = resolve_stride(self.window_size, stride, self.merge)
-        self.fill = float(fill)
+        self.fill = _checks.check_real(fill, "fill")
         self.x_scaler = Standardize()
         self.y_scaler = Standardize()
 
@@ -194,8 +197,13 @@ class ResponseReconstructor(_WindowedPipeline):
         - forward: ``(B, o, m) -> (B, q, m)``.
 
     Example:
-        >>> rec = ResponseReconstructor(64, regressor=Ridge(alpha=1.0)).fit(z_train, u_train)
-        >>> u_hat = rec(z_test)
+        >>> from torchrr.nn import Ridge
+        >>> g = torch.Generator().manual_seed(0)
+        >>> u = torch.randn(2, 1, 300, dtype=torch.float64, generator=g)  # 2 recordings
+        >>> z = torch.cat([u, u.cumsum(-1) / 50], dim=1)  # 2 response channels
+        >>> rec = ResponseReconstructor(16, regressor=Ridge(alpha=1e-3)).fit(z, u)
+        >>> rec(z[:1]).shape
+        torch.Size([1, 1, 300])
     """
 
     def __init__(
@@ -300,7 +308,9 @@ class ReconstructionPath(_WindowedPipeline):
         )
         self.regressor_cls = regressor_cls
         self.decomposition = decomposition
-        self.path: nn.Module | None = None
+        # Built now so that a fresh instance loads a fitted state_dict; fit rebuilds it with
+        # the response channel count that FIR penalties need.
+        self.path = self._new_path(channels=1)
 
     def extra_repr(self) -> str:
         return (
@@ -308,8 +318,22 @@ class ReconstructionPath(_WindowedPipeline):
             f"regressor={self.regressor_cls.__name__}"
         )
 
+    def _new_path(self, channels: int) -> nn.Module:
+        kwargs: dict[str, Any] = {}
+        if self.target == "centre":
+            kwargs["channels"] = channels
+        if self.decomposition is not None:
+            kwargs["decomposition"] = self.decomposition
+        try:
+            return self.regressor_cls.path(**kwargs)
+        except TypeError as err:
+            raise TypeError(
+                f"{self.regressor_cls.__name__}'s path does not accept {sorted(kwargs)}: "
+                f"{err}. The 'gram' decomposition is offered by PCR and Ridge."
+            ) from None
+
     def _fitted_path(self) -> nn.Module:
-        if self.path is None:
+        if self.x_scaler.mean_ is None:
             raise RuntimeError("ReconstructionPath is not fitted yet: call .fit(z, u) first.")
         return self.path
 
@@ -322,18 +346,7 @@ class ReconstructionPath(_WindowedPipeline):
         """Window, scale and decompose the training recordings once."""
         Xs, Ys = self._scaled_training_windows(z, u)
         # FIR penalties act per response channel, so their path needs the channel count.
-        kwargs: dict[str, Any] = {}
-        if self.target == "centre":
-            kwargs["channels"] = self.n_outputs
-        if self.decomposition is not None:
-            kwargs["decomposition"] = self.decomposition
-        try:
-            self.path = self.regressor_cls.path(**kwargs)
-        except TypeError as err:
-            raise TypeError(
-                f"{self.regressor_cls.__name__}'s path does not accept {sorted(kwargs)}: "
-                f"{err}. The 'gram' decomposition is offered by PCR and Ridge."
-            ) from None
+        self.path = self._new_path(channels=self.n_outputs)
         self.path.fit(Xs, Ys)
         return self
 
@@ -355,6 +368,7 @@ class ReconstructionPath(_WindowedPipeline):
         path = self._fitted_path()
         _checks.check_signal(z, "z", channels=self.n_outputs)
         grid = list(_checks.check_nonempty(list(grid), "grid"))
+        chunk = _checks.check_int(chunk, "chunk", minimum=1)
         q, m = self.n_inputs, z.shape[-1]
         if self.merge == "ada":
             # Scores straight from the signal (by FFT when cheaper): no window matrix.
@@ -369,6 +383,7 @@ class ReconstructionPath(_WindowedPipeline):
                 length=m,
                 y_scale=self.y_scaler.std_,
                 y_offset=self.y_scaler.mean_,
+                fill=self.fill,
             )
         X = self.x_scaler(unfold(z, self.window_size, self.stride))
         out = []

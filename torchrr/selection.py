@@ -12,6 +12,7 @@ import csv
 import io
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -173,8 +174,16 @@ def evaluate(
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
         MFFE values are means over the batch, in percent.
     """
+    _checks.check_signal(u, "u", channels=rig.n_inputs)
+    _checks.check_signal(z, "z", channels=len(rig.sensors))
+    check_pairs(list(z.unbind(0)), list(u.unbind(0)))
     with torch.no_grad():
         u_hat = model(z)
+    if u_hat.shape != u.shape:
+        raise ValueError(
+            f"The model reconstructed drives of shape {tuple(u_hat.shape)} but u has shape "
+            f"{tuple(u.shape)}; the model must map (B, o, m) responses to (B, q, m) drives."
+        )
     in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask)
     return {
         "input": {f"u{j}" if in_err.numel() > 1 else "u": float(v) for j, v in enumerate(in_err)},
@@ -242,9 +251,18 @@ def _resolve_grid(path: ReconstructionPath, spec: Any, kind: str) -> list[Any]:
             "An explicit regularisation grid must not be empty; give at least one value."
         )
     if kind == "n_components":
+        values = [_checks.check_int(v, "latent_grid value", minimum=1) for v in grid]
         # Cells above this configuration's rank do not exist; they are skipped, not clipped.
-        return [int(v) for v in grid if int(v) <= path.max_components]
-    return [float(v) for v in grid]
+        kept = [v for v in values if v <= path.max_components]
+        if len(kept) < len(values):
+            warnings.warn(
+                f"latent_grid values {[v for v in values if v > path.max_components]} exceed "
+                f"the {path.max_components} latent variables available for window "
+                f"{path.window_size} (stride {path.stride}); those cells are skipped.",
+                stacklevel=3,
+            )
+        return kept
+    return [_checks.check_positive(v, "alpha_grid value", allow_zero=True) for v in grid]
 
 
 def grid_search(
@@ -419,7 +437,11 @@ def grid_search(
     if refit:
         t0 = time.perf_counter()
         cls = next(c for c in classes if c.__name__ == best["regressor"])
-        fir_channels = {"channels": o} if getattr(cls, "target", "window") == "centre" else {}
+        extra: dict[str, Any] = {}
+        if getattr(cls, "target", "window") == "centre":
+            extra["channels"] = o
+        if decomposition is not None and cls.__name__ in ("PCR", "Ridge"):
+            extra["decomposition"] = decomposition
         z_all = z_fit + (list(z_val_model.unbind(0)))
         u_val_model = resample(u_val, rig.fs, fs_model) if reduced else u_val
         u_all = u_fit + list(u_val_model.unbind(0))
@@ -427,7 +449,7 @@ def grid_search(
             best["window_size"],
             stride=best["stride"],
             merge=best["merge"],
-            regressor=cls(**{best["regularisation"]: best["value"]}, **fir_channels),
+            regressor=cls(**{best["regularisation"]: best["value"]}, **extra),
         ).fit([r[None] for r in z_all], [r[None] for r in u_all])
         if reduced:
             model = ResampledReconstructor(model, fs_rig=float(rig.fs), fs_model=fs_model)

@@ -121,6 +121,12 @@ class ReconstructionModule(L.LightningModule):
         self.burn_in = _checks.check_int(burn_in, "burn_in", minimum=0)
         self.cost = (cost,) if isinstance(cost, str) else None if cost is None else tuple(cost)
         self.rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
+        if getattr(map, "target", "window") == "centre":
+            raise ValueError(
+                f"{type(map).__name__} predicts window centres (an FIR model); "
+                "ReconstructionModule trains window maps. Use ResponseReconstructor or "
+                "grid_search for FIR models."
+            )
         self.map = map
         self.closed_form = is_closed_form(map)
         if self.closed_form and loss == "response":

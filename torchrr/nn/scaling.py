@@ -8,7 +8,7 @@ import torch
 from torch import Tensor, nn
 
 from torchrr import functional as Fr
-from torchrr._checks import check_fitted, check_same_dtype_device, check_tensor
+from torchrr._checks import check_fitted, check_positive, check_same_dtype_device, check_tensor
 
 __all__ = ["Standardize"]
 
@@ -44,7 +44,7 @@ class Standardize(nn.Module):
 
     def __init__(self, eps: float | None = None) -> None:
         super().__init__()
-        self.eps = eps
+        self.eps = None if eps is None else check_positive(eps, "eps")
         self.register_buffer("mean_", None)
         self.register_buffer("std_", None)
 
