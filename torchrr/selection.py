@@ -173,6 +173,11 @@ def evaluate(
     Returns:
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
         MFFE values are means over the batch, in percent.
+
+    Shape:
+        - u: ``(B, q, m)`` target drives; z: ``(B, o, m)`` target responses.
+        - mask: ``(m,)`` bool.
+        - u_hat: ``(B, q, m)``; z_hat: ``(B, o, m)``.
     """
     _checks.check_signal(u, "u", channels=rig.n_inputs)
     _checks.check_signal(z, "z", channels=len(rig.sensors))
@@ -311,6 +316,10 @@ def grid_search(
 
     Returns:
         A :class:`GridSearchResult`.
+
+    Shape:
+        - train: ``u`` ``(B, q, m)`` and ``z`` ``(B, o, m)``, or sequences of ``(B_i, ., m_i)``.
+        - val: ``u`` ``(B_v, q, m_v)`` and ``z`` ``(B_v, o, m_v)``; val_mask ``(m_v,)``.
     """
     t_start = time.perf_counter()
     u_tr, z_tr = as_recordings(train[0], "train u"), as_recordings(train[1], "train z")
