@@ -12,7 +12,7 @@ from torchrr.functional import mffe
 from torchrr.nn import Ridge
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import FunctionRig
-from torchrr.selection import default_cost, evaluate, grid_search
+from torchrr.selection import SkippedCellsWarning, default_cost, evaluate, grid_search
 
 
 @pytest.fixture
@@ -173,7 +173,7 @@ def test_latent_grid_values_are_checked(mimo_rig, mimo_sets):
     kw = dict(train=train, val=val, window_sizes=[10], regressors=("pcr",), verbose=False)
     with pytest.raises(TypeError, match="integer"):
         grid_search(mimo_rig, latent_grid=[2.7], **kw)
-    with pytest.warns(UserWarning, match="skipped"):
+    with pytest.warns(SkippedCellsWarning, match="skipped"):
         result = grid_search(mimo_rig, latent_grid=[3, 10_000], refit=False, **kw)
     assert [r["value"] for r in result.table] == [3]
 

@@ -34,6 +34,11 @@ from torchrr.reconstruct import (
 from torchrr.rig import check_rig
 from torchrr.signals import resample
 
+
+class SkippedCellsWarning(UserWarning):
+    """Explicit latent-grid values above a configuration's rank were skipped."""
+
+
 #: Cost sensors of section 5.1, in order of preference.
 _DEFAULT_COST = ("spring_defl", "sprung_disp")
 
@@ -264,6 +269,7 @@ def _resolve_grid(path: ReconstructionPath, spec: Any, kind: str) -> list[Any]:
                 f"latent_grid values {[v for v in values if v > path.max_components]} exceed "
                 f"the {path.max_components} latent variables available for window "
                 f"{path.window_size} (stride {path.stride}); those cells are skipped.",
+                SkippedCellsWarning,
                 stacklevel=3,
             )
         return kept

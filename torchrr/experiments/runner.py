@@ -7,6 +7,7 @@ import inspect
 import math
 import statistics
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ from torchrr.experiments import outputs
 from torchrr.functional import mffe
 from torchrr.reconstruct import ResponseReconstructor, resolve_regressor
 from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams
-from torchrr.selection import ResampledReconstructor, evaluate, grid_search
+from torchrr.selection import ResampledReconstructor, SkippedCellsWarning, evaluate, grid_search
 from torchrr.signals import add_noise, aprbs, iso8608, pad, resample, step, sweep
 from torchrr.signals.integrate import integrate
 
@@ -268,9 +269,13 @@ def run_case(
     table: list[dict[str, Any]] = []
     timings: dict[str, float] = {"data": t_data}
     for window_sizes, strides in groups:
-        found = grid_search(
-            systems.lab, window_sizes=window_sizes, strides=strides, refit=False, **common
-        )
+        with warnings.catch_warnings():
+            # One latent grid spans every window length by design; cells above a window's
+            # rank are simply absent from the table.
+            warnings.simplefilter("ignore", SkippedCellsWarning)
+            found = grid_search(
+                systems.lab, window_sizes=window_sizes, strides=strides, refit=False, **common
+            )
         table.extend(found.table)
         for key, value in found.timings.items():
             timings[key] = timings.get(key, 0.0) + value
