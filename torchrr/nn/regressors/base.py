@@ -16,11 +16,12 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor, nn
 
-from torchrr._checks import check_fitted, check_same_dtype_device, check_tensor
+from torchrr._checks import check_fitted, check_int, check_same_dtype_device, check_tensor
 
 __all__ = [
     "DECOMPOSITIONS",
     "FittedModule",
+    "LatentRegressor",
     "LinearRegressor",
     "check_n_components",
     "check_decomposition",
@@ -257,3 +258,22 @@ class LinearRegressor(FittedModule):
     @classmethod
     def _path_class(cls) -> type[nn.Module]:
         raise NotImplementedError
+
+
+class LatentRegressor(LinearRegressor):
+    """Base of the regressors regularised by a number of latent variables L.
+
+    Args:
+        n_components: ``L >= 1``; checked against the available rank at ``fit`` (never
+            clipped).
+    """
+
+    regularisation: ClassVar[str] = "n_components"
+    target: ClassVar[str] = "window"
+
+    def __init__(self, n_components: int) -> None:
+        super().__init__()
+        self.n_components = check_int(n_components, "n_components", minimum=1)
+
+    def extra_repr(self) -> str:
+        return f"n_components={self.n_components}"

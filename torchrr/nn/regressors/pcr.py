@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 from torch import Tensor
 
-from torchrr._checks import check_int
 from torchrr.nn.regressors.base import (
-    LinearRegressor,
+    LatentRegressor,
     check_decomposition,
     check_n_components,
     check_xy,
@@ -19,7 +16,7 @@ from torchrr.nn.regressors.paths import DecompositionOption, LatentPath
 __all__ = ["PCR", "PCRPath"]
 
 
-class PCR(LinearRegressor):
+class PCR(LatentRegressor):
     """PCR: regress Y on the first L principal-component scores of X (eqs. 3.15-3.19).
 
     ``coef_ = V_L S_L^-1 U_L' Y`` from the thin SVD ``X = U S V'`` (eq. 3.19). With
@@ -43,17 +40,13 @@ class PCR(LinearRegressor):
         torch.Size([50, 3])
     """
 
-    regularisation: ClassVar[str] = "n_components"
-    target: ClassVar[str] = "window"
-
     def __init__(self, n_components: int, decomposition: str = "svd") -> None:
-        super().__init__()
-        self.n_components = check_int(n_components, "n_components", minimum=1)
+        super().__init__(n_components)
         self.decomposition = check_decomposition(decomposition)
 
     def extra_repr(self) -> str:
         extra = "" if self.decomposition == "svd" else f", decomposition={self.decomposition!r}"
-        return f"n_components={self.n_components}{extra}"
+        return super().extra_repr() + extra
 
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""

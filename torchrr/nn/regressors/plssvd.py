@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_int
-from torchrr.nn.regressors.base import LinearRegressor, check_n_components, check_xy, svd_flipped
+from torchrr.nn.regressors.base import LatentRegressor, check_n_components, check_xy, svd_flipped
 from torchrr.nn.regressors.paths import LatentPath
 
 __all__ = ["PLSSVD", "PLSSVDPath"]
@@ -25,7 +22,7 @@ def _qr_weights(X: Tensor, U: Tensor) -> tuple[Tensor, Tensor]:
     return torch.linalg.solve_triangular(r, U, upper=True, left=False), q
 
 
-class PLSSVD(LinearRegressor):
+class PLSSVD(LatentRegressor):
     """PLS-SVD: scores from the SVD of ``X'Y``, prediction by eq. 3.44.
 
     ``X'Y = U_xy S_xy V_xy'`` (eq. 3.36), ``T = X U_L`` (eq. 3.37) and
@@ -39,16 +36,6 @@ class PLSSVD(LinearRegressor):
         - fit: X ``(n, p)``, Y ``(n, r)``.
         - forward: ``(..., p) -> (..., r)``.
     """
-
-    regularisation: ClassVar[str] = "n_components"
-    target: ClassVar[str] = "window"
-
-    def __init__(self, n_components: int) -> None:
-        super().__init__()
-        self.n_components = check_int(n_components, "n_components", minimum=1)
-
-    def extra_repr(self) -> str:
-        return f"n_components={self.n_components}"
 
     def fit(self, X: Tensor, Y: Tensor) -> PLSSVD:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""

@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
-
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_int
-from torchrr.nn.regressors.base import LinearRegressor, check_n_components, check_xy, svd_flipped
+from torchrr.nn.regressors.base import LatentRegressor, check_n_components, check_xy, svd_flipped
 from torchrr.nn.regressors.paths import LatentPath
 
 __all__ = ["SBTR", "SBTRPath"]
 
 
-class SBTR(LinearRegressor):
+class SBTR(LatentRegressor):
     """SBTR: map the first L scores of X onto the first L scores of Y (eqs. 3.28-3.35).
 
     ``coef_ = V_x,L S_x,L^-1 U_x,L' U_y,L S_y,L V_y,L'`` (eq. 3.35) with independent thin
@@ -29,16 +26,6 @@ class SBTR(LinearRegressor):
         - fit: X ``(n, p)``, Y ``(n, r)``.
         - forward: ``(..., p) -> (..., r)``.
     """
-
-    regularisation: ClassVar[str] = "n_components"
-    target: ClassVar[str] = "window"
-
-    def __init__(self, n_components: int) -> None:
-        super().__init__()
-        self.n_components = check_int(n_components, "n_components", minimum=1)
-
-    def extra_repr(self) -> str:
-        return f"n_components={self.n_components}"
 
     def fit(self, X: Tensor, Y: Tensor) -> SBTR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
