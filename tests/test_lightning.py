@@ -13,7 +13,7 @@ from torchrr.models import MLP, TemporalConvMap
 from torchrr.nn.regressors import Ridge
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import FunctionRig, QuarterCar
-from torchrr.selection import evaluate
+from torchrr.scoring import evaluate
 
 FS, S = 50.0, 25
 
@@ -62,8 +62,10 @@ def test_data_module_windows_and_scalers(rig, sets):
     X, Y = dm.train_windows
     m = sets["train"][1].shape[-1]
     assert X.shape == (m - S + 1, 2 * S) and Y.shape == (m - S + 1, S)
-    # Scalers are the training windows' statistics, not the validation set's.
-    torch.testing.assert_close(dm.x_scaler.mean_, X.mean(0))
+    # The data module windows with the reconstructor's own function.
+    rec = ResponseReconstructor(S, MLP(S, 2, 1))
+    X_rec, Y_rec = rec.training_windows(sets["train"][0], sets["train"][1])
+    assert torch.equal(X, X_rec) and torch.equal(Y, Y_rec)
     batch = next(iter(dm.train_dataloader()))
     assert batch["x"].shape == (32, 2 * S)
     val = next(iter(dm.val_dataloader()))
@@ -93,16 +95,48 @@ def test_two_epoch_training_logs_val_mffe(rig, sets):
 
 
 def test_validation_is_the_selection_code_path(rig, sets):
-    # A closed-form Ridge inside the LightningModule scores exactly as the same Ridge in a
-    # ResponseReconstructor scored by torchrr.selection.evaluate.
+    # A closed-form Ridge trained through the LightningModule scores exactly as the same
+    # Ridge fitted directly in a ResponseReconstructor and scored by torchrr.evaluate.
     (u, z, _), (uv, zv, mv) = sets["train"], sets["val"]
     model = ReconstructionModule(Ridge(alpha=1.0), S)
     trainer = _trainer(max_epochs=1, limit_train_batches=1)
     trainer.fit(model, _dm(rig, sets))
-    rec = ResponseReconstructor(S, regressor=Ridge(alpha=1.0)).fit(z, u)
+    rec = ResponseReconstructor(S, Ridge(alpha=1.0)).fit(u, z)
     ref = evaluate(rig, rec, uv, zv, mask=mv)["output"]
     for s, v in ref.items():
-        assert float(trainer.callback_metrics[f"val_mffe/{s}"]) == pytest.approx(v, rel=1e-9)
+        assert float(trainer.callback_metrics[f"val_mffe/{s}"]) == v
+    assert torch.equal(model.reconstructor.map.coef_, rec.map.coef_)
+
+
+def test_trained_mlp_is_a_plain_reconstructor(rig, sets, tmp_path):
+    import io
+
+    from torchrr import ResampledReconstructor, clone
+
+    (u, z, _), (uv, zv, mv) = sets["train"], sets["val"]
+    rec = ResponseReconstructor(S, MLP(S, 2, 1, hidden=(16,)))
+    model = ReconstructionModule(reconstructor=rec, lr=3e-3)
+    trainer = _trainer(tmp_path, max_epochs=1)
+    trainer.fit(model, _dm(rig, sets, batch_size=64))
+    assert model.reconstructor is rec  # trained in place
+    out = evaluate(rig, rec, uv, zv, mask=mv)["output"]
+    assert float(trainer.callback_metrics["val_mffe/spring_defl"]) == out["spring_defl"]
+    # Saved and reloaded weights_only into a fresh object: identical drives.
+    buf = io.BytesIO()
+    torch.save(rec.state_dict(), buf)
+    buf.seek(0)
+    fresh = ResponseReconstructor(S, MLP(S, 2, 1, hidden=(16,)))
+    fresh.load_state_dict(torch.load(buf, weights_only=True))
+    assert torch.equal(fresh(zv), rec(zv))
+    # Composes like any reconstructor; clone gives an unfitted copy with the same params.
+    twice = ResampledReconstructor(rec, fs_rig=FS, fs_model=FS)
+    assert torch.equal(twice(zv), rec(zv))
+    copy = clone(rec)
+    assert copy.get_params(deep=True)["map__hidden"] == (16,)
+    with pytest.raises(RuntimeError, match="fit_scalers"):
+        copy(zv)
+    with pytest.raises(TypeError, match="fit_scalers"):
+        copy.fit(u, z)
 
 
 def test_response_loss_reaches_the_map_through_the_rig(rig, sets):
@@ -214,4 +248,4 @@ def test_centre_target_maps_are_refused():
     from torchrr.nn import FIRRidge
 
     with pytest.raises(ValueError, match="window centres"):
-        ReconstructionModule(FIRRidge(0.1, channels=2), S)
+        ReconstructionModule(FIRRidge(0.1), S)

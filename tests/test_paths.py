@@ -10,9 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import torchrr.functional.lowrank as lowrank
-import torchrr.nn.regressors.paths as paths_mod
-from torchrr.functional import unfold, zscore
-from torchrr.functional.lowrank import ada_lowrank, window_scores, window_scores_use_fft
+from torchrr.functional import WindowSpec, unfold, zscore
+from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores, window_scores_use_fft
 from torchrr.nn.regressors import (
     FIR,
     PCR,
@@ -41,13 +40,41 @@ def windows(x, size, stride):
 def ada(y, size, stride, length):
     """Reference ADA, fold(Y) / fold(ones): (B, n, C*size) -> (B, C, length).
 
-    Uncovered samples (0 / 0) get 0, the default fill of ``predict_merged``.
+    Uncovered samples (0 / 0) get 0, the default fill of a WindowSpec.
     """
 
     def fold(t):
         return tF.fold(t.transpose(1, 2), (length, 1), (size, 1), stride=(stride, 1))[..., 0]
 
     return torch.nan_to_num(fold(y) / fold(torch.ones_like(y)), nan=0.0)
+
+
+def predict_merged(path, X, grid, *, size, stride, channels, length, **kw):
+    """ADA-merged path predictions of windows X (B, n, p), through ``ada_path``."""
+    scores = (path.weights_.mT @ X.mT).mT
+    spec = WindowSpec(size, stride)
+    return ada_path(
+        scores, path.loadings_, path.filters(grid), spec, channels=channels, length=length, **kw
+    )
+
+
+def predict_merged_signal(
+    path, z, grid, *, x_mean, x_std, size, stride, channels, method="auto", **kw
+):
+    """As predict_merged, with the scores computed from the raw signal by window_scores."""
+    scores = window_scores(
+        z, path.weights_, size=size, stride=stride, mean=x_mean, std=x_std, method=method
+    )
+    spec = WindowSpec(size, stride)
+    return ada_path(
+        scores,
+        path.loadings_,
+        path.filters(grid),
+        spec,
+        channels=channels,
+        length=z.shape[-1],
+        **kw,
+    )
 
 
 def signals(b=3, o=2, q=2, m=70, seed=0, dtype=F64):
@@ -85,13 +112,14 @@ def setup(stride, dtype=F64):
 def test_path_entries_equal_separate_fits(name, stride):
     x, y, xv, length = setup(stride)
     cls = REGRESSORS[name]
-    path = cls.path().fit(x, y)
+    path = cls().path().fit(x, y)
     grid = GRIDS[name]
     g = torch.Generator().manual_seed(5)
     scale = torch.rand(y.shape[1], generator=g, dtype=F64) + 0.5
     offset = torch.randn(y.shape[1], generator=g, dtype=F64)
     pred = path.predict(xv, grid)
-    merged = path.predict_merged(
+    merged = predict_merged(
+        path,
         xv,
         grid,
         size=SIZE,
@@ -117,8 +145,8 @@ def test_path_merged_without_scaling_and_batch_consistency():
     path = PCRPath().fit(x, y)
     kw = dict(size=SIZE, stride=2, channels=Q, length=length)
     grid = [2, 7]
-    merged = path.predict_merged(xv, grid, **kw)
-    per_item = torch.cat([path.predict_merged(xi[None], grid, **kw) for xi in xv], dim=1)
+    merged = predict_merged(path, xv, grid, **kw)
+    per_item = torch.cat([predict_merged(path, xi[None], grid, **kw) for xi in xv], dim=1)
     torch.testing.assert_close(merged, per_item)
     for i, v in enumerate(grid):
         assert rel(merged[i], ada(PCR(v).fit(x, y)(xv), SIZE, 2, length)) <= 1e-9
@@ -130,21 +158,29 @@ def test_fir_path_entries(penalty):
     s = SIZE
     x = windows(z, s, 1).reshape(-1, O * s)
     y = u[:, :, s // 2 : u.shape[-1] - s + 1 + s // 2].transpose(1, 2).reshape(-1, Q)
-    path = FIR.path(penalty, channels=O).fit(x, y)
+    x = x.reshape(-1, O, s)  # the lag axis apart: the penalty acts per channel
+    path = FIR(penalty=penalty).path().fit(x, y)
     assert isinstance(path, FIRPath)
     grid = path.default_grid()
     assert len(grid) == 30
     sub = grid[::7]
-    pred = path.predict(x, sub)
+    flat = x.reshape(-1, O * s)
+    pred = path.predict(flat, sub)
     for i, a in enumerate(sub):
-        est = FIR(a, penalty, channels=O).fit(x, y)
-        assert rel(pred[i], est(x)) <= 1e-9
+        est = FIR(a, penalty).fit(x, y)
+        assert rel(pred[i], est(flat)) <= 1e-9
         reg = path.regressor(a)
         assert reg.penalty == penalty and rel(reg.coef_, est.coef_) <= 1e-9
-    with pytest.raises(NotImplementedError, match="centre"):
-        path.predict_merged(x[None], sub, size=s, stride=1, channels=Q, length=70)
-    with pytest.raises(NotImplementedError, match="centre"):
-        path.predict_merged_signal(z, sub, x_mean=None, x_std=None, size=s, stride=1, channels=Q)
+    # The centre target is placed, not ADA-merged: the low-rank ADA refuses its spec.
+    with pytest.raises(ValueError, match="merges by ADA"):
+        ada_path(
+            flat[None] @ path.weights_,
+            path.loadings_,
+            path.filters(sub),
+            WindowSpec(s, target="centre"),
+            channels=Q,
+            length=70,
+        )
 
 
 def test_latent_grid_eq_5_1():
@@ -159,18 +195,18 @@ def test_latent_grid_eq_5_1():
 def test_default_grids_and_bounds():
     x, y, _, _ = setup(1)
     for cls in (PCR, PLSSVD, SBTR):
-        path = cls.path().fit(x, y)
+        path = cls().path().fit(x, y)
         assert path.default_grid() == latent_grid(path.max_components_)
-    assert PCR.path().fit(x, y).max_components_ == 14  # rank X = o * s
-    assert PLSSVD.path().fit(x, y).max_components_ == 14  # rank X'Y = min(p, r)
-    ridge = Ridge.path().fit(x, y)
+    assert PCR().path().fit(x, y).max_components_ == 14  # rank X = o * s
+    assert PLSSVD().path().fit(x, y).max_components_ == 14  # rank X'Y = min(p, r)
+    ridge = Ridge().path().fit(x, y)
     grid = ridge.default_grid()
     s = torch.linalg.svdvals(x)
     assert len(grid) == 30
     np.testing.assert_allclose([grid[0], grid[-1]], [float(s.min()) * 1e-5, float(s.max())])
     np.testing.assert_allclose(np.diff(np.log(grid)), np.log(grid[1] / grid[0]), rtol=1e-10)
     assert alpha_grid(s, 5)[-1] == pytest.approx(float(s.max()))
-    path = PCR.path().fit(x, y)
+    path = PCR().path().fit(x, y)
     with pytest.raises(ValueError, match=r"n_components=15 .* \[1, 14\]"):
         path.predict(x, [3, 15])
     with pytest.raises(ValueError, match="must not be empty"):
@@ -180,9 +216,16 @@ def test_default_grids_and_bounds():
     with pytest.raises(RuntimeError, match=r"call \.fit"):
         PCRPath().predict(x, [1])
     with pytest.raises(ValueError, match="3-D"):
-        path.predict_merged(x, [1], size=SIZE, stride=1, channels=Q, length=70)
+        ada_path(
+            x @ path.weights_,
+            path.loadings_,
+            path.filters([1]),
+            WindowSpec(SIZE),
+            channels=Q,
+            length=70,
+        )
     with pytest.raises(ValueError, match="channels \\* size"):
-        path.predict_merged(x[None], [1], size=SIZE, stride=1, channels=3, length=70)
+        predict_merged(path, x[None], [1], size=SIZE, stride=1, channels=3, length=70)
 
 
 @pytest.mark.parametrize("cls", [PCRPath, RidgePath, PLSSVDPath, SBTRPath])
@@ -203,8 +246,8 @@ def test_path_float32(name):
     x32, y32, xv32, _ = setup(1, dtype=torch.float32)
     grid = GRIDS[name][1:3]
     kw = dict(size=SIZE, stride=1, channels=Q, length=length)
-    m64 = REGRESSORS[name].path().fit(x, y).predict_merged(xv, grid, **kw)
-    m32 = REGRESSORS[name].path().fit(x32, y32).predict_merged(xv32, grid, **kw)
+    m64 = predict_merged(REGRESSORS[name]().path().fit(x, y), xv, grid, **kw)
+    m32 = predict_merged(REGRESSORS[name]().path().fit(x32, y32), xv32, grid, **kw)
     assert m32.dtype == torch.float32
     assert rel(m32.double(), m64) <= 1e-3
 
@@ -287,23 +330,22 @@ def test_window_scores_chunks_and_choice(monkeypatch):
 
 @pytest.mark.parametrize("name", list(GRIDS))
 @pytest.mark.parametrize("stride", [1, 3])
-def test_predict_merged_signal_equals_predict_merged(name, stride, monkeypatch):
+def test_predict_merged_signal_equals_predict_merged(name, stride):
     z, u = signals()
     x, y = windows(z, SIZE, stride), windows(u, SIZE, stride)
     x = x.reshape(-1, x.shape[-1])
     mean, std = x.mean(0), x.std(0)
     ym, ys = y.reshape(-1, y.shape[-1]).mean(0), y.reshape(-1, y.shape[-1]).std(0)
-    path = REGRESSORS[name].path().fit((x - mean) / std, ((y - ym) / ys).reshape(-1, y.shape[-1]))
+    path = REGRESSORS[name]().path().fit((x - mean) / std, ((y - ym) / ys).reshape(-1, y.shape[-1]))
     zv, _ = signals(b=2, seed=1)
     grid = GRIDS[name]
     kw = dict(size=SIZE, stride=stride, channels=Q, length=zv.shape[-1], y_scale=ys, y_offset=ym)
-    ref = path.predict_merged(zscore(unfold(zv, SIZE, stride), mean, std), grid, **kw)
-    # These sizes would pick the product: force the FFT route too.
-    out = path.predict_merged_signal(zv, grid, x_mean=mean, x_std=std, **kw)
+    ref = predict_merged(path, zscore(unfold(zv, SIZE, stride), mean, std), grid, **kw)
+    kw.pop("length")
+    out = predict_merged_signal(path, zv, grid, x_mean=mean, x_std=std, **kw)
     assert rel(out, ref) <= 1e-10
-    orig = paths_mod.window_scores
-    monkeypatch.setattr(paths_mod, "window_scores", lambda *a, **k: orig(*a, method="fft", **k))
-    out = path.predict_merged_signal(zv, grid, x_mean=mean, x_std=std, **kw)
+    # These sizes would pick the product: force the FFT route too.
+    out = predict_merged_signal(path, zv, grid, x_mean=mean, x_std=std, method="fft", **kw)
     assert out.shape == ref.shape
     assert rel(out, ref) <= 1e-10
 
@@ -312,24 +354,17 @@ def test_predict_merged_signal_checks():
     x, y, _, _ = setup(1)
     path = PCRPath().fit(x, y)
     zv, _ = signals(b=1, o=3)
-    with pytest.raises(ValueError, match="channels"):
-        path.predict_merged_signal(
-            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
-        )
+    with pytest.raises(ValueError, match="rows"):
+        window_scores(zv, path.weights_, size=SIZE)
     zv, _ = signals(b=1)
+    kw = dict(x_mean=None, x_std=None, size=SIZE, stride=1)
     with pytest.raises(ValueError, match="channels \\* size"):
-        path.predict_merged_signal(
-            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=3
-        )
+        predict_merged_signal(path, zv, [1], channels=3, **kw)
     with pytest.raises(RuntimeError, match=r"call \.fit"):
-        PCRPath().predict_merged_signal(
-            zv, [1], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
-        )
-    out = path.predict_merged_signal(
-        zv, [2, 5], x_mean=None, x_std=None, size=SIZE, stride=1, channels=Q
-    )
-    ref = path.predict_merged(
-        windows(zv, SIZE, 1), [2, 5], size=SIZE, stride=1, channels=Q, length=zv.shape[-1]
+        PCRPath().filters([1])
+    out = predict_merged_signal(path, zv, [2, 5], channels=Q, **kw)
+    ref = predict_merged(
+        path, windows(zv, SIZE, 1), [2, 5], size=SIZE, stride=1, channels=Q, length=zv.shape[-1]
     )
     assert rel(out, ref) <= 1e-12
 
@@ -383,8 +418,8 @@ def test_gram_decomposition_regressors_and_paths(cls):
         200, 3, generator=g, dtype=F64
     )
     grid = [1, 5, 14] if cls is PCR else [0.0, 0.1, 1.0]
-    path = cls.path(decomposition="gram").fit(a, y)
-    ref_path = cls.path().fit(a, y)
+    path = cls(decomposition="gram").path().fit(a, y)
+    ref_path = cls().path().fit(a, y)
     assert path.decomposition == "gram" and "gram" in repr(path)
     for key in ("singular_values_", "weights_", "loadings_"):
         assert rel(getattr(path, key), getattr(ref_path, key)) <= 1e-10
@@ -398,4 +433,4 @@ def test_gram_decomposition_regressors_and_paths(cls):
     with pytest.raises(ValueError, match="decomposition"):
         cls(grid[0], decomposition="eig")
     with pytest.raises(ValueError, match="decomposition"):
-        cls.path(decomposition="eig")
+        type(cls().path())(decomposition="eig")

@@ -24,21 +24,21 @@ def mimo_data(mimo_rig):
 
 def test_mimo_reconstruction_reproduces_responses(mimo_rig, mimo_data):
     u, z, u_test, z_test = mimo_data
-    rec = ResponseReconstructor(20, regressor=Ridge(alpha=1e-3)).fit(z, u)
+    rec = ResponseReconstructor(20, Ridge(alpha=1e-3)).fit(u, z)
     u_hat = rec(z_test)
     assert u_hat.shape == u_test.shape and u_hat.dtype == torch.float64
     # A linear rig with feed-through is invertible: the response error is small.
     assert mffe(z_test, mimo_rig(u_hat)).max() < 1.0
-    assert (rec.n_inputs, rec.n_outputs) == (2, 3)
+    assert (rec.drive_channels, rec.response_channels) == (2, 3)
 
 
 def test_state_dict_round_trip_is_exact(mimo_data):
     u, z, _, z_test = mimo_data
-    rec = ResponseReconstructor(16, stride=2, merge="ada", regressor=PCR(10)).fit(z, u)
+    rec = ResponseReconstructor(16, PCR(10), stride=2, merge="ada").fit(u, z)
     buf = io.BytesIO()
     torch.save(rec.state_dict(), buf)
     buf.seek(0)
-    fresh = ResponseReconstructor(16, stride=2, merge="ada", regressor=PCR(10))
+    fresh = ResponseReconstructor(16, PCR(10), stride=2, merge="ada")
     fresh.load_state_dict(torch.load(buf, weights_only=True))
     assert torch.equal(fresh(z_test), rec(z_test))
 
@@ -46,23 +46,21 @@ def test_state_dict_round_trip_is_exact(mimo_data):
 def test_windows_never_straddle_recordings(mimo_data):
     u, z, _, _ = mimo_data
     size = 10
-    rec = ResponseReconstructor(size, regressor=Ridge(alpha=0.1)).fit(
-        [z[:1], z[1:]], [u[:1], u[1:]]
-    )
+    rec = ResponseReconstructor(size, Ridge(alpha=0.1)).fit([u[:1], u[1:]], [z[:1], z[1:]])
     # Reference: windows of each recording, stacked (no window across the junction).
     x_view = z.reshape(2, 3, -1, 1)
     X = F.unfold(x_view, (size, 1)).transpose(1, 2).reshape(-1, 3 * size)
     torch.testing.assert_close(rec.x_scaler.mean_, X.mean(0))
-    joined = ResponseReconstructor(size, regressor=Ridge(alpha=0.1)).fit(
-        torch.cat([z[0], z[1]], -1)[None], torch.cat([u[0], u[1]], -1)[None]
+    joined = ResponseReconstructor(size, Ridge(alpha=0.1)).fit(
+        torch.cat([u[0], u[1]], -1)[None], torch.cat([z[0], z[1]], -1)[None]
     )
     assert not torch.allclose(joined.x_scaler.mean_, rec.x_scaler.mean_)
 
 
 def test_recordings_of_different_lengths(mimo_data):
     u, z, _, z_test = mimo_data
-    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
-    rec.fit([z[:1, :, :500], z[1:]], [u[:1, :, :500], u[1:]])
+    rec = ResponseReconstructor(12, Ridge(alpha=0.1))
+    rec.fit([u[:1, :, :500], u[1:]], [z[:1, :, :500], z[1:]])
     assert rec(z_test).shape == (1, 2, z_test.shape[-1])
 
 
@@ -72,14 +70,14 @@ def test_path_equals_separate_fits(mimo_data, merge, regressor, grid):
     u, z, _, z_test = mimo_data
     size = 12
     stride = 3 if merge != "none" else None
-    path = ReconstructionPath(size, stride=stride, merge=merge, regressor=regressor).fit(z, u)
+    path = ReconstructionPath(size, regressor, stride=stride, merge=merge).fit(u, z)
     drives = path.reconstruct_path(z_test, grid)
     assert drives.shape == (len(grid), 1, 2, z_test.shape[-1])
     cls = {"pcr": PCR, "ridge": Ridge}[regressor]
     key = cls.regularisation
     for g, value in enumerate(grid):
-        separate = ResponseReconstructor(size, stride=stride, merge=merge, regressor=cls(value))
-        expected = separate.fit(z, u)(z_test)
+        separate = ResponseReconstructor(size, cls(value), stride=stride, merge=merge)
+        expected = separate.fit(u, z)(z_test)
         torch.testing.assert_close(drives[g], expected, rtol=1e-8, atol=1e-10)
         assert key in ("n_components", "alpha")
         torch.testing.assert_close(path.reconstructor(value)(z_test), expected)
@@ -87,17 +85,17 @@ def test_path_equals_separate_fits(mimo_data, merge, regressor, grid):
 
 def test_bad_input_messages(mimo_data):
     u, z, _, _ = mimo_data
-    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
+    rec = ResponseReconstructor(12, Ridge(alpha=0.1))
     with pytest.raises(ValueError, match="same instants"):
-        rec.fit(z, u[..., :-1])
+        rec.fit(u[..., :-1], z)
     with pytest.raises(ValueError, match="fewer than the window size"):
-        ResponseReconstructor(1000, regressor=Ridge(alpha=0.1)).fit(z, u)
+        ResponseReconstructor(1000, Ridge(alpha=0.1)).fit(u, z)
     with pytest.raises(ValueError, match="3-D"):
-        rec.fit(z[0], u[0])
+        rec.fit(u[0], z[0])
     with pytest.raises(ValueError, match="stride == window_size"):
-        ResponseReconstructor(12, stride=3, merge="none", regressor=Ridge(alpha=0.1))
+        ResponseReconstructor(12, Ridge(alpha=0.1), stride=3, merge="none")
     with pytest.raises(ValueError, match="valid names"):
-        ResponseReconstructor(12, merge="mean", regressor=Ridge(alpha=0.1))
+        ResponseReconstructor(12, Ridge(alpha=0.1), merge="mean")
     with pytest.raises(RuntimeError, match="fit"):
         rec(z)
 
@@ -108,44 +106,54 @@ def test_fir_path_equals_separate_fits(mimo_data, name):
 
     u, z, _, z_test = mimo_data
     size, grid = 15, [1e-3, 0.5]
-    path = ReconstructionPath(size, regressor=name).fit(z, u)
-    assert path.merge == "centre"
+    path = ReconstructionPath(size, name).fit(u, z)
+    assert path.spec.merge == "centre"
     drives = path.reconstruct_path(z_test, grid)
     for g, alpha in enumerate(grid):
-        rec = ResponseReconstructor(size, regressor=REGRESSORS[name](alpha, channels=3))
-        expected = rec.fit(z, u)(z_test)
+        rec = ResponseReconstructor(size, REGRESSORS[name](alpha))
+        expected = rec.fit(u, z)(z_test)
         torch.testing.assert_close(drives[g], expected, rtol=1e-8, atol=1e-10)
         # Centre predictions cover all but the first and last half windows.
         assert torch.all(expected[..., : size // 2] == 0)
 
 
-def test_fir_channel_mismatch_is_reported(mimo_data):
-    from torchrr.nn import FIRRidge
+def test_fir_learns_the_channel_count_in_fit(mimo_data):
+    from torchrr.nn import FIR, FIRTriangular
+    from torchrr.nn.regressors import fir_penalty
 
     u, z, _, _ = mimo_data
-    with pytest.raises(ValueError, match="channels=3"):
-        ResponseReconstructor(15, regressor=FIRRidge(0.1)).fit(z, u)
+    rec = ResponseReconstructor(15, FIRTriangular(0.1)).fit(u, z)
+    # The standardized windows with their lag axis apart: the penalty acts per channel.
+    X, Y = rec.training_windows(u, z)
+    Xs, Ys = rec.x_scaler(X), rec.y_scaler(Y)
+    M = fir_penalty("triangular", 15, channels=3)
+    coef = torch.linalg.solve(Xs.mT @ Xs + 0.1**2 * M, Xs.mT @ Ys)
+    torch.testing.assert_close(rec.map.coef_, coef, rtol=1e-8, atol=1e-10)
+    # A 2-D X is one channel: the triangular penalty then spans all 45 columns as one block.
+    single = FIR(0.1, "triangular").fit(Xs, Ys)
+    per_channel = FIR(0.1, "triangular").fit(Xs.reshape(-1, 3, 15), Ys)
+    assert not torch.allclose(single.coef_, per_channel.coef_)
 
 
 def test_path_fill_and_state_dict_round_trip(mimo_data):
     u, z, _, z_test = mimo_data
     # Stride 7 leaves an uncovered tail, which both routes must fill alike.
-    path = ReconstructionPath(12, stride=7, regressor="ridge", fill=5.0).fit(z, u)
+    path = ReconstructionPath(12, "ridge", stride=7, fill=5.0).fit(u, z)
     drives = path.reconstruct_path(z_test, [0.01, 1.0])
     torch.testing.assert_close(drives[1], path.reconstructor(1.0)(z_test))
     assert torch.all(drives[..., -1] == 5.0)
     buf = io.BytesIO()
     torch.save(path.state_dict(), buf)
     buf.seek(0)
-    fresh = ReconstructionPath(12, stride=7, regressor="ridge", fill=5.0)
+    fresh = ReconstructionPath(12, "ridge", stride=7, fill=5.0)
     fresh.load_state_dict(torch.load(buf, weights_only=True))
     torch.testing.assert_close(fresh.reconstruct_path(z_test, [0.01, 1.0]), drives)
 
 
 def test_recordings_must_share_dtype(mimo_data):
     u, z, _, _ = mimo_data
-    rec = ResponseReconstructor(12, regressor=Ridge(alpha=0.1))
+    rec = ResponseReconstructor(12, Ridge(alpha=0.1))
     with pytest.raises(TypeError, match="dtype"):
-        rec.fit([z[:1], z[1:].float()], [u[:1], u[1:].float()])
+        rec.fit([u[:1], u[1:].float()], [z[:1], z[1:].float()])
     with pytest.raises(TypeError, match="fill"):
-        ResponseReconstructor(12, regressor=Ridge(alpha=0.1), fill="3")
+        ResponseReconstructor(12, Ridge(alpha=0.1), fill="3")

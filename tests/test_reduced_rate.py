@@ -8,8 +8,8 @@ from conftest import smooth_noise
 
 from torchrr.functional import mffe
 from torchrr.nn import Ridge
-from torchrr.reconstruct import ResponseReconstructor
-from torchrr.selection import ResampledReconstructor, grid_search
+from torchrr.reconstruct import ResampledReconstructor, ResponseReconstructor
+from torchrr.selection import grid_search
 from torchrr.signals import resample
 
 
@@ -41,7 +41,7 @@ def test_reduced_rate_scores_at_the_rig_rate(mimo_rig, sets):
     # score at the rig rate with the rig-rate mask.
     down = [resample(x, mimo_rig.fs, fs_model) for x in (*train, val[1])]
     for row in result.table:
-        rec = ResponseReconstructor(10, regressor=Ridge(row["value"])).fit(down[1], down[0])
+        rec = ResponseReconstructor(10, Ridge(row["value"])).fit(down[0], down[1])
         u_hat = resample(rec(down[2]), fs_model, mimo_rig.fs)[..., : val[0].shape[-1]]
         assert u_hat.shape == val[0].shape
         expected = mffe(val[1], mimo_rig(u_hat), mask)[0]
@@ -53,7 +53,7 @@ def test_resampled_reconstructor_round_trip(mimo_rig, sets):
     train, val = sets
     fs_model = mimo_rig.fs / 2
     down = [resample(x, mimo_rig.fs, fs_model) for x in train]
-    inner = ResponseReconstructor(10, regressor=Ridge(0.01)).fit(down[1], down[0])
+    inner = ResponseReconstructor(10, Ridge(0.01)).fit(down[0], down[1])
     model = ResampledReconstructor(inner, fs_rig=mimo_rig.fs, fs_model=fs_model)
     u_hat = model(val[1])
     assert u_hat.shape == val[0].shape

@@ -148,7 +148,8 @@ def test_fir_against_normal_equations_on_fir_design(penalty):
     m_block = {"ridge": np.eye(s), "triangular": w, "difference-triangular": a.T @ w @ a}[penalty]
     m_full = scipy.linalg.block_diag(*[m_block] * o)
     ref = np.linalg.solve(x.T @ x + alpha**2 * m_full, x.T @ y)
-    est = FIR(alpha, penalty, channels=o).fit(torch.from_numpy(x), torch.from_numpy(y))
+    # The pipeline hands FIR its windows with the lag axis apart, (n, o, s).
+    est = FIR(alpha, penalty).fit(torch.from_numpy(x).reshape(-1, o, s), torch.from_numpy(y))
     close(est.coef_, ref, rtol=1e-9)
     close(fir_penalty(penalty, s, o), m_full, rtol=1e-15)
     if penalty == "ridge":  # FIR-ridge is ridge on the FIR design matrix.
@@ -157,10 +158,7 @@ def test_fir_against_normal_equations_on_fir_design(penalty):
     assert est(torch.from_numpy(x)).shape == y.shape
 
 
-def test_fir_channels_must_divide_columns():
-    x, y = data(p=12, r=1)
-    with pytest.raises(ValueError, match="multiple of channels=5"):
-        FIR(1.0, "triangular", channels=5).fit(x, y)
+def test_fir_penalty_choice_is_checked():
     with pytest.raises(ValueError, match="valid names are: ridge, triangular"):
         FIR(1.0, "lasso")
 

@@ -12,7 +12,8 @@ from torchrr.functional import mffe
 from torchrr.nn import Ridge
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import FunctionRig
-from torchrr.selection import SkippedCellsWarning, default_cost, evaluate, grid_search
+from torchrr.scoring import evaluate
+from torchrr.selection import SkippedCellsWarning, grid_search
 
 
 @pytest.fixture
@@ -66,7 +67,7 @@ def test_table_matches_brute_force(mimo_rig, mimo_sets):
     from torchrr.nn import PCR
 
     for row in result.table:
-        rec = ResponseReconstructor(10, regressor=PCR(row["value"])).fit(train[1], train[0])
+        rec = ResponseReconstructor(10, PCR(row["value"])).fit(train[0], train[1])
         z_hat = mimo_rig(rec(val[1]))
         expected = mffe(val[1], z_hat)[0]
         got = torch.tensor([row["val_mffe"][s] for s in mimo_rig.sensors], dtype=torch.float64)
@@ -103,10 +104,24 @@ def test_function_rig_and_divergent_candidates(mimo_sets, mimo_rig):
     assert math.isfinite(result.best["cost"]) and result.best["cost"] == min(costs)
 
 
-def test_default_cost_follows_section_5_1():
-    assert default_cost(("sprung_acc", "spring_defl")) == ("spring_defl",)
-    assert default_cost(("sprung_disp", "unsprung_disp")) == ("sprung_disp",)
-    assert default_cost(("a", "b")) == ("a", "b")
+def test_default_cost_is_declared_by_the_rig(mimo_rig):
+    from torchrr.rig import FunctionRig, QuarterCar, check_cost, section_5_1_cost
+
+    assert section_5_1_cost(("sprung_acc", "spring_defl")) == ("spring_defl",)
+    assert section_5_1_cost(("sprung_disp", "unsprung_disp")) == ("sprung_disp",)
+    assert section_5_1_cost(("a", "b")) == ("a", "b")
+    assert check_cost(QuarterCar(fs=50.0, sensors=("sprung_acc", "spring_defl"))) == (
+        "spring_defl",
+    )
+    # Rigs that declare nothing are scored by all their sensors; a declared cost is validated.
+    assert check_cost(mimo_rig) == mimo_rig.sensors
+    frig = FunctionRig(lambda u: u, fs=10.0, n_inputs=1, sensors=("a", "b"), default_cost=["b"])
+    assert check_cost(frig) == ("b",)
+    assert check_cost(frig, "a") == ("a",)
+    with pytest.raises(ValueError, match="valid names are: a, b"):
+        FunctionRig(lambda u: u, fs=10.0, n_inputs=1, sensors=("a", "b"), default_cost=["c"])
+    with pytest.raises(ValueError, match="at least one sensor"):
+        check_cost(frig, [])
 
 
 def test_bad_input(mimo_rig, mimo_sets):
@@ -180,7 +195,7 @@ def test_latent_grid_values_are_checked(mimo_rig, mimo_sets):
 
 def test_evaluate_checks_shapes(mimo_rig, mimo_sets):
     train, val = mimo_sets
-    model = ResponseReconstructor(10, regressor=Ridge(0.1)).fit(train[1], train[0])
+    model = ResponseReconstructor(10, Ridge(0.1)).fit(train[0], train[1])
     with pytest.raises(ValueError, match="same instants"):
         evaluate(mimo_rig, model, val[0][..., :-1], val[1])
     with pytest.raises(ValueError, match="channel"):

@@ -14,6 +14,17 @@ import torch
 from torch import Tensor
 
 
+def skip_value_checks() -> bool:
+    """True while tracing or compiling: a NaN check there is data-dependent control flow.
+
+    Shape and dtype checks stay (they are static under compilation); only checks of the
+    values are skipped, and they have run in eager mode on the same code path.
+    """
+    if torch.jit.is_tracing():
+        return True
+    return bool(torch.compiler.is_compiling())
+
+
 def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = True) -> Tensor:
     """Check that ``x`` is a floating tensor of ``ndim`` dimensions with finite values.
 
@@ -32,7 +43,7 @@ def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = T
         )
     if not (x.is_floating_point() or x.is_complex()):
         raise TypeError(f"{name} must be a floating tensor, got dtype {x.dtype}.")
-    if finite and not bool(torch.isfinite(x).all()):
+    if finite and not skip_value_checks() and not bool(torch.isfinite(x).all()):
         raise ValueError(f"{name} contains NaN or Inf; clean or mask the signal first.")
     return x
 

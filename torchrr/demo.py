@@ -35,7 +35,8 @@ import torch
 
 from torchrr.experiments.outputs import atomic_write
 from torchrr.rig import QuarterCar, QuarterCarParams
-from torchrr.selection import evaluate, grid_search
+from torchrr.scoring import evaluate
+from torchrr.selection import grid_search
 from torchrr.signals import aprbs, iso8608, pad
 
 SENSORS = ("sprung_acc", "spring_defl")

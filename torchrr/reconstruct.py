@@ -1,13 +1,17 @@
 """The reconstruction pipeline: window, scale, map, unscale, merge (dissertation ch. 4).
 
-``ResponseReconstructor`` composes the layers of :mod:`torchrr.nn` into the direct-inverse
-model of sections 4.4-4.5: responses ``z`` are cut into windows, z-scored with statistics
-of the training windows (eqs. 3.50-3.52), mapped to windows of the drive, unscaled and
-merged back into a drive signal ``u_hat``.
+``ResponseReconstructor`` is the one pipeline of the library (the direct-inverse model of
+sections 4.4-4.5): responses ``z`` are cut into windows, z-scored with statistics of the
+training windows (eqs. 3.50-3.52), mapped to windows of the drive, unscaled and merged back
+into a drive signal ``u_hat``. Its map is any ``nn.Module`` (see :mod:`torchrr.maps`): a
+closed-form regressor fitted by :meth:`~ResponseReconstructor.fit`, or a trainable network
+whose scalers :meth:`~ResponseReconstructor.fit_scalers` fits and which Lightning trains.
 
 ``ReconstructionPath`` is its regularisation-path counterpart: one decomposition per window
 configuration, and reconstructed drives for a whole grid of latent-variable counts or ridge
 constants (section 4.4.2) without decomposing again.
+
+Every (drive, response) pair is passed drive first: ``fit(u, z)``.
 """
 
 from __future__ import annotations
@@ -19,25 +23,40 @@ import torch
 from torch import Tensor, nn
 
 from torchrr import _checks
-from torchrr.functional import merge as merge_windows
-from torchrr.functional import unfold
+from torchrr.functional import WindowSpec, ada_path, merge, unfold, window_pairs, window_scores
+from torchrr.maps import check_map, is_closed_form, map_target
 from torchrr.nn import Standardize
-from torchrr.nn.regressors import REGRESSORS
+from torchrr.nn.regressors import REGRESSORS, RegularisationPath
+from torchrr.params import Params
+from torchrr.signals import resample, resample_to_length
+
+__all__ = [
+    "ReconstructionPath",
+    "ResampledReconstructor",
+    "ResponseReconstructor",
+    "as_recordings",
+    "check_pairs",
+    "resolve_regressor",
+]
 
 Recordings = Tensor | Sequence[Tensor]
 
-_MERGES = ("none", "first", "middle", "last", "average", "sigmoid", "ada", "centre")
 
+def resolve_regressor(regressor: Any) -> nn.Module:
+    """A regressor instance from an instance, a class or a lower-case registry name.
 
-def resolve_regressor(regressor: Any) -> type[nn.Module]:
-    """Return a regressor class from a class or its lower-case registry name."""
+    Names and classes give an instance with default hyper-parameters; an instance is
+    returned as it is.
+    """
     if isinstance(regressor, str):
         _checks.check_choice(regressor.lower(), "regressor", REGRESSORS)
-        return REGRESSORS[regressor.lower()]
+        return REGRESSORS[regressor.lower()]()
     if isinstance(regressor, type) and issubclass(regressor, nn.Module):
+        return regressor()
+    if isinstance(regressor, nn.Module):
         return regressor
     raise TypeError(
-        "regressor must be a regressor class or one of the names "
+        "regressor must be a regressor instance or class, or one of the names "
         f"{', '.join(REGRESSORS)}, got {regressor!r}."
     )
 
@@ -61,14 +80,14 @@ def as_recordings(x: Recordings, name: str) -> list[Tensor]:
     return out
 
 
-def check_pairs(z: list[Tensor], u: list[Tensor], z_name: str = "z", u_name: str = "u") -> None:
+def check_pairs(u: list[Tensor], z: list[Tensor], u_name: str = "u", z_name: str = "z") -> None:
     """Check that drives and responses pair up recording by recording."""
     if len(z) != len(u):
         raise ValueError(
             f"{z_name} has {len(z)} recording(s) but {u_name} has {len(u)}; give one drive per "
             "response recording."
         )
-    for i, (zi, ui) in enumerate(zip(z, u)):
+    for i, (ui, zi) in enumerate(zip(u, z)):
         if zi.shape[-1] != ui.shape[-1]:
             raise ValueError(
                 f"Recording {i}: {z_name} has {zi.shape[-1]} samples but {u_name} has "
@@ -81,118 +100,123 @@ def check_pairs(z: list[Tensor], u: list[Tensor], z_name: str = "z", u_name: str
     )
 
 
-def resolve_merge(merge: str, target: str) -> str:
-    """Centre-target regressors (FIR) are always merged by placing centre samples."""
-    _checks.check_choice(merge, "merge", _MERGES)
-    if target == "centre":
-        return "centre"
-    if merge == "centre":
-        raise ValueError(
-            "merge='centre' needs a regressor that predicts window centres (an FIR model); "
-            "use 'ada' or another window merge."
-        )
-    return merge
+def recording_pairs(u: Recordings, z: Recordings) -> tuple[list[Tensor], list[Tensor]]:
+    """Drives and responses as checked lists of ``(q, m_i)`` and ``(o, m_i)`` recordings."""
+    us, zs = as_recordings(u, "u"), as_recordings(z, "z")
+    check_pairs(us, zs)
+    return us, zs
 
 
-def resolve_stride(window_size: int, stride: int | None, merge: str) -> int:
-    """Merge ``"none"`` always uses non-overlapping windows (section 1.7)."""
-    if merge == "none":
-        if stride not in (None, window_size):
-            raise ValueError(
-                f"merge='none' needs stride == window_size ({window_size}), got stride={stride}; "
-                "leave stride unset or use an overlapping merge."
-            )
-        return window_size
-    return 1 if stride is None else _checks.check_int(stride, "stride", minimum=1)
+class _WindowedPipeline(Params, nn.Module):
+    """What both pipelines share: the window spec, the scalers and the channel counts."""
 
-
-def window_pairs(
-    z: list[Tensor], u: list[Tensor] | None, size: int, stride: int, target: str
-) -> tuple[Tensor, Tensor | None]:
-    """Window every recording on its own, so no window straddles two recordings.
-
-    Returns:
-        ``X`` of shape ``(N, o*size)`` and ``Y`` of shape ``(N, q*size)`` (or ``(N, q)`` for
-        the ``"centre"`` target of FIR models), ``N`` summed over recordings.
-    """
-    xs, ys = [], []
-    for i, zi in enumerate(z):
-        if zi.shape[-1] < size:
-            raise ValueError(
-                f"Recording {i} has {zi.shape[-1]} samples, fewer than the window size {size}; "
-                "use a shorter window or a longer recording."
-            )
-        xs.append(unfold(zi[None], size, stride)[0])
-        if u is not None:
-            ui = u[i][None]
-            if target == "centre":
-                n = xs[-1].shape[0]
-                centre = ui[..., size // 2 :: stride][..., :n]
-                ys.append(centre[0].transpose(0, 1))
-            else:
-                ys.append(unfold(ui, size, stride)[0])
-    return torch.cat(xs, 0), (torch.cat(ys, 0) if u is not None else None)
-
-
-class _WindowedPipeline(nn.Module):
-    """What both pipelines share: window configuration, scalers and channel counts."""
-
-    def __init__(
-        self, window_size: int, stride: int | None, merge: str, target: str, fill: float
-    ) -> None:
+    def __init__(self, window_size: int, stride: int | None, merge: str, fill: float) -> None:
         super().__init__()
-        self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
-        self.target = target
-        self.merge = resolve_merge(merge, target)
-        self.stride = resolve_stride(self.window_size, stride, self.merge)
-        self.fill = _checks.check_real(fill, "fill")
+        self.window_size = window_size
+        self.stride = stride
+        self.merge = merge
+        self.fill = fill
         self.x_scaler = Standardize()
         self.y_scaler = Standardize()
 
+    def _make_spec(self, target: str) -> WindowSpec:
+        return WindowSpec(self.window_size, self.stride, self.merge, self.fill, target)
+
     @property
-    def n_inputs(self) -> int:
-        """Number of drive channels ``q`` seen by ``fit``."""
+    def drive_channels(self) -> int:
+        """Number of drive channels ``q`` seen by the fit."""
         _checks.check_fitted(self.y_scaler, "mean_")
-        width = self.y_scaler.mean_.numel()
-        return width if self.target == "centre" else width // self.window_size
+        return self.y_scaler.mean_.numel() // self.spec.target_width(1)
 
     @property
-    def n_outputs(self) -> int:
-        """Number of response channels ``o`` seen by ``fit``."""
+    def response_channels(self) -> int:
+        """Number of response channels ``o`` seen by the fit."""
         _checks.check_fitted(self.x_scaler, "mean_")
-        return self.x_scaler.mean_.numel() // self.window_size
+        return self.x_scaler.mean_.numel() // self.spec.size
 
-    def _scaled_training_windows(self, z: Recordings, u: Recordings) -> tuple[Tensor, Tensor]:
-        """Window every recording, fit both scalers, return the scaled ``X`` and ``Y``."""
-        zs, us = as_recordings(z, "z"), as_recordings(u, "u")
-        check_pairs(zs, us)
-        X, Y = window_pairs(zs, us, self.window_size, self.stride, self.target)
-        return self.x_scaler.fit(X)(X), self.y_scaler.fit(Y)(Y)
+    def training_windows(self, u: Recordings, z: Recordings) -> tuple[Tensor, Tensor]:
+        """Unscaled training windows of every recording (none straddles two).
+
+        Shape:
+            - u: ``(B, q, m)`` or a sequence of ``(B_i, q, m_i)``; z likewise with ``o``.
+            - output: ``X`` ``(N, o*s)`` and ``Y`` ``(N, q*s)`` (``(N, q)`` for centre
+              targets).
+        """
+        us, zs = recording_pairs(u, z)
+        return window_pairs(zs, us, self.spec)
+
+    def fit_scalers(self, u: Recordings, z: Recordings) -> _WindowedPipeline:
+        """Fit both scalers on the training windows; returns ``self``."""
+        self._scaled_training_windows(u, z)
+        return self
+
+    def _scaled_training_windows(self, u: Recordings, z: Recordings) -> tuple[Tensor, Tensor]:
+        X, Y = self.training_windows(u, z)
+        self.x_scaler.fit(X)
+        self.y_scaler.fit(Y)
+        dtype = self._work_dtype(X.dtype)
+        if dtype != X.dtype:
+            self.x_scaler.to(dtype)
+            self.y_scaler.to(dtype)
+            X, Y = X.to(dtype), Y.to(dtype)
+        return self.x_scaler(X), self.y_scaler(Y)
+
+    def _work_dtype(self, data_dtype: torch.dtype) -> torch.dtype:
+        """The dtype the pipeline runs in: the map's parameters', else the data's."""
+        return data_dtype
+
+    def _fit_layout(self, X: Tensor) -> Tensor:
+        """Centre-target maps see the lag axis apart, ``(n, o, s)`` (see torchrr.maps)."""
+        if self.spec.predicts_centre:
+            return X.reshape(X.shape[0], -1, self.spec.size)
+        return X
+
+    def _check_fitted(self) -> None:
+        if self.x_scaler.mean_ is None:
+            raise RuntimeError(
+                f"{type(self).__name__} is not fitted yet: call .fit(u, z) (closed-form maps) "
+                "or .fit_scalers(u, z) and train the map."
+            )
+
+    def _check_responses(self, z: Tensor) -> Tensor:
+        self._check_fitted()
+        _checks.check_signal(z, "z", channels=self.response_channels)
+        return z.to(self.x_scaler.mean_.dtype)
+
+    def extra_repr(self) -> str:
+        s = self.spec
+        return f"window_size={s.size}, stride={s.stride}, merge={s.merge!r}"
 
 
 class ResponseReconstructor(_WindowedPipeline):
     """Direct-inverse response reconstruction: ``z (B, o, m) -> u_hat (B, q, m)``.
 
-    The pipeline of Fig. 4.4: ``Window`` -> ``Standardize`` (fit on the training windows) ->
-    regressor -> inverse ``Standardize`` -> ``Merge``. The regressor is any ``nn.Module``
-    from ``(..., o*s)`` to ``(..., q*s)``; closed-form regressors are fitted by :meth:`fit`.
-    Regressors whose ``target`` attribute is ``"centre"`` (the FIR models of section 7.5)
-    predict the drive sample at each window's centre, and are merged with ``"centre"``.
+    The pipeline of Fig. 4.4: window -> ``Standardize`` (fit on the training windows) -> map
+    -> inverse ``Standardize`` -> merge. The map is any ``nn.Module`` from ``(..., o*s)`` to
+    ``(..., q*s)`` (see :mod:`torchrr.maps`). Closed-form maps are fitted with their scalers
+    by :meth:`fit`; for a trainable map, :meth:`fit_scalers` fits the scalers and
+    :class:`torchrr.lightning.ReconstructionModule` trains ``map`` in place. Maps whose
+    ``target`` is ``"centre"`` (the FIR models of section 7.5) predict the drive sample at
+    each window's centre and are merged with ``"centre"``.
 
     Samples that no window covers (the tail when ``stride`` does not divide ``m - s``, or the
     edges of a centre merge) are filled with ``fill``; pad recordings with dead time
     (:func:`torchrr.signals.pad`, section 4.1.4) so that the scored region is covered.
 
+    The pipeline runs in the dtype it was fitted in and returns drives in the dtype of its
+    input. Value checks (NaN, Inf) are skipped under ``torch.compile``, where the forward
+    pass compiles with ``fullgraph=True``.
+
     Args:
         window_size: window length ``s`` in samples.
+        map: the map, e.g. ``torchrr.nn.Ridge(alpha=1.0)`` or ``torchrr.models.MLP(...)``.
         stride: window stride in samples; default 1, and ``window_size`` for merge ``"none"``.
-        merge: one of ``none, first, middle, last, average, sigmoid, ada``; FIR models
-            always use ``centre``.
-        regressor: the map, e.g. ``torchrr.nn.Ridge(alpha=1.0)``.
+        merge: one of ``none, first, middle, last, average, sigmoid, ada``; centre-target
+            maps always use ``centre``.
         fill: value of uncovered drive samples.
 
     Shape:
-        - fit: ``z`` ``(B, o, m)`` and ``u`` ``(B, q, m)``, or sequences of such tensors with
+        - fit: ``u`` ``(B, q, m)`` and ``z`` ``(B, o, m)``, or sequences of such tensors with
           per-recording lengths ``m_i``.
         - forward: ``(B, o, m) -> (B, q, m)``.
 
@@ -201,7 +225,7 @@ class ResponseReconstructor(_WindowedPipeline):
         >>> g = torch.Generator().manual_seed(0)
         >>> u = torch.randn(2, 1, 300, dtype=torch.float64, generator=g)  # 2 recordings
         >>> z = torch.cat([u, u.cumsum(-1) / 50], dim=1)  # 2 response channels
-        >>> rec = ResponseReconstructor(16, regressor=Ridge(alpha=1e-3)).fit(z, u)
+        >>> rec = ResponseReconstructor(16, Ridge(alpha=1e-3)).fit(u, z)
         >>> rec(z[:1]).shape
         torch.Size([1, 1, 300])
     """
@@ -209,83 +233,70 @@ class ResponseReconstructor(_WindowedPipeline):
     def __init__(
         self,
         window_size: int,
+        map: nn.Module,
         *,
         stride: int | None = None,
         merge: str = "ada",
-        regressor: nn.Module,
         fill: float = 0.0,
     ) -> None:
-        if not isinstance(regressor, nn.Module):
-            raise TypeError(f"regressor must be an nn.Module, got {type(regressor).__name__}.")
-        super().__init__(window_size, stride, merge, getattr(regressor, "target", "window"), fill)
-        self.regressor = regressor
+        super().__init__(window_size, stride, merge, fill)
+        self.map = check_map(map)
+        self.spec = self._make_spec(map_target(map))
 
-    def extra_repr(self) -> str:
-        return f"window_size={self.window_size}, stride={self.stride}, merge={self.merge!r}"
+    def _work_dtype(self, data_dtype: torch.dtype) -> torch.dtype:
+        p = next((p for p in self.map.parameters() if p.is_floating_point()), None)
+        return data_dtype if p is None else p.dtype
 
-    def fit(self, z: Recordings, u: Recordings) -> ResponseReconstructor:
-        """Fit scalers and the regressor on windows of every training recording.
+    def fit(self, u: Recordings, z: Recordings) -> ResponseReconstructor:
+        """Fit the scalers and the closed-form map on windows of every training recording.
 
         Args:
-            z: training responses ``(B, o, m)`` or a sequence of recordings.
             u: training drives ``(B, q, m)`` or a sequence of recordings.
+            z: training responses ``(B, o, m)`` or a sequence of recordings.
 
         Returns:
             self
         """
-        Xs, Ys = self._scaled_training_windows(z, u)
-        channels = getattr(self.regressor, "channels", None)
-        if self.target == "centre" and channels != self.n_outputs:
-            raise ValueError(
-                f"{type(self.regressor).__name__} was built for {channels} response channel(s) "
-                f"but z has {self.n_outputs}; pass channels={self.n_outputs}."
-            )
-        if not hasattr(self.regressor, "fit"):
+        if not is_closed_form(self.map):
             raise TypeError(
-                f"{type(self.regressor).__name__} has no closed-form fit; train it with "
-                "torchrr.lightning.ReconstructionModule instead."
+                f"{type(self.map).__name__} has no closed-form fit(X, Y). Call "
+                ".fit_scalers(u, z) and train the map, e.g. with "
+                "torchrr.lightning.ReconstructionModule(reconstructor)."
             )
-        self.regressor.fit(Xs, Ys)
+        Xs, Ys = self._scaled_training_windows(u, z)
+        self.map.fit(self._fit_layout(Xs), Ys)
         return self
 
     def predict_windows(self, z: Tensor) -> Tensor:
         """Unscaled window predictions ``(B, n, q*s)`` (or ``(B, n, q)`` for centre targets)."""
-        _checks.check_signal(z, "z", channels=self.n_outputs)
-        X = unfold(z, self.window_size, self.stride)
-        return self.y_scaler.inverse(self.regressor(self.x_scaler(X)))
+        X = unfold(self._check_responses(z), self.spec.size, self.spec.stride)
+        return self.y_scaler.inverse(self.map(self.x_scaler(X)))
 
     def forward(self, z: Tensor) -> Tensor:
         """Reconstruct drives ``(B, q, m)`` from responses ``(B, o, m)``."""
         Y = self.predict_windows(z)
-        return merge_windows(
-            Y,
-            self.merge,
-            size=self.window_size,
-            stride=self.stride,
-            channels=self.n_inputs,
-            length=z.shape[-1],
-            fill=self.fill,
-        )
+        u_hat = merge(Y, self.spec, channels=self.drive_channels, length=z.shape[-1])
+        return u_hat.to(z.dtype)
 
 
 class ReconstructionPath(_WindowedPipeline):
     """Reconstructed drives along a whole regularisation path, from one decomposition.
 
-    Windows and scalers are built as in :class:`ResponseReconstructor`; the regressor's path
-    object (``cls.path()``) decomposes the training windows once. ADA uses the low-rank merged
-    path (normalized convolutions of per-component signals); the other merges evaluate the
-    path's window predictions for each grid value and merge them.
+    Windows and scalers are built as in :class:`ResponseReconstructor`; the regressor's
+    ``path()`` decomposes the training windows once. For ADA with a factor path
+    (:class:`~torchrr.nn.regressors.RegularisationPath`) the merged drives come straight
+    from the signal: window scores by FFT (:func:`~torchrr.functional.window_scores`) and
+    the low-rank ADA (:func:`~torchrr.functional.ada_path`). Otherwise the path's window
+    predictions for each grid value are merged.
 
     Args:
         window_size: window length ``s`` in samples.
+        regressor: a regressor instance (its other hyper-parameters, e.g. ``decomposition``,
+            are kept), class or registry name (``"pcr"``, ``"ridge"``, ...).
         stride: window stride; default 1, and ``window_size`` for merge ``"none"``.
-        merge: one of ``none, first, middle, last, average, sigmoid, ada``; FIR models
-            always use ``centre``.
-        regressor: a regressor class or its registry name (``"pcr"``, ``"ridge"``, ...).
+        merge: one of ``none, first, middle, last, average, sigmoid, ada``; centre-target
+            regressors (FIR) always use ``centre``.
         fill: value of uncovered drive samples.
-        decomposition: ``"svd"`` or ``"gram"`` (eigendecomposition of ``X'X``: faster when
-            windows far outnumber columns, less accurate for tiny singular values); PCR and
-            Ridge only. ``None`` keeps the regressor's default.
 
     Shape:
         - fit: as :meth:`ResponseReconstructor.fit`.
@@ -295,64 +306,37 @@ class ReconstructionPath(_WindowedPipeline):
     def __init__(
         self,
         window_size: int,
+        regressor: Any = "ridge",
         *,
         stride: int | None = None,
         merge: str = "ada",
-        regressor: Any = "ridge",
         fill: float = 0.0,
-        decomposition: str | None = None,
     ) -> None:
-        regressor_cls = resolve_regressor(regressor)
-        super().__init__(
-            window_size, stride, merge, getattr(regressor_cls, "target", "window"), fill
-        )
-        self.regressor_cls = regressor_cls
-        self.decomposition = decomposition
-        # Built now so that a fresh instance loads a fitted state_dict; fit rebuilds it with
-        # the response channel count that FIR penalties need.
-        self.path = self._new_path(channels=1)
+        super().__init__(window_size, stride, merge, fill)
+        self.regressor = resolve_regressor(regressor)
+        self.spec = self._make_spec(map_target(self.regressor))
+        # Built now so that a fresh instance loads a fitted state_dict.
+        self.path = self.regressor.path()
 
     def extra_repr(self) -> str:
-        return (
-            f"window_size={self.window_size}, stride={self.stride}, merge={self.merge!r}, "
-            f"regressor={self.regressor_cls.__name__}"
-        )
-
-    def _new_path(self, channels: int) -> nn.Module:
-        kwargs: dict[str, Any] = {}
-        if self.target == "centre":
-            kwargs["channels"] = channels
-        if self.decomposition is not None:
-            kwargs["decomposition"] = self.decomposition
-        try:
-            return self.regressor_cls.path(**kwargs)
-        except TypeError as err:
-            raise TypeError(
-                f"{self.regressor_cls.__name__}'s path does not accept {sorted(kwargs)}: "
-                f"{err}. The 'gram' decomposition is offered by PCR and Ridge."
-            ) from None
-
-    def _fitted_path(self) -> nn.Module:
-        if self.x_scaler.mean_ is None:
-            raise RuntimeError("ReconstructionPath is not fitted yet: call .fit(z, u) first.")
-        return self.path
+        return super().extra_repr() + f", regressor={type(self.regressor).__name__}"
 
     @property
     def max_components(self) -> int:
         """Latent variables available, ``L_max`` (Table 5.16)."""
-        return int(self._fitted_path().max_components_)
+        self._check_fitted()
+        return int(self.path.max_components_)
 
-    def fit(self, z: Recordings, u: Recordings) -> ReconstructionPath:
+    def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once."""
-        Xs, Ys = self._scaled_training_windows(z, u)
-        # FIR penalties act per response channel, so their path needs the channel count.
-        self.path = self._new_path(channels=self.n_outputs)
-        self.path.fit(Xs, Ys)
+        Xs, Ys = self._scaled_training_windows(u, z)
+        self.path.fit(self._fit_layout(Xs), Ys)
         return self
 
     def default_grid(self) -> list:
         """Eq. 5.1 latent grid, or the 30-value ridge grid of section 7.1."""
-        return list(self._fitted_path().default_grid())
+        self._check_fitted()
+        return list(self.path.default_grid())
 
     def reconstruct_path(self, z: Tensor, grid: Sequence[Any], *, chunk: int = 8) -> Tensor:
         """Reconstruct drives for every grid value.
@@ -360,47 +344,46 @@ class ReconstructionPath(_WindowedPipeline):
         Args:
             z: responses ``(B, o, m)``.
             grid: latent-variable counts or ridge constants.
-            chunk: grid values evaluated at once by non-ADA merges (bounds memory).
+            chunk: grid values evaluated at once by window merges (bounds memory).
 
         Returns:
             ``(G, B, q, m)`` drives, equal to separately fitted ``ResponseReconstructor``\\ s.
         """
-        path = self._fitted_path()
-        _checks.check_signal(z, "z", channels=self.n_outputs)
+        z = self._check_responses(z)
         grid = list(_checks.check_nonempty(list(grid), "grid"))
         chunk = _checks.check_int(chunk, "chunk", minimum=1)
-        q, m = self.n_inputs, z.shape[-1]
-        if self.merge == "ada":
-            # Scores straight from the signal (by FFT when cheaper): no window matrix.
-            return path.predict_merged_signal(
-                z,
-                grid,
-                x_mean=self.x_scaler.mean_,
-                x_std=self.x_scaler.std_,
-                size=self.window_size,
-                stride=self.stride,
-                channels=q,
-                length=m,
-                y_scale=self.y_scaler.std_,
-                y_offset=self.y_scaler.mean_,
-                fill=self.fill,
-            )
-        X = self.x_scaler(unfold(z, self.window_size, self.stride))
+        if self.spec.merge == "ada" and isinstance(self.path, RegularisationPath):
+            return self._ada_from_signal(z, grid)
+        q, m = self.drive_channels, z.shape[-1]
+        X = self.x_scaler(unfold(z, self.spec.size, self.spec.stride))
         out = []
         for start in range(0, len(grid), chunk):
-            Y = self.y_scaler.inverse(path.predict(X, grid[start : start + chunk]))
+            Y = self.y_scaler.inverse(self.path.predict(X, grid[start : start + chunk]))
             G, B, n, r = Y.shape
-            merged = merge_windows(
-                Y.reshape(G * B, n, r),
-                self.merge,
-                size=self.window_size,
-                stride=self.stride,
-                channels=q,
-                length=m,
-                fill=self.fill,
-            )
+            merged = merge(Y.reshape(G * B, n, r), self.spec, channels=q, length=m)
             out.append(merged.reshape(G, B, q, m))
         return torch.cat(out, 0)
+
+    def _ada_from_signal(self, z: Tensor, grid: list[Any]) -> Tensor:
+        """Scores from the raw signal (by FFT when cheaper), then the low-rank ADA."""
+        scores = window_scores(
+            z,
+            self.path.weights_,
+            size=self.spec.size,
+            stride=self.spec.stride,
+            mean=self.x_scaler.mean_,
+            std=self.x_scaler.std_,
+        )
+        return ada_path(
+            scores,
+            self.path.loadings_,
+            self.path.filters(grid),
+            self.spec,
+            channels=self.drive_channels,
+            length=z.shape[-1],
+            y_scale=self.y_scaler.std_,
+            y_offset=self.y_scaler.mean_,
+        )
 
     def forward(self, z: Tensor, grid: Sequence[Any]) -> Tensor:
         """Alias of :meth:`reconstruct_path`."""
@@ -408,14 +391,61 @@ class ReconstructionPath(_WindowedPipeline):
 
     def reconstructor(self, value: Any) -> ResponseReconstructor:
         """A fitted :class:`ResponseReconstructor` for one grid value, without refitting."""
-        _checks.check_fitted(self.x_scaler, "mean_")
+        self._check_fitted()
         rec = ResponseReconstructor(
             self.window_size,
+            self.path.regressor(value),
             stride=self.stride,
             merge=self.merge,
-            regressor=self._fitted_path().regressor(value),
             fill=self.fill,
         )
         rec.x_scaler.load_state_dict(self.x_scaler.state_dict())
         rec.y_scaler.load_state_dict(self.y_scaler.state_dict())
         return rec
+
+
+class ResampledReconstructor(Params, nn.Module):
+    """A reconstructor fitted at a lower rate than the rig runs at (section 6.1.1).
+
+    Responses at the rig rate are downsampled (anti-aliased) to ``fs_model``, reconstructed,
+    and the drive is upsampled back to the rig rate, with the input's length.
+
+    Args:
+        reconstructor: the pipeline at ``fs_model``.
+        fs_rig: the rig's rate in Hz.
+        fs_model: the model's rate in Hz.
+
+    Shape:
+        ``(B, o, m) -> (B, q, m)`` at the rig rate.
+    """
+
+    def __init__(self, reconstructor: nn.Module, *, fs_rig: float, fs_model: float) -> None:
+        super().__init__()
+        self.reconstructor = reconstructor
+        self.fs_rig = _checks.check_fs(fs_rig, "fs_rig")
+        self.fs_model = _checks.check_fs(fs_model, "fs_model")
+
+    def extra_repr(self) -> str:
+        return f"fs_rig={self.fs_rig}, fs_model={self.fs_model}"
+
+    def fit(self, u: Recordings, z: Recordings) -> ResampledReconstructor:
+        """Fit the inner reconstructor on the recordings resampled to ``fs_model``."""
+        us, zs = recording_pairs(u, z)
+        self.reconstructor.fit(self.to_model_rate(us), self.to_model_rate(zs))
+        return self
+
+    def to_model_rate(self, recordings: list[Tensor]) -> list[Tensor]:
+        """Rig-rate recordings ``(C, m_i)`` as ``(1, C, m_i')`` at the model rate."""
+        return [resample(r[None], self.fs_rig, self.fs_model) for r in recordings]
+
+    def forward(self, z: Tensor) -> Tensor:
+        _checks.check_signal(z, "z")
+        u_model = self.reconstructor(resample(z, self.fs_rig, self.fs_model))
+        return resample_to_length(u_model, self.fs_model, self.fs_rig, z.shape[-1])
+
+
+def with_rate(reconstructor: nn.Module, fs_rig: float, fs_model: float | None) -> nn.Module:
+    """``reconstructor``, wrapped in a :class:`ResampledReconstructor` when the rates differ."""
+    if fs_model is None or float(fs_model) == float(fs_rig):
+        return reconstructor
+    return ResampledReconstructor(reconstructor, fs_rig=fs_rig, fs_model=fs_model)

@@ -18,19 +18,12 @@ from torch import Tensor
 from torchrr.experiments import config as cfg
 from torchrr.experiments import outputs
 from torchrr.functional import mffe
-from torchrr.reconstruct import ResponseReconstructor, resolve_regressor
-from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams
-from torchrr.selection import ResampledReconstructor, SkippedCellsWarning, evaluate, grid_search
-from torchrr.signals import add_noise, aprbs, iso8608, pad, resample, step, sweep
+from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams, section_5_1_cost
+from torchrr.scoring import evaluate
+from torchrr.selection import SkippedCellsWarning, expand_candidates, grid_search, refit_best
+from torchrr.signals import GENERATORS, add_noise, pad
 from torchrr.signals.integrate import integrate
 
-#: Signal generators a config's ``signals.<set>.kind`` may name.
-GENERATORS: dict[str, Callable[..., Tensor]] = {
-    "aprbs": aprbs,
-    "iso8608": iso8608,
-    "sweep": sweep,
-    "step": step,
-}
 # Set by the runner itself, never by a config.
 _RESERVED = ("duration", "fs", "generator", "dtype", "device")
 
@@ -110,7 +103,11 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
 
     def wrap(system: Any) -> Any:
         return FunctionRig(
-            lambda u: chain(system(u)), fs=fs, n_inputs=system.n_inputs, sensors=tuple(sensors)
+            lambda u: chain(system(u)),
+            fs=fs,
+            n_inputs=system.n_inputs,
+            sensors=tuple(sensors),
+            default_cost=section_5_1_cost(sensors),
         )
 
     lab_t = wrap(lab)
@@ -171,27 +168,15 @@ def refit_model(
     field``, section 7.3) only chooses the hyper-parameters and never enters the model of the
     lab rig.
     """
-    cls = resolve_regressor(regressor)
     names = ("train", "val") if data == "train+val" else ("train",)
-    fs = float(rig.fs)
-    reduced = fs_model is not None and float(fs_model) != fs
-    zs, us = [], []
-    for name in names:
-        z, u = sets[name]["z"], sets[name]["u"]
-        if reduced:
-            z, u = resample(z, fs, float(fs_model)), resample(u, fs, float(fs_model))
-        zs += [r[None] for r in z.unbind(0)]
-        us += [r[None] for r in u.unbind(0)]
-    channels = {"channels": zs[0].shape[1]} if getattr(cls, "target", "window") == "centre" else {}
-    model = ResponseReconstructor(
-        best["window_size"],
-        stride=best["stride"],
-        merge=best["merge"],
-        regressor=cls(**{best["regularisation"]: best["value"]}, **channels),
-    ).fit(zs, us)
-    if reduced:
-        model = ResampledReconstructor(model, fs_rig=fs, fs_model=float(fs_model))
-    return model
+    return refit_best(
+        best,
+        regressor,
+        [sets[n]["u"] for n in names],
+        [sets[n]["z"] for n in names],
+        fs_rig=float(rig.fs),
+        fs_model=fs_model,
+    )
 
 
 def run_case(
@@ -245,13 +230,19 @@ def run_case(
         sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
     t_data = time.perf_counter() - t0
 
-    regressors = {resolve_regressor(r).__name__: r for r in grid["regressors"]}
+    # The templates the search uses, so that the refit keeps every hyper-parameter.
+    templates = {
+        c.name: c.regressor
+        for c in expand_candidates(
+            [1], [1], ["ada"], grid["regressors"], decomposition=grid["decomposition"]
+        )
+    }
     cost = run["cost"]
     common = dict(
         train=(sets["train"]["u"], sets["train"]["z"]),
         val=(sets["val"]["u"], sets["val"]["z"]),
         merges=list(grid["merges"]),
-        regressors=list(grid["regressors"]),
+        regressors=list(templates.values()),
         cost=cost,
         latent_grid=grid["latent_grid"],
         alpha_grid=grid["alpha_grid"],
@@ -259,7 +250,6 @@ def run_case(
         fs_model=run["fs_model"],
         rig_batch=int(grid["rig_batch"]),
         verbose=verbose,
-        decomposition=grid["decomposition"],
     )
     groups = (
         [(sizes, _strides_for(sizes[0], grid))]
@@ -285,7 +275,7 @@ def run_case(
     model = refit_model(
         systems.lab,
         best,
-        regressors[best["regressor"]],
+        templates[best["regressor"]],
         sets,
         data=run["refit"],
         fs_model=run["fs_model"],

@@ -1,12 +1,13 @@
 """Pure tensor functions with no state: windowing, merging, scaling and error measures.
 
-All state (window size, stride, fitted means) is passed in explicitly; the modules of
+All state (a :class:`WindowSpec`, fitted means) is passed in explicitly; the modules of
 :mod:`torchrr.nn` hold it and delegate here.
 """
 
-from torchrr.functional.lowrank import ada_lowrank, window_scores
+from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
 from torchrr.functional.metrics import mffe
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
+from torchrr.functional.spec import TARGETS, WindowSpec
 from torchrr.functional.windows import (
     MERGE_METHODS,
     coverage,
@@ -14,17 +15,22 @@ from torchrr.functional.windows import (
     n_windows,
     unfold,
     unfold_centre,
+    window_pairs,
 )
 
 __all__ = [
     "MERGE_METHODS",
+    "TARGETS",
+    "WindowSpec",
     "ada_lowrank",
+    "ada_path",
     "coverage",
     "merge",
     "mffe",
     "n_windows",
     "unfold",
     "unfold_centre",
+    "window_pairs",
     "window_scores",
     "zscore",
     "zscore_inverse",

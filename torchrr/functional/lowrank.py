@@ -26,9 +26,10 @@ import torch
 from torch import Tensor
 
 from torchrr._checks import check_choice, check_int, check_same_dtype_device, check_tensor
+from torchrr.functional.spec import WindowSpec
 from torchrr.functional.windows import n_windows, unfold
 
-__all__ = ["ada_lowrank", "window_scores", "window_scores_use_fft"]
+__all__ = ["ada_lowrank", "ada_path", "window_scores", "window_scores_use_fft"]
 
 # Upper bound on complex entries per chunk of components (about 256 MiB in complex128).
 _CHUNK_ELEMENTS = 1 << 24
@@ -132,6 +133,70 @@ def ada_lowrank(
     out = scores.new_full((g, b, channels, length), float(fill))
     covered = cov[:span] > 0
     out[..., :span] = torch.where(covered, num / cov[:span].clamp_min(1), out[..., :span])
+    return out
+
+
+def _column_vector(v: Tensor, name: str, r: int, like: Tensor) -> Tensor:
+    check_tensor(v, name)
+    check_same_dtype_device(("scores", like), (name, v))
+    if v.numel() not in (1, r):
+        raise ValueError(
+            f"{name} must hold one value per target column ({r}) or a single value, got "
+            f"shape {tuple(v.shape)}."
+        )
+    return v.reshape(-1).expand(r)
+
+
+def ada_path(
+    scores: Tensor,
+    loadings: Tensor,
+    filters: Tensor,
+    spec: WindowSpec,
+    *,
+    channels: int,
+    length: int,
+    y_scale: Tensor | None = None,
+    y_offset: Tensor | None = None,
+) -> Tensor:
+    """ADA-merged, unscaled window predictions of a regularisation path for every grid value.
+
+    The windows ``Y(g) = (scores @ diag(filters[g]) @ loadings) * y_scale + y_offset`` (the
+    inverse of a per-column z-score) are merged with ``fold(Y) / fold(ones)``. The scale is
+    folded into the loadings and the offset is one more rank-one term (ones times offset),
+    so the cost does not grow with the grid beyond one ``(G, K)`` matrix product.
+
+    Args:
+        scores: per-window scores of each component (``X @ weights_``).
+        loadings: column loadings of each component (``loadings_``).
+        filters: weight of each component for each grid value (``filters(grid)``).
+        spec: window specification; its merge must be ``"ada"``.
+        channels: merged channels ``q``; ``loadings`` has ``q * size`` columns.
+        length: samples per merged recording.
+        y_scale: per-column scale, ``(r,)`` or one value; default 1.
+        y_offset: per-column offset, ``(r,)`` or one value; default 0.
+
+    Shape:
+        - scores: ``(B, n, K)``; loadings: ``(K, r)``; filters: ``(G, K)``.
+        - output: ``(G, B, channels, length)``.
+    """
+    if spec.merge != "ada":
+        raise ValueError(f"ada_path merges by ADA, got a WindowSpec with merge={spec.merge!r}.")
+    check_tensor(loadings, "loadings", ndim=2)
+    r = loadings.shape[1]
+    if channels * spec.size != r:
+        raise ValueError(
+            f"channels * size must equal the number of target columns r={r}, got "
+            f"{channels} * {spec.size} = {channels * spec.size}."
+        )
+    if y_scale is not None:
+        loadings = loadings * _column_vector(y_scale, "y_scale", r, scores)
+    kw = dict(size=spec.size, stride=spec.stride, channels=channels, length=length)
+    out = ada_lowrank(scores, loadings, filters, fill=spec.fill, **kw)
+    if y_offset is not None:
+        # The same term for every grid value and recording; uncovered samples get fill + 0.
+        offset = _column_vector(y_offset, "y_offset", r, scores)
+        ones = scores.new_ones(1, scores.shape[1], 1)
+        out = out + ada_lowrank(ones, offset[None], filters.new_ones(1, 1), fill=0.0, **kw)
     return out
 
 

@@ -7,11 +7,14 @@ overlap ``size - stride`` = s_gamma (eqs. 5.2-5.3). Windows are counted from 0 h
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
 from torchrr._checks import check_choice, check_int, check_tensor
+from torchrr.functional.spec import WindowSpec
 
 __all__ = [
     "MERGE_METHODS",
@@ -20,6 +23,7 @@ __all__ = [
     "n_windows",
     "unfold",
     "unfold_centre",
+    "window_pairs",
 ]
 
 #: Valid ``method`` names of :func:`merge`.
@@ -36,14 +40,6 @@ MERGE_METHODS: tuple[str, ...] = (
 
 # Methods that take ``stride`` samples from every window: they leave gaps if stride > size.
 _BLOCK_METHODS = ("first", "middle", "last", "average", "sigmoid")
-
-
-def _skip_value_checks() -> bool:
-    """True while tracing or compiling, where a NaN check would be data-dependent control flow."""
-    if torch.jit.is_tracing():
-        return True
-    compiler = getattr(torch, "compiler", None)
-    return bool(compiler is not None and compiler.is_compiling())
 
 
 def n_windows(length: int, size: int, stride: int = 1) -> int:
@@ -94,7 +90,7 @@ def unfold(x: Tensor, size: int, stride: int = 1) -> Tensor:
         >>> unfold(torch.randn(2, 3, 100), size=10, stride=5).shape
         torch.Size([2, 19, 30])
     """
-    check_tensor(x, "x", ndim=3, finite=not _skip_value_checks())
+    check_tensor(x, "x", ndim=3)
     n = n_windows(x.shape[-1], size, stride)
     batch, channels = x.shape[0], x.shape[1]
     # Tensor.unfold is a strided view (no im2col copy); the one copy is the final reshape.
@@ -117,7 +113,7 @@ def unfold_centre(x: Tensor, size: int, stride: int = 1) -> Tensor:
         >>> unfold_centre(torch.randn(2, 3, 100), size=11).shape
         torch.Size([2, 90, 3])
     """
-    check_tensor(x, "x", ndim=3, finite=not _skip_value_checks())
+    check_tensor(x, "x", ndim=3)
     n = n_windows(x.shape[-1], size, stride)
     c = size // 2
     return x[..., c : c + (n - 1) * stride + 1 : stride].transpose(1, 2)
@@ -216,10 +212,10 @@ def _blend_weights(method: str, overlap: int, like: Tensor) -> Tensor:
 
 def merge(
     Y: Tensor,
-    method: str,
+    method: str | WindowSpec,
     *,
-    size: int,
-    stride: int,
+    size: int | None = None,
+    stride: int | None = None,
     channels: int,
     length: int,
     fill: float = 0.0,
@@ -258,7 +254,8 @@ def merge(
 
     Args:
         Y: Window predictions, rows are windows, columns channel-major as :func:`unfold`.
-        method: One of :data:`MERGE_METHODS`.
+        method: One of :data:`MERGE_METHODS`, or a :class:`WindowSpec`, which then gives
+            the method, size, stride and fill (do not pass those separately).
         size: Window length s_w in samples.
         stride: Step s_tau between windows in samples.
         channels: Number of merged channels q.
@@ -284,11 +281,17 @@ def merge(
         >>> merge(Y, "ada", size=10, stride=2, channels=3, length=100).shape
         torch.Size([2, 3, 100])
     """
+    if isinstance(method, WindowSpec):
+        if size is not None or stride is not None:
+            raise TypeError("merge() takes size and stride from the WindowSpec; do not pass them.")
+        method, size, stride, fill = method.merge, method.size, method.stride, method.fill
+    elif size is None or stride is None:
+        raise TypeError("merge() needs size= and stride= when method is a name.")
     method, size, stride = _check_method_stride(method, size, stride)
     channels = check_int(channels, "channels", minimum=1)
     if not isinstance(fill, (int, float)) or isinstance(fill, bool):
         raise TypeError(f"fill must be a real number, got {type(fill).__name__}.")
-    check_tensor(Y, "Y", ndim=3, finite=not _skip_value_checks())
+    check_tensor(Y, "Y", ndim=3)
     n_expected = n_windows(length, size, stride)
     batch, n, width = Y.shape
     per_channel = 1 if method == "centre" else size
@@ -333,3 +336,38 @@ def merge(
     a = _offset(method, size, stride)
     block = Y4[..., a : a + stride].permute(0, 2, 1, 3).reshape(batch, channels, n * stride)
     return _place(block, a, length, fill)
+
+
+def window_pairs(
+    z: Sequence[Tensor], u: Sequence[Tensor] | None, spec: WindowSpec
+) -> tuple[Tensor, Tensor | None]:
+    """Training windows of every recording, each windowed on its own.
+
+    No window straddles two recordings. Response windows are :func:`unfold`'s rows; drive
+    targets are whole windows, or for ``spec.target == "centre"`` the drive sample at each
+    window's centre (:func:`unfold_centre`).
+
+    Args:
+        z: response recordings, one ``(o, m_i)`` tensor each.
+        u: drive recordings, one ``(q, m_i)`` tensor each, or ``None`` for responses only.
+        spec: the window specification.
+
+    Returns:
+        ``X`` and ``Y`` (``None`` when ``u`` is ``None``), ``N`` summed over recordings.
+
+    Shape:
+        - X: ``(N, o*s)``.
+        - Y: ``(N, q*s)``, or ``(N, q)`` for the ``"centre"`` target.
+    """
+    xs, ys = [], []
+    for i, zi in enumerate(z):
+        if zi.shape[-1] < spec.size:
+            raise ValueError(
+                f"Recording {i} has {zi.shape[-1]} samples, fewer than the window size "
+                f"{spec.size}; use a shorter window or a longer recording."
+            )
+        xs.append(unfold(zi[None], spec.size, spec.stride)[0])
+        if u is not None:
+            cut = unfold_centre if spec.predicts_centre else unfold
+            ys.append(cut(u[i][None], spec.size, spec.stride)[0])
+    return torch.cat(xs, 0), (torch.cat(ys, 0) if u is not None else None)

@@ -11,16 +11,13 @@ from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
 
 from torchrr import _checks
-from torchrr.nn import Standardize
-from torchrr.reconstruct import as_recordings, check_pairs, window_pairs
+from torchrr.functional import WindowSpec, window_pairs
+from torchrr.reconstruct import as_recordings, check_pairs
 from torchrr.rig import check_rig
-from torchrr.selection import simulate
-from torchrr.signals import add_noise, aprbs, iso8608, pad, step, sweep
+from torchrr.scoring import simulate
+from torchrr.signals import GENERATORS, add_noise, pad
 
 __all__ = ["WindowDataModule", "simulate_split"]
-
-#: Signal generators a simulated split may name (``{"kind": ..., "duration": ..., ...}``).
-SIGNALS = {"aprbs": aprbs, "iso8608": iso8608, "sweep": sweep, "step": step}
 
 
 def simulate_split(
@@ -52,11 +49,11 @@ def simulate_split(
     if not isinstance(spec, Mapping):
         raise TypeError(f"A signal spec must be a mapping, got {type(spec).__name__}.")
     options = dict(spec)
-    kind = _checks.check_choice(options.pop("kind", "aprbs"), "signal kind", SIGNALS)
+    kind = _checks.check_choice(options.pop("kind", "aprbs"), "signal kind", GENERATORS)
     if "duration" not in options:
         raise ValueError(f"Signal spec {dict(spec)!r} needs a 'duration' in seconds.")
     duration = options.pop("duration")
-    u = SIGNALS[kind](duration, float(rig.fs), **options)
+    u = GENERATORS[kind](duration, float(rig.fs), **options)
     u, mask = pad(u, dead_time, float(rig.fs))
     z = simulate(rig, u, batch_size=rig_batch)
     if not bool(torch.isfinite(z).all()):
@@ -117,12 +114,12 @@ class WindowDataModule(L.LightningDataModule):
     simulated in :meth:`setup` from signal specs: the training responses with the
     laboratory ``rig``, the validation and test responses with ``real_rig`` (the
     "real-world" rig of section 7.3; default ``rig``). Training recordings are windowed on
-    their own with the same :class:`torchrr.nn.Window` layout as
-    :class:`torchrr.ResponseReconstructor`, so no window straddles two recordings, and
-    ``x_scaler`` / ``y_scaler`` (:class:`torchrr.nn.Standardize`) are fitted on the training
-    windows only. Validation and test sets are held out before windowing (section 4.2) and
-    served whole, as one batch, so that they are reconstructed, merged, passed through the
-    rig and scored exactly as :func:`torchrr.selection.grid_search` does.
+    their own by :func:`torchrr.functional.window_pairs`, the function that
+    :class:`torchrr.ResponseReconstructor` windows with, so no window straddles two
+    recordings; the reconstructor fits its scalers on the training recordings only.
+    Validation and test sets are held out before windowing (section 4.2) and served whole,
+    as one batch, so that they are reconstructed, merged, passed through the rig and scored
+    exactly as :func:`torchrr.selection.grid_search` does.
 
     Training batches are shuffled windows ``{"x": (N, o*s), "y": (N, q*s)}`` by default. With
     ``segment`` set they are contiguous segments ``{"u": (N, q, L), "z": (N, o, L)}`` instead,
@@ -227,8 +224,6 @@ class WindowDataModule(L.LightningDataModule):
         self.seed = _checks.check_int(seed, "seed", minimum=0)
         self.num_workers = _checks.check_int(num_workers, "num_workers", minimum=0)
         self.rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
-        self.x_scaler = Standardize()
-        self.y_scaler = Standardize()
         self.z_scale: Tensor | None = None
         self.train_recordings: tuple[list[Tensor], list[Tensor]] | None = None
         self.splits: dict[str, dict[str, Tensor]] = {}
@@ -257,15 +252,13 @@ class WindowDataModule(L.LightningDataModule):
         )
 
     def setup(self, stage: str | None = None) -> None:
-        """Simulate (once), window the training recordings and fit the scalers on them."""
+        """Simulate (once) and window the training recordings."""
         if self.train_recordings is not None:
             return
         u, z, _ = self._split("train")
         us, zs = as_recordings(u, "train u"), as_recordings(z, "train z")
-        check_pairs(zs, us, "train z", "train u")
-        X, Y = window_pairs(zs, us, self.window_size, self.stride, "window")
-        self.x_scaler.fit(X)
-        self.y_scaler.fit(Y)
+        check_pairs(us, zs, "train u", "train z")
+        X, Y = window_pairs(zs, us, WindowSpec(self.window_size, self.stride))
         # Channel scale of the training responses: the "response" loss is an MSE in these units.
         self.z_scale = torch.cat(zs, -1).std(dim=-1, correction=0)
         self.train_recordings = (us, zs)
@@ -277,7 +270,7 @@ class WindowDataModule(L.LightningDataModule):
             u_s, z_s, mask = split
             _checks.check_signal(u_s, f"{name} u", channels=us[0].shape[0])
             _checks.check_signal(z_s, f"{name} z", channels=zs[0].shape[0])
-            check_pairs(list(z_s.unbind(0)), list(u_s.unbind(0)), f"{name} z", f"{name} u")
+            check_pairs(list(u_s.unbind(0)), list(z_s.unbind(0)), f"{name} u", f"{name} z")
             if z_s.shape[-1] < self.window_size:
                 raise ValueError(
                     f"The {name} set has {z_s.shape[-1]} samples, fewer than the window size "

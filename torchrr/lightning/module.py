@@ -1,4 +1,5 @@
-"""``ReconstructionModule``: a map trained (or fitted) in Lightning, validated through the rig."""
+"""``ReconstructionModule``: a reconstructor's map trained (or fitted) in Lightning, validated
+through the rig."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ import torch
 from torch import Tensor, nn
 
 from torchrr import _checks
-from torchrr.nn import Merge, Standardize, Window
-from torchrr.selection import default_cost, evaluate
+from torchrr.maps import is_closed_form
+from torchrr.reconstruct import ResponseReconstructor
+from torchrr.rig import check_cost
+from torchrr.scoring import evaluate
 
 __all__ = ["LOSSES", "ReconstructionModule"]
 
@@ -20,22 +23,14 @@ LOSSES = ("input", "response")
 _SCHEDULES = ("constant", "cosine")
 
 
-def is_closed_form(map: nn.Module) -> bool:
-    """True for maps with a closed-form ``fit(X, Y)`` (the regressors of torchrr.nn)."""
-    return callable(getattr(map, "fit", None))
-
-
-def _is_fitted(map: nn.Module) -> bool:
-    names = getattr(map, "_fitted_buffers", None) or ("coef_",)
-    return all(getattr(map, n, None) is not None for n in names)
-
-
 class ReconstructionModule(L.LightningModule):
-    """Reconstruction map in Lightning: ``z (B, o, m) -> u_hat (B, q, m)``.
+    """A reconstructor trained in Lightning: ``z (B, o, m) -> u_hat (B, q, m)``.
 
-    The pipeline is that of :class:`torchrr.ResponseReconstructor` (Fig. 4.4), built from the
-    same layers: :class:`~torchrr.nn.Window` -> :class:`~torchrr.nn.Standardize` -> ``map``
-    -> inverse ``Standardize`` -> :class:`~torchrr.nn.Merge` (ADA by default). Only the way
+    The module holds a :class:`torchrr.ResponseReconstructor` (Fig. 4.4), the one pipeline
+    of the library, and trains its ``map`` in place; it has no pipeline code of its own.
+    Give it the reconstructor, or a ``map`` and ``window_size`` (and ``stride``, ``merge``,
+    ``fill``) to build one. After training, ``module.reconstructor`` is saved, loaded,
+    evaluated and composed exactly like a reconstructor fitted in closed form. Only the way
     the map is obtained differs:
 
     - a **trainable** map (e.g. :class:`torchrr.models.MLP`) is trained with AdamW on one of
@@ -54,26 +49,32 @@ class ReconstructionModule(L.LightningModule):
         ``burn_in`` samples, where the true state is not at rest, are left out of the loss.
 
     - a **closed-form** map (any module with ``fit(X, Y)``, e.g. ``torchrr.nn.Ridge``) is
-      fitted on the standardized training windows in :meth:`setup`. It takes no optimizer
+      fitted with the scalers by :meth:`~torchrr.ResponseReconstructor.fit` in
+      :meth:`setup`, on the data module's training recordings. It takes no optimizer
       steps: ``configure_optimizers`` returns ``None`` (Lightning then steps a no-op
       optimizer and warns so) and ``training_step`` returns ``None`` (skipped, with a
       warning). One epoch with ``limit_train_batches=1`` fits, validates and checkpoints
       it; ``Trainer.validate(model, datamodule)`` without training works as well.
 
     Validation and test reconstruct each whole recording, merge, run the drive through the
-    rig with :func:`torchrr.selection.evaluate` (the code path of
+    rig with :func:`torchrr.scoring.evaluate` (the scoring of
     :func:`torchrr.selection.grid_search`) and log ``<stage>_mffe/<sensor>``, the input MFFE
     ``<stage>_input_mffe`` and ``<stage>_mffe``, the mean over the ``cost`` sensors (section
     5.1 by default), which ``ModelCheckpoint`` and ``EarlyStopping`` monitor. A drive that
     makes the rig diverge scores ``inf``.
 
-    The scalers are fitted by the data module on the training windows and copied here in
-    :meth:`setup`; they are buffers, so a checkpoint carries them. The rig is not part of
-    the state: it comes from ``rig=`` or the data module.
+    The scalers are fitted in :meth:`setup` by
+    :meth:`~torchrr.ResponseReconstructor.fit_scalers` on the data module's training
+    recordings (windowed by the same function), unless the reconstructor is already fitted;
+    they are buffers, so a checkpoint carries them. The rig is not part of the state: it
+    comes from ``rig=`` or the data module.
 
     Args:
-        map: ``nn.Module`` from ``(..., o*s)`` to ``(..., q*s)``.
+        map: ``nn.Module`` from ``(..., o*s)`` to ``(..., q*s)``, when no ``reconstructor``
+            is given.
         window_size: window length ``s`` in samples (linked to the data module's by the CLI).
+        reconstructor: the pipeline whose map is trained; replaces ``map``, ``window_size``,
+            ``stride``, ``merge`` and ``fill``.
         stride: window stride of the reconstruction.
         merge: merge method, one of :data:`torchrr.functional.MERGE_METHODS`; ``"ada"``.
         loss: ``"input"`` or ``"response"``.
@@ -81,7 +82,8 @@ class ReconstructionModule(L.LightningModule):
         weight_decay: AdamW weight decay.
         schedule: learning-rate schedule, ``"constant"`` or ``"cosine"`` (over all steps).
         burn_in: leading samples of each training segment left out of the response loss.
-        cost: sensor name(s) whose mean MFFE is ``<stage>_mffe``; default as section 5.1.
+        cost: sensor name(s) whose mean MFFE is ``<stage>_mffe``; default: the rig's
+            ``default_cost`` (section 5.1 for the quarter car).
         rig: the rig that scores reconstructions; default: the data module's ``rig``.
         rig_batch: drives simulated per rig call during evaluation.
         fill: value of drive samples that no window covers.
@@ -92,9 +94,10 @@ class ReconstructionModule(L.LightningModule):
 
     def __init__(
         self,
-        map: nn.Module,
-        window_size: int,
+        map: nn.Module | None = None,
+        window_size: int | None = None,
         *,
+        reconstructor: ResponseReconstructor | None = None,
         stride: int = 1,
         merge: str = "ada",
         loss: str = "input",
@@ -109,40 +112,46 @@ class ReconstructionModule(L.LightningModule):
     ) -> None:
         super().__init__()
         # Module objects stay out of the hyper-parameters so checkpoints load weights_only.
-        self.save_hyperparameters(ignore=["map", "rig"])
-        if not isinstance(map, nn.Module):
-            raise TypeError(f"map must be an nn.Module, got {type(map).__name__}.")
-        self.window_size = _checks.check_int(window_size, "window_size", minimum=1)
-        self.stride = _checks.check_int(stride, "stride", minimum=1)
+        self.save_hyperparameters(ignore=["map", "rig", "reconstructor"])
+        self.reconstructor = _build_reconstructor(
+            map, window_size, reconstructor, stride, merge, fill
+        )
+        spec = self.reconstructor.spec
+        self.hparams.update(window_size=spec.size, stride=spec.stride, merge=spec.merge)
         self.loss_name = _checks.check_choice(loss, "loss", LOSSES)
         self.lr = _checks.check_positive(lr, "lr")
         self.weight_decay = _checks.check_positive(weight_decay, "weight_decay", allow_zero=True)
         self.schedule = _checks.check_choice(schedule, "schedule", _SCHEDULES)
         self.burn_in = _checks.check_int(burn_in, "burn_in", minimum=0)
-        self.cost = (cost,) if isinstance(cost, str) else None if cost is None else tuple(cost)
+        self.cost = cost
         self.rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
-        if getattr(map, "target", "window") == "centre":
+        if spec.predicts_centre:
             raise ValueError(
-                f"{type(map).__name__} predicts window centres (an FIR model); "
+                f"{type(self.map).__name__} predicts window centres (an FIR model); "
                 "ReconstructionModule trains window maps. Use ResponseReconstructor or "
                 "grid_search for FIR models."
             )
-        self.map = map
-        self.closed_form = is_closed_form(map)
+        self.closed_form = is_closed_form(self.map)
         if self.closed_form and loss == "response":
             raise ValueError(
-                f"{type(map).__name__} is fitted in closed form on drive windows; the "
+                f"{type(self.map).__name__} is fitted in closed form on drive windows; the "
                 "'response' loss needs a trainable map (e.g. torchrr.models.MLP)."
             )
-        self.window = Window(self.window_size, self.stride)
-        self.merger = Merge(merge, self.window_size, self.stride, fill=fill)
-        self.x_scaler = Standardize()
-        self.y_scaler = Standardize()
         # Training-time scale of the response loss; the data module refits it, so not persistent.
         self.register_buffer("z_scale_", None, persistent=False)
         self._rig = rig  # a plain attribute: the rig is not saved with the map
 
     # ----------------------------------------------------------------------------- helpers
+    @property
+    def map(self) -> nn.Module:
+        """The reconstructor's map, the module that training updates."""
+        return self.reconstructor.map
+
+    @property
+    def window_size(self) -> int:
+        """Window length ``s`` of the reconstructor."""
+        return self.reconstructor.spec.size
+
     @property
     def rig(self) -> Any:
         """The rig that scores reconstructions (and that the response loss runs through)."""
@@ -155,82 +164,73 @@ class ReconstructionModule(L.LightningModule):
             "ReconstructionModule has no rig: pass rig=... or use a WindowDataModule with rig=."
         )
 
-    def _work_dtype(self, fallback: torch.dtype) -> torch.dtype:
-        # Trainable maps run in their parameters' dtype; closed-form ones in the data's.
-        p = next(self.map.parameters(), None)
-        return fallback if p is None else p.dtype
-
-    def _sensors(self) -> tuple[str, ...]:
-        return tuple(self.rig.sensors)
-
     def forward(self, z: Tensor) -> Tensor:
-        """Reconstruct drives: window, standardize, map, unscale, merge.
+        """Reconstruct drives with the reconstructor.
 
         Shape:
             ``(B, o, m) -> (B, q, m)``.
         """
-        _checks.check_signal(z, "z")
-        dtype = self.x_scaler.mean_.dtype if self.x_scaler.mean_ is not None else z.dtype
-        X = self.x_scaler(self.window(z.to(dtype)))
-        Y = self.y_scaler.inverse(self.map(X))
-        return self.merger(Y, length=z.shape[-1]).to(z.dtype)
+        return self.reconstructor(z)
 
     # ------------------------------------------------------------------------------- setup
     def setup(self, stage: str) -> None:
-        """Copy the scalers from the data module and fit a closed-form map."""
+        """Fit the scalers (and a closed-form map) on the data module's training recordings."""
         dm = getattr(self.trainer, "datamodule", None)
-        if dm is None or getattr(dm, "x_scaler", None) is None or dm.x_scaler.mean_ is None:
-            if self.x_scaler.mean_ is None:
+        recordings = getattr(dm, "train_recordings", None)
+        fitted = self.reconstructor.x_scaler.mean_ is not None
+        if recordings is None:
+            if not fitted:
                 raise RuntimeError(
-                    "ReconstructionModule needs fitted scalers: train with a WindowDataModule "
-                    "or load a checkpoint."
+                    "ReconstructionModule needs fitted scalers: train with a WindowDataModule, "
+                    "pass a fitted reconstructor or load a checkpoint."
                 )
             return
-        if getattr(dm, "window_size", self.window_size) != self.window_size:
+        if dm.window_size != self.window_size:
             raise ValueError(
                 f"The data module windows {dm.window_size} samples but the model "
                 f"{self.window_size}; link data.window_size to model.window_size."
             )
-        dtype = self._work_dtype(dm.x_scaler.mean_.dtype)
-        for name in ("x_scaler", "y_scaler"):
-            src, dst = getattr(dm, name), getattr(self, name)
-            dst.mean_ = src.mean_.to(dtype=dtype, device=self.device).clone()
-            dst.std_ = src.std_.to(dtype=dtype, device=self.device).clone()
-        self.z_scale_ = dm.z_scale.to(self.device).clone()
-        if self.loss_name == "response" and stage == "fit":
-            rig = self.rig
-            if not getattr(rig, "differentiable", False):
-                raise TypeError(
-                    f"The 'response' loss back-propagates through the rig, but "
-                    f"{type(rig).__name__} has differentiable=False. Use loss='input' for "
-                    "rigs that torch cannot differentiate (a real rig, a FunctionRig), or a "
-                    "differentiable simulated rig."
-                )
-            if getattr(dm, "segment", None) is None:
-                raise ValueError(
-                    "The 'response' loss merges neighbouring windows into a drive, so it needs "
-                    "training segments: set WindowDataModule(segment=...) (samples)."
-                )
-            if self.burn_in >= dm.segment:
-                raise ValueError(
-                    f"burn_in={self.burn_in} leaves nothing of segment={dm.segment} to score; "
-                    "use a longer segment or a shorter burn_in."
-                )
-        if self.closed_form and not _is_fitted(self.map):
-            X, Y = dm.train_windows
-            X = X.to(device=self.device, dtype=dtype)
-            Y = Y.to(device=self.device, dtype=dtype)
-            self.map.fit(self.x_scaler(X), self.y_scaler(Y))
+        if dm.z_scale is not None:
+            self.z_scale_ = dm.z_scale.to(self.device).clone()
+        if stage == "fit" and self.loss_name == "response":
+            self._check_response_setup(dm)
+        if not fitted:
+            us, zs = ([r[None].to(self.device) for r in part] for part in recordings)
+            if self.closed_form:
+                self.reconstructor.fit(us, zs)
+            else:
+                self.reconstructor.fit_scalers(us, zs)
+
+    def _check_response_setup(self, dm: Any) -> None:
+        rig = self.rig
+        if not getattr(rig, "differentiable", False):
+            raise TypeError(
+                f"The 'response' loss back-propagates through the rig, but "
+                f"{type(rig).__name__} has differentiable=False. Use loss='input' for "
+                "rigs that torch cannot differentiate (a real rig, a FunctionRig), or a "
+                "differentiable simulated rig."
+            )
+        if getattr(dm, "segment", None) is None:
+            raise ValueError(
+                "The 'response' loss merges neighbouring windows into a drive, so it needs "
+                "training segments: set WindowDataModule(segment=...) (samples)."
+            )
+        if self.burn_in >= dm.segment:
+            raise ValueError(
+                f"burn_in={self.burn_in} leaves nothing of segment={dm.segment} to score; "
+                "use a longer segment or a shorter burn_in."
+            )
 
     # ------------------------------------------------------------------------------- steps
     def _input_loss(self, batch: dict[str, Tensor]) -> Tensor:
+        rec = self.reconstructor
         if "x" in batch:
             X, Y = batch["x"], batch["y"]
         else:  # segments: window them like the training windows
-            X, Y = self.window(batch["z"]), self.window(batch["u"])
-        dtype = self.x_scaler.mean_.dtype
-        pred = self.map(self.x_scaler(X.to(dtype)))
-        return nn.functional.mse_loss(pred, self.y_scaler(Y.to(dtype)))
+            X, Y = rec.training_windows(batch["u"], batch["z"])
+        dtype = rec.x_scaler.mean_.dtype
+        pred = self.map(rec.x_scaler(X.to(dtype)))
+        return nn.functional.mse_loss(pred, rec.y_scaler(Y.to(dtype)))
 
     def _response_loss(self, batch: dict[str, Tensor]) -> Tensor:
         if "z" not in batch:
@@ -244,12 +244,6 @@ class ReconstructionModule(L.LightningModule):
         err = (z_hat - z)[..., self.burn_in :] / scale
         return err.pow(2).mean()
 
-    def _evaluate(self, batch: dict[str, Tensor]) -> tuple[dict[str, float], float]:
-        u, z, mask = batch["u"], batch["z"], batch.get("mask")
-        # Diverged candidates score inf inside evaluate, as they do in grid_search.
-        res = evaluate(self.rig, self, u, z, mask=mask)
-        return res["output"], sum(res["input"].values()) / len(res["input"])
-
     def _common_step(self, batch: dict[str, Tensor], stage: str) -> Tensor | None:
         if stage == "train":
             if self.closed_form:
@@ -260,20 +254,19 @@ class ReconstructionModule(L.LightningModule):
             n = next(iter(batch.values())).shape[0]
             self.log("train_loss", loss, on_step=False, on_epoch=True, prog_bar=True, batch_size=n)
             return loss
-        out, inp = self._evaluate(batch)
-        sensors = self._sensors()
-        cost = self.cost if self.cost is not None else default_cost(sensors)
-        for s in cost:
-            _checks.check_choice(s, "cost sensor", sensors)
-        n = batch["z"].shape[0]
-        metrics = {f"{stage}_mffe/{s}": out[s] for s in sensors}
+        u, z, mask = batch["u"], batch["z"], batch.get("mask")
+        # Diverged candidates score inf inside evaluate, as they do in grid_search.
+        res = evaluate(self.rig, self.reconstructor, u, z, mask=mask)
+        out, inp = res["output"], sum(res["input"].values()) / len(res["input"])
+        cost = check_cost(self.rig, self.cost)
+        metrics = {f"{stage}_mffe/{s}": out[s] for s in self.rig.sensors}
         metrics[f"{stage}_input_mffe"] = inp
         metrics[f"{stage}_mffe"] = sum(out[s] for s in cost) / len(cost)
         for key, value in metrics.items():
             self.log(
                 key,
                 torch.tensor(value, dtype=torch.float64),
-                batch_size=n,
+                batch_size=z.shape[0],
                 prog_bar=key == f"{stage}_mffe",
                 sync_dist=True,
             )
@@ -300,3 +293,29 @@ class ReconstructionModule(L.LightningModule):
         steps = max(1, int(self.trainer.estimated_stepping_batches))
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+
+
+def _build_reconstructor(
+    map: nn.Module | None,
+    window_size: int | None,
+    reconstructor: ResponseReconstructor | None,
+    stride: int,
+    merge: str,
+    fill: float,
+) -> ResponseReconstructor:
+    """The given reconstructor, or one built from a map and its window settings."""
+    if reconstructor is not None:
+        if map is not None:
+            raise ValueError("Give either reconstructor= or map= (with window_size), not both.")
+        if not isinstance(reconstructor, ResponseReconstructor):
+            raise TypeError(
+                "reconstructor must be a ResponseReconstructor, got "
+                f"{type(reconstructor).__name__}."
+            )
+        return reconstructor
+    if map is None or window_size is None:
+        raise ValueError(
+            "ReconstructionModule needs reconstructor=ResponseReconstructor(...), or map= and "
+            "window_size= to build one."
+        )
+    return ResponseReconstructor(window_size, map, stride=stride, merge=merge, fill=fill)

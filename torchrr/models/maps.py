@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from torch import Tensor, nn
 
 from torchrr import _checks
+from torchrr.params import Params
 
 __all__ = ["MLP", "TemporalConvMap"]
 
@@ -33,7 +34,7 @@ def _check_width(x: Tensor, expected: int, what: str) -> None:
         )
 
 
-class MLP(nn.Module):
+class MLP(Params, nn.Module):
     """Multi-layer perceptron over the flat window vector, with an optional linear skip.
 
     ``y = skip(x) + net(x)``: with ``linear_skip=True`` the map contains the linear direct
@@ -82,6 +83,9 @@ class MLP(nn.Module):
         widths = [_checks.check_int(h, "hidden width", minimum=1) for h in hidden]
         _activation(activation)
         self.activation = activation
+        self.hidden = tuple(widths)
+        self.dropout = dropout
+        self.linear_skip = bool(linear_skip)
         layers: list[nn.Module] = []
         width = self.in_features
         for h in widths:
@@ -114,7 +118,7 @@ class MLP(nn.Module):
         )
 
 
-class TemporalConvMap(nn.Module):
+class TemporalConvMap(Params, nn.Module):
     """Temporal convolution over the window: the flat vector is read as ``(o, s)`` channels.
 
     The window vector ``(..., o*s)`` is reshaped to ``(N, o, s)`` (the channel-major column
@@ -169,6 +173,8 @@ class TemporalConvMap(nn.Module):
             )
         n_layers = _checks.check_int(layers, "layers", minimum=1)
         _activation(activation)
+        self.channels, self.kernel_size, self.layers = channels, kernel_size, n_layers
+        self.activation, self.linear_skip = activation, bool(linear_skip)
         blocks: list[nn.Module] = []
         width = self.in_channels
         for i in range(n_layers):

@@ -11,8 +11,14 @@ A rig maps drives ``(B, q, m)`` to responses ``(B, o, m)`` at a known ``fs``:
 """
 
 from torchrr.rig.params import QuarterCarParams
-from torchrr.rig.protocol import FunctionRig, Rig, check_rig
-from torchrr.rig.quarter_car import SENSORS, STEP_RATE, QuarterCar, default_substeps
+from torchrr.rig.protocol import FunctionRig, Rig, check_cost, check_rig, rig_default_cost
+from torchrr.rig.quarter_car import (
+    SENSORS,
+    STEP_RATE,
+    QuarterCar,
+    default_substeps,
+    section_5_1_cost,
+)
 from torchrr.rig.state_space import LinearRig, StateSpace
 from torchrr.rig.wellposed import convergence_ratio, perturbation_error
 
@@ -23,7 +29,10 @@ __all__ = [
     "LinearRig",
     "FunctionRig",
     "Rig",
+    "check_cost",
     "check_rig",
+    "rig_default_cost",
+    "section_5_1_cost",
     "convergence_ratio",
     "perturbation_error",
     "SENSORS",

@@ -9,9 +9,9 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from torchrr._checks import check_fs, check_int, check_signal
+from torchrr._checks import check_choice, check_fs, check_int, check_signal
 
-__all__ = ["Rig", "check_rig", "FunctionRig"]
+__all__ = ["Rig", "check_rig", "FunctionRig", "check_cost", "rig_default_cost"]
 
 
 @runtime_checkable
@@ -22,6 +22,8 @@ class Rig(Protocol):
         fs: sampling rate in Hz of both drives and responses.
         n_inputs: number of drive channels q.
         sensors: names of the o response channels, in output order.
+        default_cost: optional; the sensors whose mean output MFFE a search minimises when
+            no cost is given (every sensor when the rig does not declare it).
 
     Shape:
         - Input ``u``: ``(B, q, m)``.
@@ -50,6 +52,28 @@ def check_sensor_names(sensors: Any, name: str = "sensors") -> tuple[str, ...]:
     if len(set(sensors)) != len(sensors):
         raise ValueError(f"{name} must be unique, got {sensors}.")
     return sensors
+
+
+def rig_default_cost(rig: Any) -> tuple[str, ...]:
+    """The sensors a rig declares as its default cost, or all of its sensors."""
+    declared = getattr(rig, "default_cost", None)
+    return tuple(rig.sensors) if declared is None else tuple(declared)
+
+
+def check_cost(rig: Any, cost: str | Iterable[str] | None = None) -> tuple[str, ...]:
+    """The cost sensors: ``cost`` (one name or several) or the rig's default, validated.
+
+    Raises:
+        ValueError: for an empty cost or a name that is not one of the rig's sensors.
+    """
+    chosen = (
+        rig_default_cost(rig) if cost is None else (cost,) if isinstance(cost, str) else tuple(cost)
+    )
+    if not chosen:
+        raise ValueError(f"cost must name at least one sensor of {tuple(rig.sensors)}.")
+    for s in chosen:
+        check_choice(s, "cost sensor", rig.sensors)
+    return chosen
 
 
 def check_drive(u: Any, n_inputs: int, name: str = "u") -> Tensor:
@@ -118,6 +142,7 @@ class FunctionRig(nn.Module):
         numpy: pass ``u`` to ``fn`` as a float64 numpy array instead of a tensor.
         differentiable: declare that ``fn`` is differentiable in torch. Default ``False``:
             gradient-based losses through the rig must refuse such a rig.
+        default_cost: sensors a search minimises by default; ``None``: all of them.
 
     Shape:
         - Input ``u``: ``(B, q, m)``.
@@ -138,6 +163,7 @@ class FunctionRig(nn.Module):
         sensors: Iterable[str],
         numpy: bool = False,
         differentiable: bool = False,
+        default_cost: Iterable[str] | None = None,
     ) -> None:
         super().__init__()
         if not callable(fn):
@@ -148,6 +174,9 @@ class FunctionRig(nn.Module):
         self.sensors = check_sensor_names(sensors)
         self.numpy = bool(numpy)
         self.differentiable = bool(differentiable)
+        self.default_cost = None if default_cost is None else check_sensor_names(default_cost)
+        if self.default_cost is not None:
+            check_cost(self, self.default_cost)
 
     def forward(self, u: Tensor) -> Tensor:
         check_drive(u, self.n_inputs)

@@ -15,7 +15,7 @@ from torchrr.rig.params import QuarterCarParams
 from torchrr.rig.protocol import check_drive, check_sensor_names
 from torchrr.rig.state_space import StateSpace, foh_simulate
 
-__all__ = ["QuarterCar", "SENSORS", "STEP_RATE", "default_substeps"]
+__all__ = ["QuarterCar", "SENSORS", "STEP_RATE", "default_substeps", "section_5_1_cost"]
 
 #: Valid sensor names, in the order of the internal output matrix.
 SENSORS: tuple[str, ...] = (
@@ -36,6 +36,20 @@ SENSORS: tuple[str, ...] = (
 STEP_RATE = 2800.0
 
 _METHODS = ("auto", "rk4", "exact")
+
+
+#: Cost sensors of section 5.1, in order of preference.
+COST_PREFERENCE = ("spring_defl", "sprung_disp")
+
+
+def section_5_1_cost(sensors: Iterable[str]) -> tuple[str, ...]:
+    """Spring deflection where it is measured, else the sprung-mass displacement (section
+    5.1); every sensor when neither is measured."""
+    sensors = tuple(sensors)
+    for name in COST_PREFERENCE:
+        if name in sensors:
+            return (name,)
+    return sensors
 
 
 def default_substeps(fs: float) -> int:
@@ -138,6 +152,11 @@ class QuarterCar(nn.Module):
         self._A, self._B = A, B
         self._C, self._D, self._E = C[idx], D[idx], E[idx]
         self._rk = LureRK4(A, B, e, c, 1.0 / self.fs, self.substeps)
+
+    @property
+    def default_cost(self) -> tuple[str, ...]:
+        """The cost sensor of section 5.1 (see :func:`section_5_1_cost`)."""
+        return section_5_1_cost(self.sensors)
 
     @property
     def uses_exact(self) -> bool:

@@ -11,7 +11,7 @@ import torch
 from torch import Tensor, nn
 
 from torchrr._checks import check_fs, check_tensor
-from torchrr.rig.protocol import check_drive, check_sensor_names
+from torchrr.rig.protocol import check_cost, check_drive, check_sensor_names
 
 __all__ = ["StateSpace", "LinearRig", "foh_simulate"]
 
@@ -202,6 +202,7 @@ class LinearRig(nn.Module):
         D: ``(o, q)`` feed-through (zeros when ``None``).
         fs: sampling rate in Hz.
         sensors: names of the ``o`` outputs (``y0``, ``y1``, ... when ``None``).
+        default_cost: sensors a search minimises by default; ``None``: all of them.
 
     Shape:
         - Input ``u``: ``(B, q, m)`` with ``m >= 2``.
@@ -224,6 +225,7 @@ class LinearRig(nn.Module):
         *,
         fs: float,
         sensors: Sequence[str] | None = None,
+        default_cost: Sequence[str] | None = None,
     ) -> None:
         super().__init__()
         A, B, C, D = _check_abcd(A, B, C, D)
@@ -239,6 +241,7 @@ class LinearRig(nn.Module):
         )
         if len(self.sensors) != o:
             raise ValueError(f"got {len(self.sensors)} sensor names for C with {o} rows.")
+        self.default_cost = None if default_cost is None else check_cost(self, default_cost)
 
     def forward(self, u: Tensor) -> Tensor:
         check_drive(u, self.n_inputs)

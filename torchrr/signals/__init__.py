@@ -12,10 +12,14 @@ from .basic import SWEEP_METHODS, step, sweep
 from .deadtime import pad
 from .integrate import cumulative_trapezoid, integrate
 from .noise import add_noise
-from .resample import rational_ratio, resample
+from .resample import rational_ratio, resample, resample_to_length
 from .road import ISO8608_CLASSES, N0, iso8608, iso8608_psd
 
+#: Drive generators by name, as signal specs (``{"kind": ..., ...}``) name them.
+GENERATORS = {"aprbs": aprbs, "iso8608": iso8608, "sweep": sweep, "step": step}
+
 __all__ = [
+    "GENERATORS",
     "ISO8608_CLASSES",
     "N0",
     "SWEEP_METHODS",
@@ -28,6 +32,7 @@ __all__ = [
     "pad",
     "rational_ratio",
     "resample",
+    "resample_to_length",
     "step",
     "sweep",
 ]

@@ -83,3 +83,24 @@ def resample(
         x.detach().cpu().double().numpy(), up, down, axis=-1, padtype=padtype
     )
     return torch.from_numpy(np.ascontiguousarray(y)).to(dtype=x.dtype, device=x.device)
+
+
+def resample_to_length(x: Tensor, fs_in: float, fs_out: float, length: int) -> Tensor:
+    """:func:`resample` to exactly ``length`` samples (cut, or the last sample held).
+
+    Used to bring drives reconstructed at a model rate back to the rig rate with the
+    length of the rig-rate recording (section 6.1.1).
+
+    Shape:
+        - x: ``(..., C, m)``.
+        - output: ``(..., C, length)``.
+    """
+    if fs_in == fs_out:
+        return x
+    shape = x.shape
+    up = resample(x.reshape(-1, shape[-2], shape[-1]), fs_in, fs_out)
+    if up.shape[-1] >= length:
+        up = up[..., :length]
+    else:
+        up = torch.cat([up, up[..., -1:].expand(*up.shape[:-1], length - up.shape[-1])], -1)
+    return up.reshape(*shape[:-1], length)

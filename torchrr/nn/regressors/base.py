@@ -16,7 +16,13 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor, nn
 
-from torchrr._checks import check_fitted, check_int, check_same_dtype_device, check_tensor
+from torchrr._checks import (
+    check_fitted,
+    check_int,
+    check_same_dtype_device,
+    check_tensor,
+)
+from torchrr.params import Params
 
 __all__ = [
     "DECOMPOSITIONS",
@@ -213,12 +219,14 @@ def check_n_components(value: int, bound: int, what: str) -> None:
         )
 
 
-class LinearRegressor(FittedModule):
+class LinearRegressor(Params, FittedModule):
     """Base of the closed-form maps: ``forward(X) = X @ coef_``.
 
     Subclasses set the class attributes ``regularisation`` (the name of the hyper-parameter a
-    path sweeps) and ``target`` (``"window"``: predicts whole windows that are ADA-merged;
-    ``"centre"``: predicts the sample at the window centre), and implement ``fit``.
+    path sweeps) and ``target`` (``"window"``: predicts whole windows that are merged;
+    ``"centre"``: predicts the sample at the window centre), implement ``fit`` and name their
+    path class in ``_path_class``. Hyper-parameters are read back by ``get_params`` (see
+    :class:`torchrr.params.Params`).
 
     Shape:
         - input: ``(..., p)``.
@@ -229,9 +237,6 @@ class LinearRegressor(FittedModule):
     target: ClassVar[str] = "window"
     _fitted_buffers: ClassVar[tuple[str, ...]] = ("coef_",)
     coef_: Tensor | None
-
-    def fit(self, X: Tensor, Y: Tensor) -> LinearRegressor:
-        raise NotImplementedError
 
     def forward(self, X: Tensor) -> Tensor:
         """Predict ``X @ coef_``.
@@ -250,14 +255,19 @@ class LinearRegressor(FittedModule):
             )
         return X @ self.coef_
 
-    @classmethod
-    def path(cls, **kwargs: Any) -> nn.Module:
-        """An unfitted regularisation path of this method (one decomposition, many values)."""
-        return cls._path_class()(**kwargs)
+    def path(self) -> nn.Module:
+        """An unfitted regularisation path with this regressor's other hyper-parameters.
+
+        The path sweeps ``regularisation`` (its value here is ignored) and keeps the rest,
+        e.g. ``Ridge(decomposition="gram").path()`` decomposes by ``"gram"``.
+        """
+        params = self.get_params(deep=False)
+        params.pop(self.regularisation)
+        return self._path_class()(**params)
 
     @classmethod
     def _path_class(cls) -> type[nn.Module]:
-        raise NotImplementedError
+        raise TypeError(f"{cls.__name__} names no regularisation path class.")
 
 
 class LatentRegressor(LinearRegressor):
@@ -271,7 +281,7 @@ class LatentRegressor(LinearRegressor):
     regularisation: ClassVar[str] = "n_components"
     target: ClassVar[str] = "window"
 
-    def __init__(self, n_components: int) -> None:
+    def __init__(self, n_components: int = 1) -> None:
         super().__init__()
         self.n_components = check_int(n_components, "n_components", minimum=1)
 

@@ -5,8 +5,9 @@ How they fit the pipeline: the design matrix of eq. 7.9 is exactly the window ma
 the drive at each window's centre, ``Y (n, q)`` with row w holding ``u[:, w*stride + s//2]``.
 So ``FIR`` is a regressor with ``target = "centre"``: the pipeline gives it centre targets,
 and places each window's prediction at sample ``w*stride + s//2`` (merge method "centre")
-instead of ADA-merging whole windows. For that reason :class:`FIRPath` has ``predict`` but
-no ADA ``predict_merged``.
+instead of ADA-merging whole windows. The penalties act along each channel's lags, so the
+pipeline fits centre-target maps on windows ``(n, o, s)`` with the channel and lag axes apart;
+``fit`` learns the channel count from them (a 2-D ``(n, s)`` X is one channel).
 
 Penalties ``Gamma'Gamma = alpha^2 M`` with, per channel (acting along its s lags, then
 block-diagonalised over the o channels):
@@ -29,7 +30,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_choice, check_fitted, check_int, check_positive
+from torchrr._checks import check_choice, check_int, check_positive
 from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
 from torchrr.nn.regressors.paths import AlphaPath
 
@@ -41,6 +42,7 @@ __all__ = [
     "FIRTriangular",
     "PENALTIES",
     "fir_penalty",
+    "lag_blocks",
 ]
 
 PENALTIES = ("ridge", "triangular", "difference-triangular")
@@ -79,6 +81,13 @@ def fir_penalty(
     return torch.block_diag(*([g.mT @ g] * channels))
 
 
+def lag_blocks(X: Any) -> tuple[Tensor, int]:
+    """Flatten windows ``(n, o, s)`` to ``(n, o*s)`` and return ``o``; ``(n, s)`` is one channel."""
+    if isinstance(X, Tensor) and X.ndim == 3:
+        return X.reshape(X.shape[0], -1), X.shape[1]
+    return X, 1
+
+
 def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tensor]:
     """``X G^-1`` per channel block and ``G^-1`` (s, s), turning the penalty into ridge.
 
@@ -86,11 +95,6 @@ def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tens
     problem in ``X G^-1``; G is triangular with a positive diagonal, so always invertible.
     """
     n, p = X.shape
-    if p % channels:
-        raise ValueError(
-            f"X has {p} columns, not a multiple of channels={channels}; FIR needs channel-major "
-            "windows of o*s columns and channels=o."
-        )
     size = p // channels
     g = _penalty_root(penalty, size, X.dtype, X.device)
     g_inv = torch.linalg.solve_triangular(
@@ -115,84 +119,71 @@ class FIR(LinearRegressor):
     Args:
         alpha: Regularisation constant ``>= 0`` in singular-value units.
         penalty: ``"ridge"``, ``"triangular"`` or ``"difference-triangular"``.
-        channels: Number of response channels o in the windows (penalties act per channel).
 
     Shape:
-        - fit: X ``(n, o*s)`` windows, Y ``(n, q)`` drives at the window centres.
+        - fit: X ``(n, o, s)`` windows (or ``(n, s)`` for one channel), Y ``(n, q)`` drives at
+          the window centres.
         - forward: ``(..., o*s) -> (..., q)``.
     """
 
     regularisation: ClassVar[str] = "alpha"
     target: ClassVar[str] = "centre"
 
-    def __init__(self, alpha: float, penalty: str = "ridge", *, channels: int = 1) -> None:
+    def __init__(self, alpha: float = 1.0, penalty: str = "ridge") -> None:
         super().__init__()
         self.alpha = check_positive(alpha, "alpha", allow_zero=True)
         self.penalty = check_choice(penalty, "penalty", PENALTIES)
-        self.channels = check_int(channels, "channels", minimum=1)
 
     def extra_repr(self) -> str:
-        return f"alpha={self.alpha:g}, penalty={self.penalty!r}, channels={self.channels}"
+        return f"alpha={self.alpha:g}, penalty={self.penalty!r}"
 
     def fit(self, X: Tensor, Y: Tensor) -> FIR:
-        """Fit ``coef_`` (o*s, q) from windows X (n, o*s) and centre targets Y (n, q)."""
+        """Fit ``coef_`` (o*s, q) from windows X (n, o, s) and centre targets Y (n, q)."""
+        X, channels = lag_blocks(X)
         check_xy(X, Y)
-        xt, g_inv = _standard_form(X, self.penalty, self.channels)
+        xt, g_inv = _standard_form(X.detach(), self.penalty, channels)
         u, s, v, _ = svd_flipped(xt)
         d = s / (s**2 + self.alpha**2)
-        self.coef_ = _back(v * d, g_inv, self.channels) @ (u.mT @ Y)
+        self.coef_ = _back(v * d, g_inv, channels) @ (u.mT @ Y.detach())
         return self
 
     @classmethod
-    def path(cls, penalty: str = "ridge", *, channels: int = 1) -> FIRPath:
-        """An unfitted path over alpha for one penalty."""
-        return FIRPath(penalty, channels=channels)
+    def _path_class(cls) -> type[FIRPath]:
+        return FIRPath
 
 
 class FIRPath(AlphaPath):
     """FIR for a whole grid of alpha from one SVD of the standard-form matrix ``X G^-1``.
 
-    ``default_grid`` uses that matrix's singular values (section 7.1 range). Only
-    :meth:`predict` is offered: FIR predicts centre samples, which are placed, not ADA-merged.
+    ``default_grid`` uses that matrix's singular values (section 7.1 range). Window
+    predictions are centre samples, which the pipeline places rather than ADA-merges.
 
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = G^-1 V`` ``(p, K)``,
     ``loadings_ = U'Y`` ``(K, q)``.
+
+    Shape:
+        - fit: X ``(n, o, s)`` (or ``(n, s)``), Y ``(n, q)``.
     """
 
     estimator = FIR
 
-    def __init__(self, penalty: str = "ridge", *, channels: int = 1) -> None:
+    def __init__(self, penalty: str = "ridge") -> None:
         super().__init__()
         self.penalty = check_choice(penalty, "penalty", PENALTIES)
-        self.channels = check_int(channels, "channels", minimum=1)
 
     def extra_repr(self) -> str:
-        return f"penalty={self.penalty!r}, channels={self.channels}"
+        return f"penalty={self.penalty!r}"
 
-    def _make_estimator(self, value: Any) -> FIR:
-        return FIR(value, self.penalty, channels=self.channels)
-
-    def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        xt, g_inv = _standard_form(X, self.penalty, self.channels)
+    def fit(self, X: Tensor, Y: Tensor) -> FIRPath:
+        """Decompose the standard-form windows once (X ``(n, o, s)`` or ``(n, s)``)."""
+        X, channels = lag_blocks(X)
+        check_xy(X, Y)
+        xt, g_inv = _standard_form(X.detach(), self.penalty, channels)
         u, s, v, _ = svd_flipped(xt)
         self.singular_values_ = s
-        self.weights_ = _back(v, g_inv, self.channels)
-        self.loadings_ = u.mT @ Y
-
-    def predict_merged(self, *args: Any, **kwargs: Any) -> Tensor:
-        """Not available: FIR targets are window centres, placed rather than ADA-merged.
-
-        Use :meth:`predict` and place window w's prediction at ``w*stride + size//2``.
-        """
-        check_fitted(self, "weights_")
-        raise NotImplementedError(
-            "FIRPath has no ADA predict_merged: FIR predicts the drive at each window centre "
-            "(target='centre'); use predict(X, grid) and merge with method 'centre'."
-        )
-
-    def predict_merged_signal(self, *args: Any, **kwargs: Any) -> Tensor:
-        """Not available, as :meth:`predict_merged`: FIR targets are window centres."""
-        return self.predict_merged(*args, **kwargs)
+        self.weights_ = _back(v, g_inv, channels)
+        self.loadings_ = u.mT @ Y.detach()
+        return self
 
 
 class _FixedPenaltyFIR(FIR):
@@ -200,13 +191,12 @@ class _FixedPenaltyFIR(FIR):
 
     fixed_penalty: ClassVar[str] = "ridge"
 
-    def __init__(self, alpha: float, *, channels: int = 1) -> None:
-        super().__init__(alpha, self.fixed_penalty, channels=channels)
+    def __init__(self, alpha: float = 1.0) -> None:
+        super().__init__(alpha, self.fixed_penalty)
 
-    @classmethod
-    def path(cls, *, channels: int = 1) -> FIRPath:  # type: ignore[override]
+    def path(self) -> FIRPath:
         """An unfitted path over alpha for this class's penalty."""
-        return FIRPath(cls.fixed_penalty, channels=channels)
+        return FIRPath(self.fixed_penalty)
 
 
 class FIRRidge(_FixedPenaltyFIR):

@@ -16,8 +16,10 @@ with ``weights_`` ``(p, K)`` and ``loadings_`` ``(K, r)`` fixed by one decomposi
   for ``k < L``.
 - FIR (section 7.5): ridge in standard form (see :mod:`torchrr.nn.regressors.fir`).
 
-Window predictions are then ``(X @ weights_) * F[g] @ loadings_`` and the ADA-merged ones come
-from :func:`torchrr.functional.lowrank.ada_lowrank` in one FFT pass for all grid values.
+Window predictions are then ``(X @ weights_) * F[g] @ loadings_``. A path is algebra only: it
+exposes its factors (``weights_``, ``loadings_``) and ``filters(grid)``; windowing, scaling and
+merging (the low-rank ADA of :func:`torchrr.functional.ada_path` among them) happen in
+:class:`torchrr.reconstruct.ReconstructionPath`.
 """
 
 from __future__ import annotations
@@ -38,7 +40,6 @@ from torchrr._checks import (
     check_same_dtype_device,
     check_tensor,
 )
-from torchrr.functional.lowrank import ada_lowrank, window_scores
 from torchrr.nn.regressors.base import (
     FittedModule,
     LinearRegressor,
@@ -46,6 +47,7 @@ from torchrr.nn.regressors.base import (
     check_xy,
     thin_svd,
 )
+from torchrr.params import Params
 
 __all__ = [
     "AlphaPath",
@@ -76,22 +78,14 @@ def alpha_grid(singular_values: Tensor, num: int = 30) -> list[float]:
     return [float(a) for a in torch.logspace(lo, hi, num, dtype=torch.float64)]
 
 
-def _as_column_vector(v: Any, name: str, r: int, like: Tensor) -> Tensor:
-    check_tensor(v, name)
-    check_same_dtype_device(("X", like), (name, v))
-    if v.numel() not in (1, r):
-        raise ValueError(
-            f"{name} must hold one value per target column ({r}) or a single value, got "
-            f"shape {tuple(v.shape)}."
-        )
-    return v.reshape(-1).expand(r)
-
-
-class RegularisationPath(FittedModule):
+class RegularisationPath(Params, FittedModule):
     """Base of the paths: stores one decomposition and predicts for any grid.
 
     Buffers (after ``fit``): ``singular_values_`` ``(K,)``, ``weights_`` ``(p, K')`` and
     ``loadings_`` ``(K', r)``; see the module docstring for what they hold per method.
+    Subclasses implement ``_decompose``, ``filters`` and ``default_grid``, and name the
+    regressor they sweep in ``estimator``; the path's own hyper-parameters (e.g.
+    ``decomposition``) are passed on to it.
     """
 
     estimator: ClassVar[type[LinearRegressor]]
@@ -100,21 +94,9 @@ class RegularisationPath(FittedModule):
     weights_: Tensor | None
     loadings_: Tensor | None
 
-    # -- to implement -------------------------------------------------------------------
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        raise NotImplementedError
+        raise TypeError(f"{type(self).__name__} does not define its decomposition.")
 
-    def _filters(self, grid: Sequence[Any]) -> Tensor:
-        raise NotImplementedError
-
-    def default_grid(self) -> list:
-        """The dissertation's grid for this method (eq. 5.1 or section 7.1)."""
-        raise NotImplementedError
-
-    def _make_estimator(self, value: Any) -> LinearRegressor:
-        return self.estimator(value)
-
-    # -- shared ---------------------------------------------------------------------------
     def fit(self, X: Tensor, Y: Tensor) -> RegularisationPath:
         """Decompose once.
 
@@ -123,7 +105,7 @@ class RegularisationPath(FittedModule):
             - Y: ``(n, r)``.
         """
         check_xy(X, Y)
-        self._decompose(X, Y)
+        self._decompose(X.detach(), Y.detach())
         return self
 
     @property
@@ -132,9 +114,9 @@ class RegularisationPath(FittedModule):
         check_fitted(self, "singular_values_")
         return int(self.singular_values_.numel())
 
-    def _check_x(self, X: Tensor, ndim: int | None = None) -> Tensor:
+    def _check_x(self, X: Tensor) -> Tensor:
         check_fitted(self, "weights_", "loadings_")
-        check_tensor(X, "X", ndim=ndim)
+        check_tensor(X, "X")
         check_same_dtype_device(("weights_", self.weights_), ("X", X))
         p = self.weights_.shape[0]
         if X.ndim < 1 or X.shape[-1] != p:
@@ -149,161 +131,15 @@ class RegularisationPath(FittedModule):
             - output: ``(G, ..., r)``, G = ``len(grid)``.
         """
         self._check_x(X)
-        f = self._filters(grid)
+        f = self.filters(grid)
         scores = X @ self.weights_
         return torch.stack([(scores * fg) @ self.loadings_ for fg in f])
-
-    def predict_merged(
-        self,
-        X: Tensor,
-        grid: Sequence[Any],
-        *,
-        size: int,
-        stride: int,
-        channels: int,
-        length: int,
-        y_scale: Tensor | None = None,
-        y_offset: Tensor | None = None,
-        fill: float = 0.0,
-    ) -> Tensor:
-        """ADA-merged predictions (``fold(Y_hat) / fold(ones)``) for every grid value.
-
-        Before merging, each predicted column is unscaled as ``Y_hat * y_scale + y_offset``
-        (the inverse of a per-column z-score). Both are folded into the rank-one terms, so the
-        cost does not grow with the grid beyond one ``(G, K)`` matrix product.
-
-        Args:
-            X: Windows of B recordings, each of ``length`` samples.
-            grid: Hyper-parameter values (see :meth:`default_grid`).
-            size: Window length ``s``; the number of columns r must equal ``channels * size``.
-            stride: Window step.
-            channels: Number of target channels.
-            length: Samples per recording.
-            y_scale: Per-column scale, ``(r,)`` or one value; default 1.
-            y_offset: Per-column offset, ``(r,)`` or one value; default 0.
-            fill: Value of samples no window covers.
-
-        Shape:
-            - X: ``(B, n, p)``.
-            - output: ``(G, B, channels, length)``.
-        """
-        if isinstance(X, Tensor) and X.ndim == 2:
-            raise ValueError(
-                f"X must be 3-D (B, n, p), got shape {tuple(X.shape)}; use X[None] for one "
-                "recording."
-            )
-        self._check_x(X, ndim=3)
-        self._check_merge(size, channels)
-        # (W'X')' keeps the scores component-major, as the FFT over windows wants them.
-        scores = (self.weights_.mT @ X.mT).mT
-        return self._merge(scores, grid, size, stride, channels, length, y_scale, y_offset, fill)
-
-    def predict_merged_signal(
-        self,
-        z: Tensor,
-        grid: Sequence[Any],
-        *,
-        x_mean: Tensor | None,
-        x_std: Tensor | None,
-        size: int,
-        stride: int,
-        channels: int,
-        length: int | None = None,
-        y_scale: Tensor | None = None,
-        y_offset: Tensor | None = None,
-        fill: float = 0.0,
-    ) -> Tensor:
-        """:meth:`predict_merged` of the standardized windows of raw signals ``z``.
-
-        Equals ``predict_merged(zscore(unfold(z, size, stride), x_mean, x_std), grid, ...)``
-        (to about ``1e-12`` relative in float64, tested to ``1e-10``) without forming the
-        window matrix: the scores ``X @ weights_`` are cross-correlations of each channel of
-        ``z`` with the component filters, computed by FFT
-        (:func:`~torchrr.functional.lowrank.window_scores`).
-        The FFT route is used only when it is cheaper by the operation count of
-        :func:`~torchrr.functional.lowrank.window_scores_use_fft` (long windows, many
-        components); otherwise this falls back to unfolding ``z`` and the matrix product.
-        Input and target windows share ``size`` and ``stride``. The correlation spectra are
-        not reused by the ADA transform: only the ``n`` complete windows (every ``stride``-th
-        lag) may enter the merge, a time-domain mask, so the scores return to the time
-        domain in between (both transforms use the same FFT length).
-
-        Args:
-            z: Raw responses of B recordings with o channels, ``o * size = p``.
-            grid: Hyper-parameter values (see :meth:`default_grid`).
-            x_mean: Window-column means of the input z-score (``None``: 0).
-            x_std: Window-column scales of the input z-score (``None``: 1).
-            size: Window length ``s``; the number of columns r must equal ``channels * size``.
-            stride: Window step.
-            channels: Number of target channels.
-            length: Samples per merged recording; default ``m``, the length of ``z``.
-            y_scale: Per-column scale of the targets, ``(r,)`` or one value; default 1.
-            y_offset: Per-column offset of the targets, ``(r,)`` or one value; default 0.
-            fill: Value of samples no window covers.
-
-        Shape:
-            - z: ``(B, o, m)``.
-            - x_mean, x_std: ``(p,)`` with ``p = o * size``.
-            - output: ``(G, B, channels, length)``.
-        """
-        check_fitted(self, "weights_", "loadings_")
-        check_tensor(z, "z", ndim=3)
-        check_same_dtype_device(("weights_", self.weights_), ("z", z))
-        size = check_int(size, "size", minimum=1)
-        p = self.weights_.shape[0]
-        if z.shape[1] * size != p:
-            raise ValueError(
-                f"z must have p / size = {p} / {size} channels (the fitted p), got shape "
-                f"{tuple(z.shape)}."
-            )
-        self._check_merge(size, channels)
-        scores = window_scores(z, self.weights_, size=size, stride=stride, mean=x_mean, std=x_std)
-        length = z.shape[-1] if length is None else length
-        return self._merge(scores, grid, size, stride, channels, length, y_scale, y_offset, fill)
-
-    def _check_merge(self, size: int, channels: int) -> None:
-        r = self.loadings_.shape[1]
-        size = check_int(size, "size", minimum=1)
-        channels = check_int(channels, "channels", minimum=1)
-        if channels * size != r:
-            raise ValueError(
-                f"channels * size must equal the number of target columns r={r}, got "
-                f"{channels} * {size} = {channels * size}."
-            )
-
-    def _merge(
-        self,
-        scores: Tensor,
-        grid: Sequence[Any],
-        size: int,
-        stride: int,
-        channels: int,
-        length: int,
-        y_scale: Tensor | None,
-        y_offset: Tensor | None,
-        fill: float,
-    ) -> Tensor:
-        """ADA of ``scores * F[g] @ loadings_``, unscaled; scores ``(B, n, K)``."""
-        r = self.loadings_.shape[1]
-        f = self._filters(grid)
-        loadings = self.loadings_
-        if y_scale is not None:
-            loadings = loadings * _as_column_vector(y_scale, "y_scale", r, scores)
-        kw = dict(size=size, stride=stride, channels=channels, length=length)
-        out = ada_lowrank(scores, loadings, f, fill=fill, **kw)
-        if y_offset is not None:
-            # ADA of ones(n) * offset' is one more rank-one term, the same for every g and
-            # recording; uncovered samples get fill + 0.
-            offset = _as_column_vector(y_offset, "y_offset", r, scores)
-            ones = scores.new_ones(1, scores.shape[1], 1)
-            out = out + ada_lowrank(ones, offset[None], f.new_ones(1, 1), fill=0.0, **kw)
-        return out
 
     def regressor(self, value: Any) -> LinearRegressor:
         """The fitted regressor for one grid value, from the stored decomposition."""
         check_fitted(self, "weights_", "loadings_")
-        est = self._make_estimator(value)
-        f = self._filters([value])[0]
+        est = self.estimator(**{self.estimator.regularisation: value}, **self.get_params())
+        f = self.filters([value])[0]
         est.coef_ = (self.weights_ * f) @ self.loadings_
         return est
 
@@ -319,7 +155,8 @@ class LatentPath(RegularisationPath):
         """The eq. 5.1 grid in ``[1, max_components_]``."""
         return latent_grid(self.max_components_)
 
-    def _filters(self, grid: Sequence[Any]) -> Tensor:
+    def filters(self, grid: Sequence[Any]) -> Tensor:
+        """0/1 filters ``(G, K')``: term k is on when its latent variable is below L."""
         check_fitted(self, "weights_")
         check_nonempty(grid, "grid")
         bound = self.max_components_
@@ -348,7 +185,8 @@ class AlphaPath(RegularisationPath):
         check_fitted(self, "singular_values_")
         return alpha_grid(self.singular_values_)
 
-    def _filters(self, grid: Sequence[Any]) -> Tensor:
+    def filters(self, grid: Sequence[Any]) -> Tensor:
+        """Ridge filter factors ``s / (s^2 + alpha^2)`` ``(G, K)`` (eq. 3.23)."""
         check_fitted(self, "singular_values_")
         check_nonempty(grid, "grid")
         s = self.singular_values_
@@ -374,17 +212,12 @@ class DecompositionOption:
         decomposition: ``"svd"`` (default) or ``"gram"`` (see :func:`~.base.thin_svd`).
     """
 
-    estimator: ClassVar[type[LinearRegressor]]
-
     def __init__(self, decomposition: str = "svd") -> None:
         super().__init__()
         self.decomposition = check_decomposition(decomposition)
 
     def extra_repr(self) -> str:
         return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
-
-    def _make_estimator(self, value: Any) -> LinearRegressor:
-        return self.estimator(value, decomposition=self.decomposition)
 
     def _thin_svd(self, X: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
         return thin_svd(X, self.decomposition)

@@ -40,7 +40,7 @@ class PCR(LatentRegressor):
         torch.Size([50, 3])
     """
 
-    def __init__(self, n_components: int, decomposition: str = "svd") -> None:
+    def __init__(self, n_components: int = 1, decomposition: str = "svd") -> None:
         super().__init__(n_components)
         self.decomposition = check_decomposition(decomposition)
 

@@ -38,7 +38,7 @@ class Ridge(LinearRegressor):
     regularisation: ClassVar[str] = "alpha"
     target: ClassVar[str] = "window"
 
-    def __init__(self, alpha: float, decomposition: str = "svd") -> None:
+    def __init__(self, alpha: float = 1.0, decomposition: str = "svd") -> None:
         super().__init__()
         self.alpha = check_positive(alpha, "alpha", allow_zero=True)
         self.decomposition = check_decomposition(decomposition)

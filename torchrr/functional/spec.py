@@ -1,0 +1,91 @@
+"""The window specification: how signals are cut into windows and merged back.
+
+One small frozen object holds everything that windowing and merging share: the window
+length, the stride, the merge method, the value of samples no window covers, and the target
+layout of the map (whole windows, or the sample at each window's centre). The pipeline, the
+regularisation paths, :func:`~torchrr.functional.merge` and the low-rank ADA all read it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from torchrr._checks import check_choice, check_int, check_real
+
+__all__ = ["TARGETS", "WindowSpec"]
+
+#: Target layouts of a map: ``"window"`` predicts whole drive windows (merged by ``merge``);
+#: ``"centre"`` predicts the drive sample at each window's centre (the FIR models of
+#: section 7.5), placed by the ``"centre"`` merge.
+TARGETS: tuple[str, ...] = ("window", "centre")
+
+_WINDOW_MERGES = ("none", "first", "middle", "last", "average", "sigmoid", "ada")
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    """Window length, stride, merge, fill and target layout (chapter 5).
+
+    Construction resolves the combinations that have one meaning: merge ``"none"`` always
+    uses non-overlapping windows (section 1.7, ``stride = size``), and a ``"centre"`` target
+    is always merged by placing centre samples. Combinations that cannot work raise
+    ``ValueError`` here, before any data are seen.
+
+    Args:
+        size: window length ``s_w`` in samples.
+        stride: window step ``s_tau``; default 1, and ``size`` for merge ``"none"``.
+        merge: one of ``none, first, middle, last, average, sigmoid, ada``.
+        fill: value of drive samples that no window covers.
+        target: ``"window"`` or ``"centre"`` (see :data:`TARGETS`).
+
+    Example:
+        >>> WindowSpec(10, merge="none")
+        WindowSpec(size=10, stride=10, merge='none', fill=0.0, target='window')
+        >>> WindowSpec(11, target="centre").merge
+        'centre'
+    """
+
+    size: int
+    stride: int | None = None
+    merge: str = "ada"
+    fill: float = 0.0
+    target: str = "window"
+
+    def __post_init__(self) -> None:
+        size = check_int(self.size, "window_size", minimum=1)
+        target = check_choice(self.target, "target", TARGETS)
+        merge = self.merge
+        if merge == "centre" and target != "centre":
+            raise ValueError(
+                "merge='centre' needs a map that predicts window centres (an FIR model); "
+                "use 'ada' or another window merge."
+            )
+        merge = "centre" if target == "centre" else check_choice(merge, "merge", _WINDOW_MERGES)
+        stride = self.stride
+        if merge == "none":
+            if stride not in (None, size):
+                raise ValueError(
+                    f"merge='none' needs stride == window_size ({size}), got stride={stride}; "
+                    "leave stride unset or use an overlapping merge."
+                )
+            stride = size
+        stride = 1 if stride is None else check_int(stride, "stride", minimum=1)
+        if merge in ("first", "middle", "last", "average", "sigmoid") and stride > size:
+            raise ValueError(
+                f"Merge method {merge!r} takes `stride` samples from each window, so it needs "
+                f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
+                "'ada' (which leaves gaps, filled with `fill`)."
+            )
+        for name, value in (("size", size), ("stride", stride), ("merge", merge)):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "target", target)
+        object.__setattr__(self, "fill", check_real(self.fill, "fill"))
+
+    @property
+    def predicts_centre(self) -> bool:
+        """True when the map predicts one drive sample per window (``target="centre"``)."""
+        return self.target == "centre"
+
+    def target_width(self, channels: int) -> int:
+        """Columns of the map's output for ``channels`` drive channels."""
+        return channels if self.predicts_centre else channels * self.size
