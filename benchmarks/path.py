@@ -9,11 +9,11 @@ z-scored per column (eqs. 3.50-3.52); predictions are unscaled before ADA.
 (a) the dissertation's loop: for each grid value build beta from the truncated SVD
     (eq. 3.19) or the ridge filter (eq. 3.23), predict X_val @ beta, unscale, and ADA-merge
     with fold(Y) / fold(ones);
-(b) the path from the raw validation signal:
-    ``PCR.path().fit(X, Y).predict_merged_signal(z_val, grid, x_mean=..., x_std=...)`` for the
-    whole grid; the scores ``X_val @ weights_`` come from FFT cross-correlations of z_val
-    instead of the window matrix. For reference, the window-matrix route
-    ``predict_merged(X_val, ...)`` is timed once as well.
+(b) the path from the raw validation signal, as ``ReconstructionPath`` computes it: the scores
+    ``X_val @ weights_`` from FFT cross-correlations of z_val
+    (``torchrr.functional.window_scores``) instead of the window matrix, then the low-rank
+    ADA of the whole grid (``torchrr.functional.ada_path``). For reference, the window-matrix
+    route (scores ``X_val @ weights_``, then ``ada_path``) is timed once as well.
 
 Both share the decomposition, which is timed on its own (torch SVD of X, numpy SVD on
 request, and the Gram-matrix route ``decomposition="gram"``: eigendecomposition of X'X).
@@ -34,7 +34,20 @@ import scipy.signal
 import torch
 import torch.nn.functional as tF
 
+from torchrr.functional import WindowSpec, ada_path, window_scores
 from torchrr.nn.regressors import PCR, Ridge
+
+
+def merged_from_signal(path, zv, grid, *, size, x_mean, x_std, **kw):
+    """(b): scores from the raw signal, then the low-rank ADA of every grid value."""
+    scores = window_scores(zv, path.weights_, size=size, mean=x_mean, std=x_std)
+    return ada_path(scores, path.loadings_, path.filters(grid), WindowSpec(size), **kw)
+
+
+def merged_from_windows(path, xv, grid, *, size, **kw):
+    """The window-matrix route: scores X_val @ weights_, then the low-rank ADA."""
+    scores = (path.weights_.mT @ xv.mT).mT
+    return ada_path(scores, path.loadings_, path.filters(grid), WindowSpec(size), **kw)
 
 
 def simulate(n: int, size: int, fs: float, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -101,9 +114,9 @@ def main() -> None:
 
     # --- decomposition ---------------------------------------------------------------
     print("\n== decomposition of X ==")
-    ridge, t_svd = timed(lambda: Ridge.path().fit(x, y))
+    ridge, t_svd = timed(lambda: Ridge().path().fit(x, y))
     # PCR and Ridge share the SVD of X: the PCR path's buffers are V S^-1 and U'Y.
-    pcr = PCR.path()
+    pcr = PCR().path()
     pcr.load_state_dict(
         {
             "singular_values_": ridge.singular_values_,
@@ -123,7 +136,7 @@ def main() -> None:
     gram, t_gram = timed(lambda: x.mT @ x)
     _, t_eig = timed(functools.partial(torch.linalg.eigh, gram))
     del gram, _
-    ridge_gram, t_gram_fit = timed(lambda: Ridge.path(decomposition="gram").fit(x, y))
+    ridge_gram, t_gram_fit = timed(lambda: Ridge(decomposition="gram").path().fit(x, y))
     rank_gram = ridge_gram.max_components_
     print(
         f"Gram X'X + eigh:                        {t_gram + t_eig:8.2f} s   "
@@ -143,7 +156,7 @@ def main() -> None:
     del ridge_gram
 
     scale, offset = sy, my
-    kw = dict(size=size, stride=1, channels=1, length=length, y_scale=scale, y_offset=offset)
+    kw = dict(size=size, channels=1, length=length, y_scale=scale, y_offset=offset)
     kw_signal = dict(kw, x_mean=mx, x_std=sx)
     zv = zv.contiguous()
 
@@ -152,9 +165,11 @@ def main() -> None:
         grid = path.default_grid()
         print(f"\n== {name}: grid of {len(grid)} values ({grid[0]:.4g} .. {grid[-1]:.4g}) ==")
         merged, t_path = timed(
-            lambda path=path, grid=grid: path.predict_merged_signal(zv, grid, **kw_signal)
+            lambda path=path, grid=grid: merged_from_signal(path, zv, grid, **kw_signal)
         )
-        merged_x, t_path_x = timed(lambda path=path, grid=grid: path.predict_merged(xv, grid, **kw))
+        merged_x, t_path_x = timed(
+            lambda path=path, grid=grid: merged_from_windows(path, xv, grid, **kw)
+        )
 
         k = len(grid) if (args.small and args.subset is None) else (args.subset or 8)
         k = min(k, len(grid))
@@ -178,7 +193,7 @@ def main() -> None:
         # (b) again after (a): on a shared machine the load drifts, so (b) is the mean of
         # one run before and one after (a).
         _, t_path2 = timed(
-            lambda path=path, grid=grid: path.predict_merged_signal(zv, grid, **kw_signal)
+            lambda path=path, grid=grid: merged_from_signal(path, zv, grid, **kw_signal)
         )
         t_path = 0.5 * (t_path + t_path2)
         t_loop_all = t_loop * len(grid) / len(pick)
@@ -192,11 +207,11 @@ def main() -> None:
         )
         print(f"(a) refit per value, X@beta, fold:      {t_loop_all:8.2f} s{note}")
         print(
-            f"(b) path.predict_merged_signal, grid:   {t_path:8.2f} s  "
+            f"(b) path from the signal, grid:         {t_path:8.2f} s  "
             f"[mean of runs before/after (a): {2 * t_path - t_path2:.2f}, {t_path2:.2f}]"
         )
         print(
-            f"    (window-matrix predict_merged:      {t_path_x:8.2f} s, "
+            f"    (window-matrix scores + ADA:        {t_path_x:8.2f} s, "
             f"{t_loop_all / t_path_x:.1f}x; vs (b) {rel_diff(merged, merged_x):.1e})"
         )
         print(

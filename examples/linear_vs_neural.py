@@ -15,7 +15,7 @@ Every method trains on the training set only (no refit on training + validation,
 ``make demo``), so ADA-Ridge's test MFFE here is above the demo's.
 
 Methods, all inside :class:`torchrr.lightning.ReconstructionModule` and scored by
-:func:`torchrr.selection.evaluate`:
+:func:`torchrr.scoring.evaluate`:
 
 1. ADA-Ridge: window and alpha chosen by :func:`torchrr.selection.grid_search` on the
    validation output MFFE, then fitted in closed form on the training set;
@@ -51,12 +51,13 @@ import yaml
 from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 
-from torchrr.experiments.outputs import atomic_write
+from torchrr.experiments.files import atomic_write
 from torchrr.lightning import ReconstructionModule, WindowDataModule, simulate_split
 from torchrr.models import MLP, TemporalConvMap
 from torchrr.nn.regressors import Ridge
 from torchrr.rig import QuarterCar, QuarterCarParams
-from torchrr.selection import evaluate, grid_search
+from torchrr.scoring import evaluate
+from torchrr.selection import grid_search
 
 SENSORS = ("sprung_acc", "spring_defl")
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,10 +129,11 @@ def score(data: dict, model: torch.nn.Module) -> dict[str, dict[str, float]]:
 def warm_start(model: ReconstructionModule, ridge: Ridge, *, train_skip: bool = True) -> None:
     """Start a map's linear skip at the fitted Ridge coefficients.
 
-    Both are fitted on the same training windows, so the data module gives the neural model
-    the scalers the Ridge was fitted with. With ``train_skip=False`` the skip stays at the
-    Ridge solution and only the nonlinear correction trains: the lightly regularised inverse
-    is ill-conditioned, and AdamW's per-weight steps move it far off its optimum.
+    Both reconstructors fit their scalers on the same training recordings, so the neural
+    map sees the standardized windows the Ridge was fitted on. With ``train_skip=False`` the
+    skip stays at the Ridge solution and only the nonlinear correction trains: the lightly
+    regularised inverse is ill-conditioned, and AdamW's per-weight steps move it far off its
+    optimum.
     """
     skip = model.map.skip
     with torch.no_grad():

@@ -47,6 +47,7 @@ __all__ = [
     "expand_candidates",
     "grid_search",
     "refit_best",
+    "regressor_templates",
     "regularisation_grid",
     "score_candidate",
 ]
@@ -200,7 +201,9 @@ def search_data(
     return SearchData(u_tr, z_tr, u_val, z_val, z_val_model, val_mask, fs_rig, fs_model)
 
 
-def _templates(regressors: Sequence[Any], decomposition: str | None) -> list[nn.Module]:
+def regressor_templates(
+    regressors: Sequence[Any], decomposition: str | None = None
+) -> list[nn.Module]:
     """Unfitted regressors from names, classes or instances, with ``decomposition`` applied
     to those that take one."""
     _checks.check_nonempty(list(regressors), "regressors")
@@ -235,7 +238,7 @@ def expand_candidates(
     """
     for name, seq in (("window_sizes", window_sizes), ("strides", strides), ("merges", merges)):
         _checks.check_nonempty(list(seq), name)
-    templates = _templates(regressors, decomposition)
+    templates = regressor_templates(regressors, decomposition)
     out: dict[tuple, Candidate] = {}
     for size in window_sizes:
         size = _checks.check_int(size, "window size", minimum=1)

@@ -4,60 +4,16 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import os
-import re
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from torchrr.experiments import figures
+from torchrr.experiments.files import slug, write_json, write_text
+from torchrr.selection import flat_rows, rows_to_csv
+
 SET_LABELS = {"train": "train", "val": "val", "test": "test"}
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Write through ``write(tmp)`` into a temporary file beside ``path``, then rename it.
-
-    A reader never sees a half-written file: ``os.replace`` is atomic on one file system.
-    The temporary file keeps ``path``'s suffix so that writers that infer a format from it
-    (matplotlib) work.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_text(path: Path, text: str) -> Path:
-    """Atomically write ``text`` to ``path``."""
-    return atomic_write(path, lambda tmp: tmp.write_text(text))
-
-
-def write_json(path: Path, doc: Any) -> Path:
-    """Atomically write ``doc`` as indented JSON (non-finite floats as strings)."""
-    return write_text(path, json.dumps(_finite(doc), indent=2) + "\n")
-
-
-def _finite(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
-
-
-def slug(name: str) -> str:
-    """A file-name-safe form of a case name."""
-    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "case"
 
 
 def fmt(value: float, digits: int = 2) -> str:
@@ -234,18 +190,8 @@ def results_csv(doc: Mapping[str, Any]) -> str:
 
 def grid_csv(table: list[Mapping[str, Any]], fs_model: float) -> str:
     """Every grid cell of one case: window, stride, merge, regularisation, validation MFFE."""
-    rows = []
-    for row in table:
-        flat = {k: v for k, v in row.items() if k not in ("val_mffe", "val_input_mffe")}
-        flat["window_length_s"] = row["window_size"] / fs_model
-        flat.update({f"val_{k}": v for k, v in row["val_mffe"].items()})
-        flat.update({f"val_{k}": v for k, v in row["val_input_mffe"].items()})
-        rows.append(flat)
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
+    rows = [{**row, "window_length_s": row["window_size"] / fs_model} for row in table]
+    return rows_to_csv(flat_rows(rows))
 
 
 def write_all(
@@ -255,8 +201,6 @@ def write_all(
     results: Mapping[str, list[dict[str, Any]]],
 ) -> list[Path]:
     """Write every output of a study into ``out_dir``; returns the paths written."""
-    from torchrr.experiments import figures
-
     out_dir = Path(out_dir)
     files = [
         write_text(out_dir / "results.md", markdown(doc, config)),

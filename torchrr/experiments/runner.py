@@ -17,10 +17,17 @@ from torch import Tensor
 
 from torchrr.experiments import config as cfg
 from torchrr.experiments import outputs
+from torchrr.experiments.files import jsonable
 from torchrr.functional import mffe
 from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams, section_5_1_cost
 from torchrr.scoring import evaluate
-from torchrr.selection import SkippedCellsWarning, expand_candidates, grid_search, refit_best
+from torchrr.selection import (
+    SkippedCellsWarning,
+    choose,
+    grid_search,
+    refit_best,
+    regressor_templates,
+)
 from torchrr.signals import GENERATORS, add_noise, pad
 from torchrr.signals.integrate import integrate
 
@@ -179,6 +186,106 @@ def refit_model(
     )
 
 
+def simulate_sets(
+    run: Mapping[str, Any], systems: Systems, dead: float, seed_offset: int, signal_offset: int
+) -> dict[str, dict[str, Tensor]]:
+    """Drives padded with ``dead`` seconds of rest and the recorded (noisy) targets per set.
+
+    Returns:
+        ``{set: {"u", "z", "z_clean", "mask"}}``.
+    """
+    fs = float(run["rig"]["fs"])
+    noise = run["noise"]
+    sets: dict[str, dict[str, Tensor]] = {}
+    for i, name in enumerate(cfg.SETS):
+        u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
+        u, mask = pad(u, dead, fs)
+        source = "lab" if name == "train" else run["sources"][name]
+        physical = systems.lab_physical if source == "lab" else systems.field_physical
+        with torch.no_grad():
+            raw = physical(u)
+        z_clean = systems.chain(raw)
+        z = z_clean
+        if noise["percent"] and name in noise["sets"]:
+            # Noise corrupts the physical sensors, before any integration (section 5.6.1).
+            noisy = add_noise(raw, noise["percent"], seed=int(noise["seed"]) + seed_offset + i)
+            z = systems.chain(noisy)
+        sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
+    return sets
+
+
+def search_case(
+    run: Mapping[str, Any],
+    systems: Systems,
+    sets: Mapping[str, Mapping[str, Tensor]],
+    sizes: list[int],
+    templates: list[Any],
+    verbose: bool,
+) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    """Every grid cell of one case scored through the lab rig (no refit)."""
+    grid = run["grid"]
+    common = dict(
+        train=(sets["train"]["u"], sets["train"]["z"]),
+        val=(sets["val"]["u"], sets["val"]["z"]),
+        merges=list(grid["merges"]),
+        regressors=templates,
+        cost=run["cost"],
+        latent_grid=grid["latent_grid"],
+        alpha_grid=grid["alpha_grid"],
+        val_mask=sets["val"]["mask"],
+        fs_model=run["fs_model"],
+        rig_batch=int(grid["rig_batch"]),
+        verbose=verbose,
+    )
+    groups = (
+        [(sizes, _strides_for(sizes[0], grid))]
+        if grid["overlaps"] is None
+        else [([s], _strides_for(s, grid)) for s in sizes]
+    )
+    table: list[dict[str, Any]] = []
+    timings: dict[str, float] = {}
+    for window_sizes, strides in groups:
+        with warnings.catch_warnings():
+            # One latent grid spans every window length by design; cells above a window's
+            # rank are simply absent from the table.
+            warnings.simplefilter("ignore", SkippedCellsWarning)
+            found = grid_search(
+                systems.lab, window_sizes=window_sizes, strides=strides, refit=False, **common
+            )
+        table.extend(found.table)
+        for key, value in found.timings.items():
+            timings[key] = timings.get(key, 0.0) + value
+    return table, timings
+
+
+def score_sets(
+    systems: Systems, model: Any, sets: Mapping[str, Mapping[str, Tensor]], noise: Mapping
+) -> tuple[dict, dict, dict, dict[str, Tensor]]:
+    """MFFE of the final model on every set: against the recorded and the noise-free targets,
+    the noise floor, and the test signals for figures."""
+    scores: dict[str, dict[str, float]] = {}
+    clean: dict[str, dict[str, float]] = {}
+    floor: dict[str, dict[str, float]] = {}
+    test_signals: dict[str, Tensor] = {}
+    for name, s in sets.items():
+        res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"])
+        scores[name] = {**res["input"], **res["output"]}
+        out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"]).mean(0)
+        clean[name] = {**res["input"], **dict(zip(systems.sensors, map(float, out_clean)))}
+        if noise["percent"] and name in noise["sets"]:
+            gap = mffe(s["z_clean"], s["z"], s["mask"]).mean(0)
+            floor[name] = dict(zip(systems.sensors, map(float, gap)))
+        if name == "test":
+            test_signals = {
+                "u": s["u"][0],
+                "z": s["z"][0],
+                "u_hat": res["u_hat"][0],
+                "z_hat": res["z_hat"][0],
+                "mask": s["mask"],
+            }
+    return scores, clean, floor, test_signals
+
+
 def run_case(
     run: Mapping[str, Any],
     *,
@@ -207,102 +314,29 @@ def run_case(
     fs_model = float(run["fs_model"] or fs)
     grid = run["grid"]
     lengths = cfg.window_lengths(grid["window_lengths"])
-    sizes = window_samples(lengths, fs_model)
     dead = run["signals"]["dead_time"]
     # "auto": as long as the longest window, so first/middle/last cover the scored samples.
     dead = max(lengths) + 2.0 / fs_model if dead == "auto" else float(dead)
-    noise = run["noise"]
     signal_offset = seed_offset if signal_seed_offset is None else int(signal_seed_offset)
-    sets: dict[str, dict[str, Tensor]] = {}
-    for i, name in enumerate(cfg.SETS):
-        u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
-        u, mask = pad(u, dead, fs)
-        source = "lab" if name == "train" else run["sources"][name]
-        physical = systems.lab_physical if source == "lab" else systems.field_physical
-        with torch.no_grad():
-            raw = physical(u)
-        z_clean = systems.chain(raw)
-        z = z_clean
-        if noise["percent"] and name in noise["sets"]:
-            # Noise corrupts the physical sensors, before any integration (section 5.6.1).
-            noisy = add_noise(raw, noise["percent"], seed=int(noise["seed"]) + seed_offset + i)
-            z = systems.chain(noisy)
-        sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
-    t_data = time.perf_counter() - t0
+    sets = simulate_sets(run, systems, dead, seed_offset, signal_offset)
+    timings: dict[str, float] = {"data": time.perf_counter() - t0}
 
     # The templates the search uses, so that the refit keeps every hyper-parameter.
-    templates = {
-        c.name: c.regressor
-        for c in expand_candidates(
-            [1], [1], ["ada"], grid["regressors"], decomposition=grid["decomposition"]
-        )
-    }
-    cost = run["cost"]
-    common = dict(
-        train=(sets["train"]["u"], sets["train"]["z"]),
-        val=(sets["val"]["u"], sets["val"]["z"]),
-        merges=list(grid["merges"]),
-        regressors=list(templates.values()),
-        cost=cost,
-        latent_grid=grid["latent_grid"],
-        alpha_grid=grid["alpha_grid"],
-        val_mask=sets["val"]["mask"],
-        fs_model=run["fs_model"],
-        rig_batch=int(grid["rig_batch"]),
-        verbose=verbose,
-    )
-    groups = (
-        [(sizes, _strides_for(sizes[0], grid))]
-        if grid["overlaps"] is None
-        else [([s], _strides_for(s, grid)) for s in sizes]
-    )
-    table: list[dict[str, Any]] = []
-    timings: dict[str, float] = {"data": t_data}
-    for window_sizes, strides in groups:
-        with warnings.catch_warnings():
-            # One latent grid spans every window length by design; cells above a window's
-            # rank are simply absent from the table.
-            warnings.simplefilter("ignore", SkippedCellsWarning)
-            found = grid_search(
-                systems.lab, window_sizes=window_sizes, strides=strides, refit=False, **common
-            )
-        table.extend(found.table)
-        for key, value in found.timings.items():
-            timings[key] = timings.get(key, 0.0) + value
-    best = dict(min(table, key=lambda r: r["cost"]))
+    templates = regressor_templates(grid["regressors"], grid["decomposition"])
+    sizes = window_samples(lengths, fs_model)
+    table, found = search_case(run, systems, sets, sizes, templates, verbose)
+    timings.update(found)
+    best = choose(table)
     # The final model (section 4.4.3), refit on the data that ``refit`` names.
     t_refit = time.perf_counter()
+    template = next(t for t in templates if type(t).__name__ == best["regressor"])
     model = refit_model(
-        systems.lab,
-        best,
-        templates[best["regressor"]],
-        sets,
-        data=run["refit"],
-        fs_model=run["fs_model"],
+        systems.lab, best, template, sets, data=run["refit"], fs_model=run["fs_model"]
     )
     timings["refit"] = timings.get("refit", 0.0) + time.perf_counter() - t_refit
 
     t_eval = time.perf_counter()
-    scores: dict[str, dict[str, float]] = {}
-    clean: dict[str, dict[str, float]] = {}
-    floor: dict[str, dict[str, float]] = {}
-    test_signals: dict[str, Tensor] = {}
-    for name, s in sets.items():
-        res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"])
-        scores[name] = {**res["input"], **res["output"]}
-        out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"]).mean(0)
-        clean[name] = {**res["input"], **dict(zip(systems.sensors, map(float, out_clean)))}
-        if noise["percent"] and name in noise["sets"]:
-            gap = mffe(s["z_clean"], s["z"], s["mask"]).mean(0)
-            floor[name] = dict(zip(systems.sensors, map(float, gap)))
-        if name == "test":
-            test_signals = {
-                "u": s["u"][0],
-                "z": s["z"][0],
-                "u_hat": res["u_hat"][0],
-                "z_hat": res["z_hat"][0],
-                "mask": s["mask"],
-            }
+    scores, clean, floor, test_signals = score_sets(systems, model, sets, run["noise"])
     timings["evaluate"] = time.perf_counter() - t_eval
     timings["case_total"] = time.perf_counter() - t0
     best = {k: _grid_value(v) if k == "value" else v for k, v in best.items()}
@@ -348,6 +382,37 @@ def _beats(case: list[dict], base: list[dict]) -> dict[str, dict[str, float]]:
                 for c, b in zip(case, base)
             ]
             out[set_name][signal] = sum(c < b for c, b in pairs) / len(pairs)
+    return out
+
+
+def _summary(
+    runs: list[dict[str, Any]], results: Mapping[str, list[dict[str, Any]]], base: str | None
+) -> dict[str, Any]:
+    """One case's row of the results document: means, spreads, repeats and baseline odds."""
+    mean, std = _aggregate(runs, "mffe")
+    clean, _ = _aggregate(runs, "mffe_clean")
+    floor, floor_std = _aggregate(runs, "noise_floor")
+    out = {
+        "mffe": mean,
+        "mffe_std": std,
+        "mffe_clean": clean,
+        # Section 7.2's baseline: the noise floor averaged over the repeats.
+        "noise_floor": floor,
+        "noise_floor_std": floor_std,
+        "repeats": {
+            "mffe": [r["mffe"] for r in runs],
+            "mffe_clean": [r["mffe_clean"] for r in runs],
+            "noise_floor": [r["noise_floor"] for r in runs],
+        },
+        "refit": runs[0]["refit"],
+        "best": [r["best"] for r in runs],
+        "timings": [r["timings"] for r in runs],
+        "sensors": runs[0]["sensors"],
+        "inputs": runs[0]["inputs"],
+    }
+    if base is not None and base in results:
+        out["baseline"] = base
+        out["p_beats_baseline"] = _beats(runs, results[base])
     return out
 
 
@@ -408,33 +473,7 @@ def run_study(
     wall = time.perf_counter() - t0
 
     baselines = config.get("baselines") or cfg.resolve_baselines(config)
-    summary: dict[str, Any] = {}
-    for name, runs in results.items():
-        mean, std = _aggregate(runs, "mffe")
-        clean, _ = _aggregate(runs, "mffe_clean")
-        floor, floor_std = _aggregate(runs, "noise_floor")
-        summary[name] = {
-            "mffe": mean,
-            "mffe_std": std,
-            "mffe_clean": clean,
-            # Section 7.2's baseline: the noise floor averaged over the repeats.
-            "noise_floor": floor,
-            "noise_floor_std": floor_std,
-            "repeats": {
-                "mffe": [r["mffe"] for r in runs],
-                "mffe_clean": [r["mffe_clean"] for r in runs],
-                "noise_floor": [r["noise_floor"] for r in runs],
-            },
-            "refit": runs[0]["refit"],
-            "best": [r["best"] for r in runs],
-            "timings": [r["timings"] for r in runs],
-            "sensors": runs[0]["sensors"],
-            "inputs": runs[0]["inputs"],
-        }
-        base = baselines.get(name)
-        if base is not None and base in results:
-            summary[name]["baseline"] = base
-            summary[name]["p_beats_baseline"] = _beats(runs, results[base])
+    summary = {name: _summary(runs, results, baselines.get(name)) for name, runs in results.items()}
     doc = {
         "study": config["name"],
         "title": config["title"],
@@ -447,19 +486,9 @@ def run_study(
         "baselines": {n: b for n, b in baselines.items() if n in results},
         "wall_time_s": wall,
         "cases": summary,
-        "settings": {n: _jsonable(config["runs"][n]) for n in names},
+        "settings": {n: jsonable(config["runs"][n]) for n in names},
         "source": config.get("source"),
     }
     files = outputs.write_all(out_dir, config, doc, results)
     doc["files"] = [str(f) for f in files]
     return doc
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
