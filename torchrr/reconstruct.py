@@ -22,7 +22,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.functional import WindowSpec, ada_path, merge, unfold, window_pairs, window_scores
 from torchrr.maps import check_map, is_closed_form, map_target
 from torchrr.nn import Standardize

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.functional import mffe
 from torchrr.reconstruct import check_pairs
 

@@ -22,7 +22,7 @@ import torch
 from torch import Tensor, nn
 from tqdm.auto import tqdm
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.functional import WindowSpec
 from torchrr.maps import has_path, map_target
 from torchrr.params import clone

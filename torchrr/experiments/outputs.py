@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from torchrr.experiments import figures
+import torchrr.experiments.figures as figures
 from torchrr.experiments.files import slug, write_json, write_text
 from torchrr.selection import flat_rows, rows_to_csv
 

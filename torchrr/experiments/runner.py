@@ -15,8 +15,8 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from torchrr.experiments import config as cfg
-from torchrr.experiments import outputs
+import torchrr.experiments.config as cfg
+import torchrr.experiments.outputs as outputs
 from torchrr.experiments.files import jsonable
 from torchrr.functional import mffe
 from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams, section_5_1_cost

@@ -12,14 +12,48 @@ from dataclasses import dataclass
 
 from torchrr._checks import check_choice, check_int, check_real
 
-__all__ = ["TARGETS", "WindowSpec"]
+__all__ = ["BLOCK_MERGES", "MERGE_METHODS", "TARGETS", "WindowSpec", "check_merge_stride"]
+
+#: Valid merge methods of :func:`torchrr.functional.merge`: the window merges of chapter 5
+#: and ``"centre"``, which places one predicted sample per window.
+MERGE_METHODS: tuple[str, ...] = (
+    "none",
+    "first",
+    "middle",
+    "last",
+    "average",
+    "sigmoid",
+    "ada",
+    "centre",
+)
+
+#: Methods that take ``stride`` samples from every window: they leave gaps if stride > size.
+BLOCK_MERGES: tuple[str, ...] = ("first", "middle", "last", "average", "sigmoid")
 
 #: Target layouts of a map: ``"window"`` predicts whole drive windows (merged by ``merge``);
 #: ``"centre"`` predicts the drive sample at each window's centre (the FIR models of
 #: section 7.5), placed by the ``"centre"`` merge.
 TARGETS: tuple[str, ...] = ("window", "centre")
 
-_WINDOW_MERGES = ("none", "first", "middle", "last", "average", "sigmoid", "ada")
+
+def check_merge_stride(method: str, size: int, stride: int) -> tuple[str, int, int]:
+    """Validate a merge method with its window size and stride (raises ``ValueError``)."""
+    method = check_choice(method, "merge method", MERGE_METHODS)
+    size = check_int(size, "size", minimum=1)
+    stride = check_int(stride, "stride", minimum=1)
+    if method == "none" and stride != size:
+        raise ValueError(
+            f"Merge method 'none' needs non-overlapping windows (stride == size, section 1.7), "
+            f"got stride={stride}, size={size}; use stride={size} or a method for overlapping "
+            "windows such as 'ada'."
+        )
+    if method in BLOCK_MERGES and stride > size:
+        raise ValueError(
+            f"Merge method {method!r} takes `stride` samples from each window, so it needs "
+            f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
+            "'ada' / 'centre' (which leave gaps, filled with `fill`)."
+        )
+    return method, size, stride
 
 
 @dataclass(frozen=True)
@@ -60,7 +94,8 @@ class WindowSpec:
                 "merge='centre' needs a map that predicts window centres (an FIR model); "
                 "use 'ada' or another window merge."
             )
-        merge = "centre" if target == "centre" else check_choice(merge, "merge", _WINDOW_MERGES)
+        window_merges = [m for m in MERGE_METHODS if m != "centre"]
+        merge = "centre" if target == "centre" else check_choice(merge, "merge", window_merges)
         stride = self.stride
         if merge == "none":
             if stride not in (None, size):
@@ -70,12 +105,7 @@ class WindowSpec:
                 )
             stride = size
         stride = 1 if stride is None else check_int(stride, "stride", minimum=1)
-        if merge in ("first", "middle", "last", "average", "sigmoid") and stride > size:
-            raise ValueError(
-                f"Merge method {merge!r} takes `stride` samples from each window, so it needs "
-                f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
-                "'ada' (which leaves gaps, filled with `fill`)."
-            )
+        check_merge_stride(merge, size, stride)
         for name, value in (("size", size), ("stride", stride), ("merge", merge)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "target", target)

@@ -13,8 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from torchrr._checks import check_choice, check_int, check_tensor
-from torchrr.functional.spec import WindowSpec
+from torchrr._checks import check_int, check_tensor
+from torchrr.functional.spec import MERGE_METHODS, WindowSpec, check_merge_stride
 
 __all__ = [
     "MERGE_METHODS",
@@ -25,21 +25,6 @@ __all__ = [
     "unfold_centre",
     "window_pairs",
 ]
-
-#: Valid ``method`` names of :func:`merge`.
-MERGE_METHODS: tuple[str, ...] = (
-    "none",
-    "first",
-    "middle",
-    "last",
-    "average",
-    "sigmoid",
-    "ada",
-    "centre",
-)
-
-# Methods that take ``stride`` samples from every window: they leave gaps if stride > size.
-_BLOCK_METHODS = ("first", "middle", "last", "average", "sigmoid")
 
 
 def n_windows(length: int, size: int, stride: int = 1) -> int:
@@ -119,25 +104,6 @@ def unfold_centre(x: Tensor, size: int, stride: int = 1) -> Tensor:
     return x[..., c : c + (n - 1) * stride + 1 : stride].transpose(1, 2)
 
 
-def _check_method_stride(method: str, size: int, stride: int) -> tuple[str, int, int]:
-    method = check_choice(method, "merge method", MERGE_METHODS)
-    size = check_int(size, "size", minimum=1)
-    stride = check_int(stride, "stride", minimum=1)
-    if method == "none" and stride != size:
-        raise ValueError(
-            f"Merge method 'none' needs non-overlapping windows (stride == size, section 1.7), "
-            f"got stride={stride}, size={size}; use stride={size} or a method for overlapping "
-            "windows such as 'ada'."
-        )
-    if method in _BLOCK_METHODS and stride > size:
-        raise ValueError(
-            f"Merge method {method!r} takes `stride` samples from each window, so it needs "
-            f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
-            "'ada' / 'centre' (which leave gaps, filled with `fill`)."
-        )
-    return method, size, stride
-
-
 def _offset(method: str, size: int, stride: int) -> int:
     """Index in a window of the first of the ``stride`` samples that a block method keeps."""
     if method in ("none", "first"):
@@ -179,7 +145,7 @@ def coverage(
         >>> coverage("middle", size=4, stride=2, length=9).int().tolist()
         [0, 1, 1, 1, 1, 1, 1, 0, 0]
     """
-    method, size, stride = _check_method_stride(method, size, stride)
+    method, size, stride = check_merge_stride(method, size, stride)
     n = n_windows(length, size, stride)
     k = torch.arange(length, device=device)
     if method == "ada":
@@ -287,7 +253,7 @@ def merge(
         method, size, stride, fill = method.merge, method.size, method.stride, method.fill
     elif size is None or stride is None:
         raise TypeError("merge() needs size= and stride= when method is a name.")
-    method, size, stride = _check_method_stride(method, size, stride)
+    method, size, stride = check_merge_stride(method, size, stride)
     channels = check_int(channels, "channels", minimum=1)
     if not isinstance(fill, (int, float)) or isinstance(fill, bool):
         raise TypeError(f"fill must be a real number, got {type(fill).__name__}.")

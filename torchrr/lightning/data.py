@@ -10,7 +10,7 @@ import torch
 from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.functional import WindowSpec, window_pairs
 from torchrr.reconstruct import as_recordings, check_pairs
 from torchrr.rig import check_rig

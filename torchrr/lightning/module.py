@@ -10,7 +10,7 @@ import lightning as L
 import torch
 from torch import Tensor, nn
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.maps import is_closed_form
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import check_cost

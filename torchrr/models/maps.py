@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 from torch import Tensor, nn
 
-from torchrr import _checks
+import torchrr._checks as _checks
 from torchrr.params import Params
 
 __all__ = ["MLP", "TemporalConvMap"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from torch import Tensor, nn
 
-from torchrr import functional as Fr
+import torchrr.functional as Fr
 from torchrr._checks import check_choice, check_int
 
 __all__ = ["ADA", "Merge", "Window"]

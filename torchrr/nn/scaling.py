@@ -7,7 +7,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from torchrr import functional as Fr
+import torchrr.functional as Fr
 from torchrr._checks import check_fitted, check_positive, check_same_dtype_device, check_tensor
 
 __all__ = ["Standardize"]

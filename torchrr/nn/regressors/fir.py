@@ -103,6 +103,18 @@ def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tens
     return (X.reshape(n, channels, size) @ g_inv).reshape(n, p), g_inv
 
 
+def _standard_svd(X: Any, Y: Tensor, penalty: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """SVD of the standard-form windows: ``U``, ``s``, ``G^-1 V`` and ``U'Y``.
+
+    X is ``(n, o, s)`` (the lag axis apart, so the penalty acts per channel) or ``(n, s)``.
+    """
+    X, channels = lag_blocks(X)
+    check_xy(X, Y)
+    xt, g_inv = _standard_form(X.detach(), penalty, channels)
+    u, s, v, _ = svd_flipped(xt)
+    return u, s, _back(v, g_inv, channels), u.mT @ Y.detach()
+
+
 def _back(v: Tensor, g_inv: Tensor, channels: int) -> Tensor:
     """Map standard-form coefficients ``(p, k)`` back: ``G^-1 v`` per channel block."""
     p, k = v.shape
@@ -139,12 +151,8 @@ class FIR(LinearRegressor):
 
     def fit(self, X: Tensor, Y: Tensor) -> FIR:
         """Fit ``coef_`` (o*s, q) from windows X (n, o, s) and centre targets Y (n, q)."""
-        X, channels = lag_blocks(X)
-        check_xy(X, Y)
-        xt, g_inv = _standard_form(X.detach(), self.penalty, channels)
-        u, s, v, _ = svd_flipped(xt)
-        d = s / (s**2 + self.alpha**2)
-        self.coef_ = _back(v * d, g_inv, channels) @ (u.mT @ Y.detach())
+        _, s, weights, loadings = _standard_svd(X, Y, self.penalty)
+        self.coef_ = (weights * (s / (s**2 + self.alpha**2))) @ loadings
         return self
 
     @classmethod
@@ -176,13 +184,7 @@ class FIRPath(AlphaPath):
 
     def fit(self, X: Tensor, Y: Tensor) -> FIRPath:
         """Decompose the standard-form windows once (X ``(n, o, s)`` or ``(n, s)``)."""
-        X, channels = lag_blocks(X)
-        check_xy(X, Y)
-        xt, g_inv = _standard_form(X.detach(), self.penalty, channels)
-        u, s, v, _ = svd_flipped(xt)
-        self.singular_values_ = s
-        self.weights_ = _back(v, g_inv, channels)
-        self.loadings_ = u.mT @ Y.detach()
+        _, self.singular_values_, self.weights_, self.loadings_ = _standard_svd(X, Y, self.penalty)
         return self
 
 

@@ -219,5 +219,12 @@ class DecompositionOption:
     def extra_repr(self) -> str:
         return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
 
-    def _thin_svd(self, X: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
-        return thin_svd(X, self.decomposition)
+    def _decompose(self, X: Tensor, Y: Tensor) -> None:
+        u, s, v, _ = thin_svd(X, self.decomposition)
+        self.singular_values_ = s
+        self.weights_ = self._weights(v, s)
+        self.loadings_ = u.mT @ Y
+
+    def _weights(self, v: Tensor, s: Tensor) -> Tensor:
+        """Per-component column weights from the right singular vectors and values."""
+        raise TypeError(f"{type(self).__name__} does not define its weights.")

@@ -78,8 +78,5 @@ class PCRPath(DecompositionOption, LatentPath):
 
     estimator = PCR
 
-    def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = self._thin_svd(X)
-        self.singular_values_ = s
-        self.weights_ = v / s
-        self.loadings_ = u.mT @ Y
+    def _weights(self, v: Tensor, s: Tensor) -> Tensor:
+        return v / s  # eq. 3.19

@@ -76,8 +76,5 @@ class RidgePath(DecompositionOption, AlphaPath):
 
     estimator = Ridge
 
-    def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        u, s, v, _ = self._thin_svd(X)
-        self.singular_values_ = s
-        self.weights_ = v
-        self.loadings_ = u.mT @ Y
+    def _weights(self, v: Tensor, s: Tensor) -> Tensor:
+        return v  # the filter factors of eq. 3.23 carry the singular values
