@@ -1,122 +1,364 @@
-"""Loading and validating study configs (schema: see :mod:`torchrr.experiments`)."""
+"""Study configs: typed sections read by jsonargparse, and their resolution into runs.
+
+The dataclasses below are the schema of a study config (:class:`StudyConfig` and its
+sections): each option is declared once, with its type and its default. A config is read
+through ``jsonargparse.ArgumentParser`` instances built from these types, so that an unknown
+key, a wrong type or a bad choice is refused before anything is computed:
+
+1. the top level as a :class:`StudyConfig`, whose run sections are partial overrides;
+2. every case as a :class:`CaseConfig`: a name, a baseline group and flag, and overrides
+   of any :class:`RunConfig` key;
+3. every resolved run: the study's run settings with the case's deep-merged over them,
+   read as a :class:`RunConfig`, which fills in the defaults. :func:`validate` returns
+   these as plain dicts in ``config["runs"]``; the runner consumes them.
+
+A refusal raises ``ValueError`` with the offending key, e.g. ``case 'a': grid.strides[0]
+must be an integer >= 1, got 0.``, and for unknown keys the valid ones. The few rules the
+types cannot express are checked by hand afterwards: non-empty lists (fields declared with
+``metadata={"non_empty": True}``), ``rig.kind: linear`` needs its matrices, every signal set
+needs a kind and a duration, unique case names, and the baselines (:func:`resolve_baselines`).
+"""
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import math
+import types
+import typing
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
+from jsonargparse import ArgumentError, ArgumentParser, Namespace
+from jsonargparse.typing import NonNegativeInt, NotEmptyStr, PositiveInt, restricted_number_type
 
-#: Top-level keys of a study config and their defaults (``...`` marks a required key).
-TOP_LEVEL: dict[str, Any] = {
-    "name": ...,
-    "title": "",
-    "reference": "",
-    "description": "",
-    "reduced": "",
-    "seed": 0,
-    "rig": {},
-    "sensors": ["sprung_acc", "spring_defl"],
-    "fs_model": None,
-    "signals": {},
-    "noise": {},
-    "transform": None,
-    "sources": {},
-    "grid": {},
-    "cost": None,
-    "refit": "train+val",
-    "cases": ...,
-    "repeats": 1,
-    "reseed": "noise",
-    "baseline": None,
-    "table": {},
-    "figures": {},
-    "quick": {},
-    "out": None,
-}
+from torchrr.signals.integrate import DETREND_METHODS
 
-#: Keys a case may override (everything that defines one run of the procedure).
-CASE_KEYS = (
-    "rig",
-    "sensors",
-    "fs_model",
-    "signals",
-    "noise",
-    "transform",
-    "sources",
-    "grid",
-    "cost",
-    "refit",
+Positive = restricted_number_type(
+    "FinitePositiveFloat", float, [(">", 0.0), ("<", math.inf)], docstring="A finite float > 0."
 )
+NonNegative = restricted_number_type(
+    "FiniteNonNegativeFloat", float, [(">=", 0.0), ("<", math.inf)], docstring="A float >= 0."
+)
+Proportion = restricted_number_type(
+    "OverlapProportion", float, [(">=", 0.0), ("<", 1.0)], docstring="gamma in [0, 1), eq. 5.2."
+)
+Percentage = restricted_number_type(
+    "MismatchPercentage", float, [(">=", 0.0), ("<", 100.0)], docstring="A percentage < 100."
+)
+SetName = Literal["train", "val", "test"]
+Source = Literal["lab", "field"]
+Detrend = Literal[DETREND_METHODS]  # type: ignore[valid-type]
+Matrix = list[list[float]] | list[float] | float | None
 
-#: Keys of a case that are not run settings: its table row name and its baseline group.
-CASE_ONLY = ("name", "group", "baseline")
-
-#: What a refit (section 4.4.3) is trained on.
-REFIT_CHOICES = ("train+val", "train")
-
-#: What a repeat redraws: the measurement noise alone, or every signal and noise seed.
-RESEED_CHOICES = ("noise", "all")
-
-#: Decompositions of the PCR and Ridge paths (``None``: the regressor's default).
-DECOMPOSITIONS = (None, "svd", "gram")
-
-RIG: dict[str, Any] = {
-    "kind": "quarter_car",
-    "fs": 100.0,
-    "params": {},
-    "linear": False,
-    "mismatch": 0.0,
-    "substeps": None,
-    "A": None,
-    "B": None,
-    "C": None,
-    "D": None,
-}
-RIG_KINDS = ("quarter_car", "linear")
-
-SIGNALS: dict[str, Any] = {
-    "dead_time": 1.0,
-    "train": {"kind": "aprbs", "duration": 26.3, "seed": 0},
-    "val": {"kind": "aprbs", "duration": 15.9, "seed": 1},
-    "test": {"kind": "iso8608", "duration": 10.0, "seed": 2},
-}
-SETS = ("train", "val", "test")
-
-NOISE: dict[str, Any] = {"percent": 0.0, "seed": 100, "sets": list(SETS)}
-
-TRANSFORM: dict[str, Any] = {"integrate": 1, "detrend": "none"}
-
-SOURCES: dict[str, Any] = {"val": "lab", "test": "lab"}
-SOURCE_CHOICES = ("lab", "field")
-
-GRID: dict[str, Any] = {
-    "window_lengths": [1.0],
-    "strides": [1],
-    "overlaps": None,
-    "merges": ["ada"],
-    "regressors": ["sbtr"],
-    "latent_grid": "eq5.1",
-    "alpha_grid": "dissertation",
-    "rig_batch": 16,
-    "decomposition": None,
-}
-
-TABLE: dict[str, Any] = {"sets": list(SETS), "signals": None, "digits": 2}
-
-FIGURES: dict[str, Any] = {
-    "test": True,
-    "map": True,
-    "latent": True,
-    "zoom": None,
-    "dpi": 110,
-}
+#: The three recordings of a case, in the order they are simulated.
+SETS: tuple[str, ...] = typing.get_args(SetName)
 
 #: What ``--quick`` does on top of a config's own ``quick`` section.
 QUICK_DEFAULTS = {"max_window_lengths": 2, "max_strides": 2, "max_latent": 6}
+
+_NON_EMPTY = {"non_empty": True}
+
+
+def _listed(*default: Any) -> Any:
+    """A list field that must not be empty, with ``default`` as its default."""
+    return field(default_factory=lambda: list(default), metadata=_NON_EMPTY)
+
+
+@dataclass(kw_only=True)
+class WindowRange:
+    """Window lengths as an inclusive linspace: ``num`` values from ``start`` to ``stop`` [s]."""
+
+    start: Positive
+    stop: Positive
+    num: PositiveInt
+
+
+@dataclass(kw_only=True)
+class RigConfig:
+    """The laboratory rig.
+
+    Attributes:
+        kind: the simulated quarter car or a linear state-space model.
+        fs: rig sampling rate [Hz].
+        params: ``QuarterCarParams`` field overrides (Table 2.1); the runner checks the names.
+        linear: drop the cubic stiffness (k_NL = 0).
+        mismatch: percent perturbation of the lab rig (eqs. 7.1-7.5, quarter car only); the
+            field system keeps ``params``.
+        substeps: RK4 steps per sample (default: the rig's).
+        A: state matrix of ``kind: linear`` as nested lists; likewise ``B``, ``C``, ``D``.
+    """
+
+    kind: Literal["quarter_car", "linear"] = "quarter_car"
+    fs: Positive = 100.0
+    params: dict[str, float] = field(default_factory=dict)
+    linear: bool = False
+    mismatch: Percentage = 0.0
+    substeps: PositiveInt | None = None
+    A: Matrix = None
+    B: Matrix = None
+    C: Matrix = None
+    D: Matrix = None
+
+
+@dataclass(kw_only=True)
+class SignalsConfig:
+    """Dead time (section 4.1.4) and the drive of each set (section 4.1).
+
+    Each set is an open mapping ``{kind, duration, seed, <generator keywords>}``: ``kind`` is
+    ``aprbs``, ``iso8608``, ``sweep`` or ``step``, ``duration`` is in seconds, and the other
+    keys are that generator's keywords (e.g. ``hold``, ``max_rate``, ``low``, ``high`` for
+    APRBS; ``road_class``, ``speed``, ``band`` for roads), which the runner checks against
+    its signature. A set that keeps the default ``kind`` merges over the default below; a set
+    of another kind starts from scratch, since APRBS keywords mean nothing to a road.
+
+    Attributes:
+        dead_time: padding [s] around every drive, or ``auto``: as long as the longest
+            window, so that first, middle and last merges cover the scored samples.
+        train: training drive (Table 5.1 APRBS, 26.3 s).
+        val: validation drive (Table 5.1 APRBS, 15.9 s).
+        test: test drive (ISO 8608 class C road, 10 s).
+    """
+
+    dead_time: NonNegative | Literal["auto"] = 1.0
+    train: dict[str, Any] = field(
+        default_factory=lambda: {"kind": "aprbs", "duration": 26.3, "seed": 0}
+    )
+    val: dict[str, Any] = field(
+        default_factory=lambda: {"kind": "aprbs", "duration": 15.9, "seed": 1}
+    )
+    test: dict[str, Any] = field(
+        default_factory=lambda: {"kind": "iso8608", "duration": 10.0, "seed": 2}
+    )
+
+
+@dataclass(kw_only=True)
+class NoiseConfig:
+    """Measurement noise (eq. 5.25).
+
+    Noise corrupts the recorded physical sensors (the model's inputs and the scoring
+    targets), before any integration; the rig in the validation loop is noise-free.
+
+    Attributes:
+        percent: noise standard deviation in percent of each channel's.
+        seed: noise seed, offset per set and per repeat.
+        sets: the sets whose recordings are noisy.
+    """
+
+    percent: NonNegative = 0.0
+    seed: int = 100
+    sets: list[SetName] = _listed(*SETS)
+
+
+@dataclass(kw_only=True)
+class TransformConfig:
+    """Numerical integration of the recorded accelerations (section 5.6).
+
+    The targets and the rig in the loop are integrated alike
+    (:func:`torchrr.signals.integrate.integrate`); sensor names become ``*_vel`` or
+    ``*_disp``.
+
+    Attributes:
+        integrate: how many times: 1 (velocity) or 2 (displacement).
+        detrend: one method for every stage, or one per stage.
+    """
+
+    integrate: Literal[1, 2] = 1
+    detrend: Detrend | list[Detrend] = "none"
+
+
+@dataclass(kw_only=True)
+class SourcesConfig:
+    """Which system records the validation and test targets (section 7.3).
+
+    ``lab`` is the rig that records the training data and is in the validation loop;
+    ``field`` is the real-world system (the rig without ``mismatch``).
+    """
+
+    val: Source = "lab"
+    test: Source = "lab"
+
+
+@dataclass(kw_only=True)
+class GridConfig:
+    """The grid search over window configurations and regularisation (sections 4.2-4.4).
+
+    Attributes:
+        window_lengths: seconds, a list or a :class:`WindowRange`; converted to samples at
+            the model rate.
+        strides: window strides in samples.
+        overlaps: proportions gamma (eqs. 5.2-5.3), giving a stride per window length; they
+            replace ``strides`` when given.
+        merges: merge methods (none, first, middle, last, average, sigmoid, ada).
+        regressors: registry names (pcr, ridge, plssvd, sbtr, ...).
+        latent_grid: ``eq5.1`` or explicit latent-variable counts.
+        alpha_grid: ``dissertation`` or explicit ridge constants.
+        rig_batch: candidate drives simulated per rig call.
+        decomposition: PCR and Ridge paths only: ``svd``, ``gram`` or ``None`` (the
+            regressor's default). ``gram`` eigendecomposes ``X'X``: faster when windows far
+            outnumber columns, but it squares the condition number, so singular values below
+            about ``1e-8 s_max`` lose their accuracy.
+    """
+
+    window_lengths: list[Positive] | WindowRange = _listed(1.0)
+    strides: list[PositiveInt] = _listed(1)
+    overlaps: list[Proportion] | None = field(default=None, metadata=_NON_EMPTY)
+    merges: list[str] = _listed("ada")
+    regressors: list[str] = _listed("sbtr")
+    latent_grid: Literal["eq5.1"] | list[PositiveInt] = field(default="eq5.1", metadata=_NON_EMPTY)
+    alpha_grid: Literal["dissertation"] | list[NonNegative] = field(
+        default="dissertation", metadata=_NON_EMPTY
+    )
+    rig_batch: PositiveInt = 16
+    decomposition: Literal["svd", "gram"] | None = None
+
+
+@dataclass(kw_only=True)
+class RunConfig:
+    """Everything that defines one run of the procedure: the keys a case may override.
+
+    Attributes:
+        rig: the laboratory rig.
+        sensors: physical sensor names of the rig (eq. 2.6).
+        fs_model: model rate [Hz] below the rig's (section 6.1.1); default: the rig rate.
+        signals: dead time and drives.
+        noise: measurement noise.
+        transform: ``None`` or the numerical integration of the recordings.
+        sources: lab or field targets for validation and test.
+        grid: the grid search.
+        cost: sensor names whose mean validation MFFE is minimised; default as section 5.1.
+        refit: what the final model (section 4.4.3) is refit on: ``train+val`` (the
+            dissertation's procedure) or ``train`` alone, so that field validation pairs
+            (``sources.val: field``) only choose the hyper-parameters.
+    """
+
+    rig: RigConfig = field(default_factory=RigConfig)
+    sensors: list[str] = _listed("sprung_acc", "spring_defl")
+    fs_model: Positive | None = None
+    signals: SignalsConfig = field(default_factory=SignalsConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    transform: TransformConfig | None = None
+    sources: SourcesConfig = field(default_factory=SourcesConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    cost: list[str] | None = field(default=None, metadata=_NON_EMPTY)
+    refit: Literal["train+val", "train"] = "train+val"
+
+
+@dataclass(kw_only=True)
+class _CaseLabel:
+    name: NotEmptyStr
+    group: NotEmptyStr | None = None
+    baseline: bool = False
+
+
+@dataclass(kw_only=True)
+class CaseConfig(RunConfig, _CaseLabel):
+    """One row of the table: a name and overrides of any :class:`RunConfig` key.
+
+    The overrides deep-merge over the study's run settings: nested mappings merge, anything
+    else replaces.
+
+    Attributes:
+        name: the table's row name (unique).
+        group: baseline group label, with per-group baselines (see :class:`StudyConfig`).
+        baseline: this case is its group's baseline.
+    """
+
+
+@dataclass(kw_only=True)
+class TableConfig:
+    """The MFFE table: its column ``sets``, the ``signals`` (subset and order), ``digits``."""
+
+    sets: list[SetName] = field(default_factory=lambda: list(SETS))
+    signals: list[str] | None = None
+    digits: NonNegativeInt = 2
+
+
+@dataclass(kw_only=True)
+class FiguresConfig:
+    """The ``test``, ``map`` and ``latent`` figures, the test ``zoom`` [t0, t1] s, ``dpi``."""
+
+    test: bool = True
+    map: bool = True
+    latent: bool = True
+    zoom: list[float] | None = None
+    dpi: PositiveInt = 110
+
+
+@dataclass(kw_only=True)
+class _StudyText:
+    name: NotEmptyStr
+    title: str = ""
+    reference: str = ""
+    description: str = ""
+    reduced: str = ""
+    seed: int = 0
+
+
+@dataclass(kw_only=True)
+class StudyConfig(RunConfig, _StudyText):
+    """A study config: report text, the study's run settings, and the cases.
+
+    P(MFFE < MFFE_baseline) over paired repeats (section 7.2) is reported for every case
+    that has a baseline: either the top-level ``baseline`` (one case for the whole study),
+    or per group: every case has a ``group`` and each group marks exactly one case
+    ``baseline: true``; the cases of a group must share its baseline's ``rig`` and ``noise``
+    (e.g. Tables 7.3-7.4: one group per rig and noise level). The two forms are exclusive.
+
+    Attributes:
+        name: study id; the default output folder is ``runs/<name>``.
+        title: report title; likewise ``reference``, ``description`` and ``reduced`` (what
+            was scaled down from the dissertation) are free text for the report.
+        seed: unused by the runner: signal and noise seeds are set per set.
+        cases: the table's rows.
+        repeats: repeats of every case; tables show mean +- standard deviation.
+        reseed: ``noise`` offsets only the noise seeds by ``1000 * repeat``, keeping the
+            drives and the road (as the repeats of section 7.2 do); ``all`` offsets the
+            signal seeds too.
+        baseline: one case name for the whole study.
+        table: the MFFE table.
+        figures: the figures.
+        quick: a partial study config applied with ``--quick``, on top of generic caps
+            (:data:`QUICK_DEFAULTS`, a short explicit latent grid, one repeat).
+        out: default output folder.
+    """
+
+    cases: list[CaseConfig] = field(metadata=_NON_EMPTY)
+    repeats: PositiveInt = 1
+    reseed: Literal["noise", "all"] = "noise"
+    baseline: str | None = None
+    table: TableConfig = field(default_factory=TableConfig)
+    figures: FiguresConfig = field(default_factory=FiguresConfig)
+    quick: dict[str, Any] = field(default_factory=dict)
+    out: str | None = None
+
+
+#: Keys a case may override (everything that defines one run of the procedure).
+RUN_KEYS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(RunConfig))
+
+#: Keys of a case that are not run settings: its table row name and its baseline group.
+CASE_ONLY: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(_CaseLabel))
+
+#: How the declared types read in error messages: (one, several).
+_PHRASES: dict[Any, tuple[str, str]] = {
+    str: ("a string", "strings"),
+    NotEmptyStr: ("a non-empty string", "non-empty strings"),
+    bool: ("true or false", "booleans"),
+    int: ("an integer", "integers"),
+    float: ("a number", "numbers"),
+    PositiveInt: ("an integer >= 1", "integers >= 1"),
+    NonNegativeInt: ("an integer >= 0", "integers >= 0"),
+    Positive: ("a finite number > 0", "finite numbers > 0"),
+    NonNegative: ("a finite number >= 0", "finite numbers >= 0"),
+    Proportion: ("a proportion in [0, 1) (eq. 5.2)", "proportions in [0, 1)"),
+    Percentage: ("a percentage in [0, 100)", "percentages in [0, 100)"),
+    type(None): ("null", "nulls"),
+    Any: ("any value", "values"),
+}
 
 
 def check_keys(mapping: Any, valid: Mapping[str, Any] | tuple[str, ...], where: str) -> None:
@@ -142,156 +384,252 @@ def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str
     return out
 
 
-def _with_defaults(value: Any, defaults: dict[str, Any], where: str) -> dict[str, Any]:
-    value = {} if value is None else value
-    check_keys(value, defaults, where)
-    return deep_merge(defaults, value)
+def window_lengths(spec: list[float] | Mapping[str, Any]) -> list[float]:
+    """Window lengths in seconds from a validated list or ``{start, stop, num}`` (linspace).
+
+    Example:
+        >>> window_lengths({"start": 1.0, "stop": 2.0, "num": 3})
+        [1.0, 1.5, 2.0]
+    """
+    if not isinstance(spec, Mapping):
+        return [float(v) for v in spec]
+    start, stop, num = float(spec["start"]), float(spec["stop"]), int(spec["num"])
+    if num == 1:
+        return [start]
+    return [start + (stop - start) * i / (num - 1) for i in range(num)]
 
 
-def _number(value: Any, where: str, *, positive: bool = False, allow_zero: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{where} must be a finite number, got {value!r}.")
-    if positive and (value < 0 or (value == 0 and not allow_zero)):
-        raise ValueError(f"{where} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}.")
-    return float(value)
+@functools.cache
+def _parser(tp: Any) -> ArgumentParser:
+    parser = ArgumentParser(exit_on_error=False)
+    parser.add_argument("--value", type=tp)
+    return parser
 
 
-def _str_list(value: Any, where: str) -> list[str]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise ValueError(f"{where} must be a non-empty list of names, got {value!r}.")
-    return list(value)
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
 
 
-def window_lengths(spec: Any, where: str = "grid.window_lengths") -> list[float]:
-    """Window lengths in seconds from a list or ``{start, stop, num}`` (inclusive linspace)."""
-    if isinstance(spec, Mapping):
-        check_keys(spec, ("start", "stop", "num"), where)
-        missing = [k for k in ("start", "stop", "num") if k not in spec]
+def _accepts(tp: Any, value: Any) -> bool:
+    try:
+        _parser(tp).parse_object({"value": copy.deepcopy(value)})
+    except ArgumentError:
+        return False
+    return True
+
+
+def _plain(value: Any) -> Any:
+    """A parsed value as plain dicts, lists and builtin scalars (no restricted types)."""
+    if isinstance(value, Namespace):
+        value = value.as_dict()
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, bool) or value is None:
+        return value
+    for base in (int, float, str):
+        if isinstance(value, base):
+            return base(value)
+    return value
+
+
+def _arms(tp: Any) -> tuple[Any, ...]:
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return typing.get_args(tp)
+    return (tp,)
+
+
+def _dataclass_for(tp: Any, value: Any) -> Any:
+    """The dataclass that a mapping ``value`` of declared type ``tp`` is read as, if any."""
+    found = [a for a in _arms(tp) if dataclasses.is_dataclass(a)]
+    return found[0] if isinstance(value, Mapping) and len(found) == 1 else None
+
+
+def _entries(tp: Any, value: Any) -> list[tuple[str, Any, Any]]:
+    """``(suffix, declared type, entry)`` of a list's or an open mapping's entries."""
+    kind = list if isinstance(value, list) else dict if isinstance(value, Mapping) else None
+    found = [a for a in _arms(tp) if kind is not None and typing.get_origin(a) is kind]
+    if len(found) != 1:
+        return []
+    if kind is list:
+        return [(f"[{i}]", typing.get_args(found[0])[0], v) for i, v in enumerate(value)]
+    return [(f".{k}", typing.get_args(found[0])[1], v) for k, v in value.items()]
+
+
+def _describe(tp: Any, plural: bool = False) -> str:
+    """How a declared type reads in an error message, e.g. ``a list of integers >= 1``."""
+    if tp in _PHRASES:
+        return _PHRASES[tp][plural]
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin is Literal:
+        names = ["null" if a is None else str(a) for a in args]
+        if len(args) == 1 and not plural:
+            return repr(args[0])
+        return ("values among " if plural else "one of ") + ", ".join(names)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a, plural) for a in args)
+    if origin is list:
+        return f"{'lists' if plural else 'a list'} of {_describe(args[0], plural=True)}"
+    if origin is dict:
+        values = "" if args[1] is Any else f" of names to {_describe(args[1], plural=True)}"
+        return f"{'mappings' if plural else 'a mapping'}{values}"
+    if dataclasses.is_dataclass(tp):
+        keys = ", ".join(f.name for f in dataclasses.fields(tp))
+        return f"{'mappings' if plural else 'a mapping'} with keys {keys}"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _sentence(text: str) -> str:
+    return text[0].upper() + text[1:] if text.startswith("the ") else text
+
+
+def _explain(tp: Any, value: Any, prefix: str, path: str, root: str) -> str | None:
+    """Why ``value`` is not a ``tp``, narrowed to the innermost offending key or entry.
+
+    Returns ``None`` when ``value`` is a ``tp``. Locations read ``prefix + path`` (``root``
+    when ``path`` is empty), e.g. ``case 'a': grid.strides[0]``.
+    """
+    if _accepts(tp, value):
+        return None
+    where = f"{prefix}{path}" if path else root
+    cls = _dataclass_for(tp, value)
+    if cls is not None:
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            return (
+                f"Unknown key(s) {', '.join(map(repr, unknown))} in {where}; valid keys: "
+                f"{', '.join(names)}."
+            )
+        missing = [
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.name not in value
+            and f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+        ]
         if missing:
-            raise ValueError(f"{where} needs start, stop and num; missing {', '.join(missing)}.")
-        start = _number(spec["start"], f"{where}.start", positive=True, allow_zero=False)
-        stop = _number(spec["stop"], f"{where}.stop", positive=True, allow_zero=False)
-        num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise ValueError(f"{where}.num must be an integer >= 1, got {num!r}.")
-        if num == 1:
-            return [start]
-        return [start + (stop - start) * i / (num - 1) for i in range(num)]
-    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
-        spec = [spec]
-    if not isinstance(spec, list) or not spec:
-        raise ValueError(
-            f"{where} must be a non-empty list of seconds or {{start, stop, num}}, got {spec!r}."
-        )
-    return [
-        _number(v, f"{where}[{i}]", positive=True, allow_zero=False) for i, v in enumerate(spec)
-    ]
+            return _sentence(f"{where} is missing required key(s): {', '.join(missing)}.")
+        for key, item in value.items():
+            child = f"{path}.{key}" if path else key
+            reason = _explain(_hints(cls)[key], item, prefix, child, root)
+            if reason is not None:
+                return reason
+    for suffix, declared, item in _entries(tp, value):
+        reason = _explain(declared, item, prefix, f"{path}{suffix}", root)
+        if reason is not None:
+            return reason
+    return _sentence(f"{where} must be {_describe(tp)}, got {value!r}.")
 
 
-def _check_grid(grid: dict[str, Any], where: str) -> None:
-    window_lengths(grid["window_lengths"], f"{where}.window_lengths")
-    if grid["overlaps"] is not None:
-        ov = grid["overlaps"]
-        if not isinstance(ov, list) or not ov:
-            raise ValueError(f"{where}.overlaps must be a non-empty list of proportions.")
-        for i, g in enumerate(ov):
-            g = _number(g, f"{where}.overlaps[{i}]")
-            if not 0.0 <= g < 1.0:
-                raise ValueError(f"{where}.overlaps[{i}] must be in [0, 1) (eq. 5.2), got {g}.")
-    strides = grid["strides"]
-    if not isinstance(strides, list) or not strides:
-        raise ValueError(f"{where}.strides must be a non-empty list of sample counts.")
-    for i, s in enumerate(strides):
-        if isinstance(s, bool) or not isinstance(s, int) or s < 1:
-            raise ValueError(f"{where}.strides[{i}] must be an integer >= 1, got {s!r}.")
-    _str_list(grid["merges"], f"{where}.merges")
-    _str_list(grid["regressors"], f"{where}.regressors")
-    for key, word in (("latent_grid", "eq5.1"), ("alpha_grid", "dissertation")):
-        value = grid[key]
-        if isinstance(value, str):
-            if value != word:
-                raise ValueError(f"{where}.{key} must be {word!r} or a list, got {value!r}.")
-        elif not isinstance(value, list) or not value:
-            raise ValueError(f"{where}.{key} must be {word!r} or a non-empty list, got {value!r}.")
-    if grid["decomposition"] not in DECOMPOSITIONS:
-        raise ValueError(
-            f"{where}.decomposition must be null, 'svd' or 'gram', got {grid['decomposition']!r}."
+def _parse(
+    tp: Any, value: Any, prefix: str = "", path: str = "", root: str = "", *, defaults: bool = True
+) -> Any:
+    """``value`` read as a ``tp`` by jsonargparse, as plain Python values.
+
+    Args:
+        tp: the declared type.
+        value: what the config gives.
+        prefix: error locations start with it, e.g. ``case 'a': ``.
+        path: the location of ``value``, e.g. ``cases[0]``.
+        root: the location of ``value`` when ``path`` is empty.
+        defaults: fill in the defaults (``False`` only checks, and is much faster).
+
+    Raises:
+        ValueError: naming the offending key (unknown keys: with the valid ones), the
+            expected type and the value that was given.
+    """
+    try:
+        # jsonargparse converts list entries in place: give it a copy.
+        parsed = _parser(tp).parse_object({"value": copy.deepcopy(value)}, defaults=defaults)
+    except ArgumentError as err:
+        reason = _explain(tp, value, prefix, path, root)
+        raise ValueError(reason or f"{prefix}{path or root}: {err}") from None
+    return _plain(parsed.value)
+
+
+def _check_declared(tp: Any, value: Any, prefix: str, path: str = "") -> None:
+    """What jsonargparse lets through: a null section, an empty list declared non-empty.
+
+    A section is a field whose type is a dataclass; a non-empty list is a field declared
+    with ``metadata={"non_empty": True}``.
+    """
+    cls = _dataclass_for(tp, value)
+    if cls is None:
+        return
+    for f in dataclasses.fields(cls):
+        if f.name not in value:
+            continue
+        child, item, hint = (
+            f"{path}.{f.name}" if path else f.name,
+            value[f.name],
+            _hints(cls)[f.name],
         )
+        if item is None and dataclasses.is_dataclass(hint):
+            raise ValueError(f"{prefix}{child} must be {_describe(hint)}, got None.")
+        if f.metadata.get("non_empty") and isinstance(item, list) and not item:
+            raise ValueError(f"{prefix}{child} must be a non-empty list, got [].")
+        _check_declared(hint, item, prefix, child)
+
+
+def _resolve_signals(signals: Any) -> Any:
+    """Each set merged over its default, unless it changes the default's ``kind``."""
+    if not isinstance(signals, Mapping):
+        return signals
+    defaults = SignalsConfig()
+    out = dict(signals)
+    for name in SETS:
+        spec, default = signals.get(name, {}), getattr(defaults, name)
+        if isinstance(spec, Mapping):
+            # A set's kind change resets its defaults: APRBS keywords mean nothing to a road.
+            same = spec.get("kind", default["kind"]) == default["kind"]
+            out[name] = deep_merge(default if same else {}, spec)
+    return out
+
+
+def _check_run(run: Mapping[str, Any], where: str) -> None:
+    """The rules of one resolved run that its types cannot express."""
+    rig = run["rig"]
+    if rig["kind"] == "linear" and any(rig[m] is None for m in "ABCD"):
+        raise ValueError(f"{where}: rig.kind 'linear' needs the matrices A, B, C and D.")
+    if rig["kind"] == "linear" and rig["mismatch"]:
+        raise ValueError(f"{where}: rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
+    for name in SETS:
+        spec = run["signals"][name]
+        missing = [k for k in ("kind", "duration") if k not in spec]
+        if missing:
+            raise ValueError(
+                f"{where}: signals.{name} needs a kind and a duration; missing "
+                f"{', '.join(missing)}."
+            )
+        reason = _explain(Positive, spec["duration"], f"{where}: ", f"signals.{name}.duration", "")
+        if reason is not None:
+            raise ValueError(reason)
 
 
 def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, Any]:
-    """The complete settings of one case: study settings with the case's overrides, defaults
-    filled in and every section validated.
+    """The complete settings of one case, read as a :class:`RunConfig`.
+
+    Args:
+        study: the study's run sections (partial overrides of the defaults).
+        case: the case, whose run sections deep-merge over the study's.
+
+    Returns:
+        Every :class:`RunConfig` key with its defaults filled in, as plain dicts.
+
+    Raises:
+        ValueError: for an invalid run, the message starting with the case's name.
     """
     where = f"case {case['name']!r}"
-    run = {k: copy.deepcopy(study[k]) for k in CASE_KEYS}
-    run = deep_merge(run, {k: v for k, v in case.items() if k not in CASE_ONLY})
-    run["rig"] = _with_defaults(run["rig"], RIG, f"{where}: rig")
-    rig = run["rig"]
-    if rig["kind"] not in RIG_KINDS:
-        raise ValueError(
-            f"{where}: unknown rig.kind {rig['kind']!r}; valid kinds: {', '.join(RIG_KINDS)}."
-        )
-    _number(rig["fs"], f"{where}: rig.fs", positive=True, allow_zero=False)
-    mismatch = _number(rig["mismatch"], f"{where}: rig.mismatch", positive=True)
-    if mismatch >= 100:
-        raise ValueError(f"{where}: rig.mismatch is a percentage < 100, got {mismatch}.")
-    if not isinstance(rig["params"], Mapping):
-        raise ValueError(f"{where}: rig.params must be a mapping of QuarterCarParams fields.")
-    if rig["kind"] == "linear" and any(rig[m] is None for m in "ABCD"):
-        raise ValueError(f"{where}: rig.kind 'linear' needs the matrices A, B, C and D.")
-    run["sensors"] = _str_list(run["sensors"], f"{where}: sensors")
-    if run["fs_model"] is not None:
-        _number(run["fs_model"], f"{where}: fs_model", positive=True, allow_zero=False)
-
-    signals = run["signals"] or {}
-    check_keys(signals, SIGNALS, f"{where}: signals")
-    merged = {"dead_time": signals.get("dead_time", SIGNALS["dead_time"])}
-    for name in SETS:
-        spec = signals.get(name, {})
-        if not isinstance(spec, Mapping):
-            raise ValueError(f"{where}: signals.{name} must be a mapping.")
-        # A set's kind change resets its defaults: APRBS keywords mean nothing to a road.
-        base = (
-            SIGNALS[name]
-            if spec.get("kind", SIGNALS[name]["kind"]) == SIGNALS[name]["kind"]
-            else {}
-        )
-        merged[name] = deep_merge(base, spec)
-        if "kind" not in merged[name] or "duration" not in merged[name]:
-            raise ValueError(f"{where}: signals.{name} needs a kind and a duration.")
-    dead = merged["dead_time"]
-    if dead != "auto":
-        _number(dead, f"{where}: signals.dead_time", positive=True)
-    run["signals"] = merged
-
-    run["noise"] = _with_defaults(run["noise"], NOISE, f"{where}: noise")
-    _number(run["noise"]["percent"], f"{where}: noise.percent", positive=True)
-    for s in _str_list(run["noise"]["sets"], f"{where}: noise.sets"):
-        if s not in SETS:
-            raise ValueError(f"{where}: noise.sets entry {s!r}; valid sets: {', '.join(SETS)}.")
-    if run["transform"] is not None:
-        run["transform"] = _with_defaults(run["transform"], TRANSFORM, f"{where}: transform")
-        order = run["transform"]["integrate"]
-        if isinstance(order, bool) or not isinstance(order, int) or order not in (1, 2):
-            raise ValueError(f"{where}: transform.integrate must be 1 or 2, got {order!r}.")
-    run["sources"] = _with_defaults(run["sources"], SOURCES, f"{where}: sources")
-    for key, value in run["sources"].items():
-        if value not in SOURCE_CHOICES:
-            raise ValueError(
-                f"{where}: sources.{key} must be one of {', '.join(SOURCE_CHOICES)}, got {value!r}."
-            )
-    run["grid"] = _with_defaults(run["grid"], GRID, f"{where}: grid")
-    _check_grid(run["grid"], f"{where}: grid")
-    if run["cost"] is not None:
-        run["cost"] = _str_list(run["cost"], f"{where}: cost")
-    if run["refit"] not in REFIT_CHOICES:
-        raise ValueError(
-            f"{where}: refit must be one of {', '.join(REFIT_CHOICES)}, got {run['refit']!r}."
-        )
-    return run
+    run = {k: copy.deepcopy(study[k]) for k in RUN_KEYS if k in study}
+    run = deep_merge(run, {k: v for k, v in case.items() if k in RUN_KEYS})
+    run["signals"] = _resolve_signals(run.get("signals", {}))
+    resolved = _parse(RunConfig, run, f"{where}: ", "", where)
+    _check_declared(RunConfig, resolved, f"{where}: ")
+    _check_run(resolved, where)
+    return resolved
 
 
 def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
@@ -347,16 +685,17 @@ def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
     return out
 
 
-def _apply_quick(config: dict[str, Any]) -> dict[str, Any]:
-    """Shrink grids for smoke runs: the config's ``quick`` section, then generic caps."""
-    quick = config.get("quick") or {}
-    config = deep_merge(config, quick)
+def _apply_quick(config: dict[str, Any], quick: Mapping[str, Any]) -> dict[str, Any]:
+    """Shrink grids for smoke runs: generic caps on a config its ``quick`` section merged into.
+
+    Args:
+        config: the study with ``quick`` already deep-merged over it.
+        quick: the ``quick`` section (its window lengths replace the cases' own).
+    """
     caps = QUICK_DEFAULTS
     quick_lengths = (quick.get("grid") or {}).get("window_lengths")
 
-    def shrink(grid: Mapping[str, Any] | None) -> dict[str, Any] | None:
-        if not grid:
-            return None
+    def shrink(grid: Mapping[str, Any]) -> dict[str, Any]:
         out = dict(grid)
         if "window_lengths" in out:
             lengths = window_lengths(out["window_lengths"])
@@ -370,8 +709,7 @@ def _apply_quick(config: dict[str, Any]) -> dict[str, Any]:
                 out[key] = out[key][: caps["max_latent"]]
         return out
 
-    if shrink(config["grid"]) is not None:
-        config["grid"] = shrink(config["grid"])
+    config["grid"] = shrink(config["grid"])
     if config["grid"].get("latent_grid", "eq5.1") == "eq5.1":
         config["grid"]["latent_grid"] = [1, 2, 4, 8, 16, 32][: caps["max_latent"]]
     for case in config["cases"]:
@@ -384,65 +722,70 @@ def _apply_quick(config: dict[str, Any]) -> dict[str, Any]:
     return config
 
 
+def _parse_study(
+    config: Any, prefix: str = "", root: str = "the study config", *, cases: bool = True
+) -> dict[str, Any]:
+    """The top level read as a :class:`StudyConfig`, and every case as a :class:`CaseConfig`.
+
+    Run sections stay as written: they are overrides, resolved per case by
+    :func:`resolve_run`. Cases keep their keys, with ``name``, ``group`` and ``baseline``
+    as read; ``cases=False`` keeps them as they are, unread.
+    """
+    if not isinstance(config, Mapping):
+        raise ValueError(f"The study config must be a mapping, got {type(config).__name__}.")
+    given = config.get("cases")
+    # Cases are read one by one below, so that their errors name them.
+    top = {**config, "cases": []} if isinstance(given, list) else config
+    study = _parse(StudyConfig, top, prefix, "", root)
+    study["cases"] = copy.deepcopy(given)
+    _check_declared(StudyConfig, study, prefix)
+    for key in RUN_KEYS:
+        # Absent sections override nothing; other absent keys take their defaults.
+        section = dataclasses.is_dataclass(_hints(RunConfig)[key])
+        study[key] = copy.deepcopy(config.get(key, {} if section else study[key]))
+    for i, case in enumerate(study["cases"] if cases else ()):
+        label = _parse(CaseConfig, case, prefix, f"cases[{i}]", defaults=False)
+        _check_declared(CaseConfig, label, prefix, f"cases[{i}]")
+        case.update({k: label[k] for k in CASE_ONLY if k in case})
+    return study
+
+
 def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     """Check a parsed config, fill in defaults and resolve every case.
 
+    Args:
+        config: the study config as parsed from YAML (see :class:`StudyConfig`).
+        quick: apply the config's ``quick`` section and shrink the grids for a smoke run.
+
     Returns:
-        The config with defaults, plus ``runs``: the resolved settings of each case.
+        The config with defaults (run sections as written), plus ``runs``: the resolved
+        settings of each case (see :func:`resolve_run`), and ``baselines``: each case's
+        baseline case or ``None`` (see :func:`resolve_baselines`).
 
     Raises:
-        ValueError: for unknown keys (the message lists the valid ones), missing required
-            keys, bad values, duplicate case names or an unknown baseline.
+        ValueError: for unknown keys (the message lists the valid ones), wrong types (it
+            says the expected one), missing required keys, bad choices (it lists them),
+            duplicate case names or an unknown baseline.
     """
-    check_keys(config, TOP_LEVEL, "the study config")
-    missing = [k for k, v in TOP_LEVEL.items() if v is ... and k not in config]
-    if missing:
-        raise ValueError(f"The study config is missing required key(s): {', '.join(missing)}.")
-    config = deep_merge({k: v for k, v in TOP_LEVEL.items() if v is not ...}, config)
-    if not isinstance(config["name"], str) or not config["name"].strip():
-        raise ValueError(f"name must be a non-empty string, got {config['name']!r}.")
-    cases = config["cases"]
-    if not isinstance(cases, list) or not cases:
-        raise ValueError("cases must be a non-empty list of {name: ..., <overrides>}.")
-    names = []
-    for i, case in enumerate(cases):
-        check_keys(case, (*CASE_ONLY, *CASE_KEYS), f"cases[{i}]")
-        if not isinstance(case.get("name"), str) or not case["name"]:
-            raise ValueError(f"cases[{i}] needs a non-empty string name.")
-        group = case.get("group")
-        if group is not None and (not isinstance(group, str) or not group):
-            raise ValueError(f"cases[{i}].group must be a non-empty string, got {group!r}.")
-        if not isinstance(case.get("baseline", False), bool):
-            raise ValueError(
-                f"cases[{i}].baseline must be true or false (mark the group's baseline case), "
-                f"got {case['baseline']!r}; the top-level baseline takes a case name."
-            )
-        names.append(case["name"])
+    study = _parse_study(config)
+    # The quick section is a partial study config, read whether or not it is applied.
+    section = study["quick"]
+    patched = _parse_study(
+        deep_merge(study, section), "quick: ", "the quick section", cases="cases" in section
+    )
+    if quick:
+        study = _apply_quick(patched, section)
+    names = [case["name"] for case in study["cases"]]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ValueError(f"Case names must be unique; repeated: {', '.join(dupes)}.")
-    repeats = config["repeats"]
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}.")
-    if config["reseed"] not in RESEED_CHOICES:
+    if study["baseline"] is not None and study["baseline"] not in names:
         raise ValueError(
-            f"reseed must be one of {', '.join(RESEED_CHOICES)}, got {config['reseed']!r}."
+            f"baseline {study['baseline']!r} is not a case; cases: {', '.join(names)}."
         )
-    if config["baseline"] is not None and config["baseline"] not in names:
-        raise ValueError(
-            f"baseline {config['baseline']!r} is not a case; cases: {', '.join(names)}."
-        )
-    check_keys(config["quick"], TOP_LEVEL, "quick")
-    config["table"] = _with_defaults(config["table"], TABLE, "table")
-    for s in config["table"]["sets"]:
-        if s not in SETS:
-            raise ValueError(f"table.sets entry {s!r}; valid sets: {', '.join(SETS)}.")
-    config["figures"] = _with_defaults(config["figures"], FIGURES, "figures")
-    if quick:
-        config = _apply_quick(config)
-    config["runs"] = {case["name"]: resolve_run(config, case) for case in config["cases"]}
-    config["baselines"] = resolve_baselines(config)
-    return config
+    study["runs"] = {case["name"]: resolve_run(study, case) for case in study["cases"]}
+    study["baselines"] = resolve_baselines(study)
+    return study
 
 
 def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
