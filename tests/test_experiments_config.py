@@ -1,0 +1,136 @@
+"""Typed study configs: defaults from the declarations, refusals before anything runs."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchrr.experiments import config as cfg
+from torchrr.experiments import main, run_study, validate
+
+
+def study(**patch) -> dict:
+    return {"name": "typed", "cases": [{"name": "a"}], **patch}
+
+
+def test_defaults_come_from_the_declarations() -> None:
+    config = validate(study())
+    assert config["runs"]["a"] == dataclasses.asdict(cfg.RunConfig())
+    assert config["table"] == dataclasses.asdict(cfg.TableConfig())
+    assert config["figures"] == dataclasses.asdict(cfg.FiguresConfig())
+    top = [f.name for f in dataclasses.fields(cfg.StudyConfig)]
+    assert list(config) == [*top, "runs", "baselines"]
+    # Values come back as plain Python values, ints read as floats where floats are declared.
+    run = validate(study(rig={"fs": 50}, grid={"window_lengths": [1]}))["runs"]["a"]
+    assert type(run["rig"]["fs"]) is float and run["grid"]["window_lengths"] == [1.0]
+    assert type(run["grid"]["window_lengths"][0]) is float
+
+
+def test_cases_merge_and_are_read_again() -> None:
+    config = validate(
+        study(
+            rig={"fs": 40.0, "params": {"damping": 125.0}},
+            grid={"merges": ["ada"], "strides": [1]},
+            cases=[
+                {"name": "a", "rig": {"linear": True}, "grid": {"strides": [2]}},
+                {"name": "b", "transform": {"integrate": 2}},
+            ],
+        )
+    )
+    a, b = config["runs"]["a"], config["runs"]["b"]
+    assert a["rig"]["fs"] == 40.0 and a["rig"]["params"] == {"damping": 125.0}
+    assert a["rig"]["linear"] and a["grid"]["strides"] == [2] and a["grid"]["merges"] == ["ada"]
+    assert b["grid"]["strides"] == [1] and b["transform"] == {"integrate": 2, "detrend": "none"}
+    # The study's own sections stay as written: they are overrides.
+    assert config["rig"] == {"fs": 40.0, "params": {"damping": 125.0}}
+
+
+@pytest.mark.parametrize(
+    ("patch", "match"),
+    [
+        ({"grid": {"strides": "a"}}, r"^grid.strides must be a list of integers >= 1, got 'a'\."),
+        ({"rig": {"fs": "fast"}}, r"^rig.fs must be a finite number > 0, got 'fast'\."),
+        ({"repeats": 1.5}, r"^repeats must be an integer >= 1, got 1.5\."),
+        ({"repeats": True}, r"^repeats must be an integer >= 1, got True\."),
+        ({"rig": {"params": {"damping": "x"}}}, r"rig.params.damping must be a number"),
+        ({"rig": {"mismatch": 100.0}}, r"rig.mismatch must be a percentage in \[0, 100\)"),
+        ({"rig": None}, r"^rig must be a mapping with keys kind, fs, .*, got None\."),
+        ({"sensors": "sprung_acc"}, r"sensors must be a list of strings"),
+        ({"cost": []}, r"cost must be a non-empty list"),
+        ({"fs_model": 0}, r"fs_model must be a finite number > 0 or null, got 0"),
+        ({"transform": {"integrate": 3}}, r"transform.integrate must be one of 1, 2, got 3"),
+        ({"transform": {"detrend": ["mean", "x"]}}, r"transform.detrend\[1\] must be one of none"),
+        ({"signals": {"dead_time": "soon"}}, r"dead_time must be a finite number >= 0 or 'auto'"),
+        ({"signals": {"train": 3}}, r"signals.train must be a mapping, got 3"),
+        ({"grid": {"window_lengths": {"start": 1.0, "stop": 2.0}}}, r"missing required .*: num"),
+        ({"grid": {"window_lengths": {"start": 1, "stop": 2, "num": 2, "n": 1}}}, r"'n' in grid"),
+        ({"table": {"sets": ["moon"]}}, r"table.sets\[0\] must be one of train, val, test"),
+        ({"figures": {"dpi": 0}}, r"figures.dpi must be an integer >= 1, got 0"),
+        ({"name": ""}, r"^name must be a non-empty string"),
+        ({"cases": []}, r"^cases must be a non-empty list"),
+        ({"cases": [{"name": "a", "grid": {"strides": [0]}}]}, r"^cases\[0\].grid.strides\[0\]"),
+        ({"cases": [{"group": "g"}]}, r"^cases\[0\] is missing required key\(s\): name\."),
+        ({"quick": {"grid": {"strides": ["x"]}}}, r"^quick: grid.strides\[0\] must be an integer"),
+        ({"quick": {"colour": 1}}, r"'colour' in the quick section; valid keys: name"),
+    ],
+)
+def test_wrong_types_are_refused(patch: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate(study(**patch))
+
+
+@pytest.mark.parametrize(
+    ("patch", "match"),
+    [
+        ({"rig": {"kind": "linear"}}, r"^case 'a': rig.kind 'linear' needs the matrices A, B"),
+        (
+            {"rig": {"kind": "linear", "A": -1.0, "B": 1.0, "C": 1.0, "D": 0.0, "mismatch": 5.0}},
+            r"^case 'a': rig.mismatch needs rig.kind 'quarter_car'",
+        ),
+        (
+            {"signals": {"train": {"kind": "sweep"}}},
+            r"^case 'a': signals.train needs a kind and a duration; missing duration",
+        ),
+        (
+            {"signals": {"test": {"duration": -1.0}}},
+            r"^case 'a': signals.test.duration must be a finite number > 0",
+        ),
+    ],
+)
+def test_merged_runs_are_checked(patch: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate(study(**patch))
+
+
+def test_refused_before_anything_is_computed(tmp_path: Path, monkeypatch) -> None:
+    from torchrr.experiments import runner
+
+    def never(*args, **kwargs):
+        raise AssertionError("the runner ran on an invalid config")
+
+    monkeypatch.setattr(runner, "build_systems", never)
+    monkeypatch.setattr(runner, "run_case", never)
+    # A case that is fine does not start before a later case is refused.
+    bad = study(cases=[{"name": "ok"}, {"name": "bad", "grid": {"strides": "a"}}])
+    with pytest.raises(ValueError, match=r"cases\[1\].grid.strides must be a list of integers"):
+        run_study(bad, out=tmp_path / "o")
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: x\nrig: {fs: fast}\ncases: [{name: a}]\n")
+    assert main([str(path), "--quiet"]) == 2
+    assert not (tmp_path / "o").exists()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.integers(-3, 40), min_size=1, max_size=4))
+def test_strides_accepted_iff_positive(strides: list[int]) -> None:
+    bad = [i for i, s in enumerate(strides) if s < 1]
+    if not bad:
+        assert validate(study(grid={"strides": strides}))["runs"]["a"]["grid"]["strides"] == strides
+        return
+    match = rf"^grid.strides\[{bad[0]}\] must be an integer >= 1, got {strides[bad[0]]}\."
+    with pytest.raises(ValueError, match=match):
+        validate(study(grid={"strides": strides}))
