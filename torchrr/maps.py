@@ -26,7 +26,7 @@ from torch import nn
 
 from torchrr.functional.spec import TARGETS
 
-__all__ = ["check_map", "has_path", "is_closed_form", "map_target"]
+__all__ = ["check_map", "has_path", "is_closed_form", "map_regularisation", "map_target"]
 
 
 def check_map(map: Any) -> nn.Module:
@@ -54,6 +54,11 @@ def is_closed_form(map: Any) -> bool:
     return callable(getattr(map, "fit", None))
 
 
+def map_regularisation(map: Any) -> str | None:
+    """The name of the hyper-parameter a search sweeps, or ``None`` (nothing to sweep)."""
+    return getattr(map, "regularisation", None)
+
+
 def has_path(map: Any) -> bool:
     """True for maps that offer a regularisation ``path()``."""
-    return callable(getattr(map, "path", None)) and hasattr(map, "regularisation")
+    return callable(getattr(map, "path", None)) and map_regularisation(map) is not None

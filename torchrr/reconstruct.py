@@ -16,7 +16,8 @@ Every (drive, response) pair is passed drive first: ``fit(u, z)``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import importlib
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import torch
@@ -43,22 +44,49 @@ Recordings = Tensor | Sequence[Tensor]
 
 
 def resolve_regressor(regressor: Any) -> nn.Module:
-    """A regressor instance from an instance, a class or a lower-case registry name.
+    """A regressor instance from an instance, a class, a name or a config mapping.
 
-    Names and classes give an instance with default hyper-parameters; an instance is
-    returned as it is.
+    Accepted: an ``nn.Module`` instance (returned as it is); a class; a lower-case registry
+    name (``"pcr"``, ``"ridge"``, ...); the import path of a user's class
+    (``"mypackage.models.MyRegressor"``); or a mapping ``{"class_path": ..., "init_args":
+    {...}}`` as LightningCLI configs write it. Classes and names give an instance with
+    default hyper-parameters, or ``init_args``.
     """
-    if isinstance(regressor, str):
-        _checks.check_choice(regressor.lower(), "regressor", REGRESSORS)
-        return REGRESSORS[regressor.lower()]()
-    if isinstance(regressor, type) and issubclass(regressor, nn.Module):
-        return regressor()
+    if isinstance(regressor, Mapping):
+        unknown = set(regressor) - {"class_path", "init_args"}
+        if "class_path" not in regressor or unknown:
+            raise ValueError(
+                "A regressor mapping needs class_path and optionally init_args, got keys "
+                f"{sorted(regressor)}."
+            )
+        cls = _regressor_class(regressor["class_path"])
+        return cls(**dict(regressor.get("init_args") or {}))
+    if isinstance(regressor, str) or isinstance(regressor, type):
+        return _regressor_class(regressor)()
     if isinstance(regressor, nn.Module):
         return regressor
     raise TypeError(
-        "regressor must be a regressor instance or class, or one of the names "
-        f"{', '.join(REGRESSORS)}, got {regressor!r}."
+        "regressor must be a regressor instance or class, an import path, a "
+        f"{{class_path, init_args}} mapping or one of the names {', '.join(REGRESSORS)}, got "
+        f"{regressor!r}."
     )
+
+
+def _regressor_class(spec: str | type) -> type[nn.Module]:
+    if isinstance(spec, type):
+        cls = spec
+    elif "." in spec:
+        module, _, name = spec.rpartition(".")
+        try:
+            cls = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as err:
+            raise ValueError(f"Cannot import the regressor class {spec!r}: {err}.") from None
+    else:
+        _checks.check_choice(spec.lower(), "regressor", REGRESSORS)
+        cls = REGRESSORS[spec.lower()]
+    if not (isinstance(cls, type) and issubclass(cls, nn.Module)):
+        raise TypeError(f"{spec!r} is not an nn.Module class.")
+    return cls
 
 
 def as_recordings(x: Recordings, name: str) -> list[Tensor]:

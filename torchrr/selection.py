@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
 from torchrr.functional import WindowSpec
-from torchrr.maps import has_path, map_target
+from torchrr.maps import has_path, map_regularisation, map_target
 from torchrr.params import clone
 from torchrr.reconstruct import (
     ReconstructionPath,
@@ -50,6 +50,7 @@ __all__ = [
     "regressor_templates",
     "regularisation_grid",
     "score_candidate",
+    "template_for",
 ]
 
 #: The dissertation's grids by the name of the swept hyper-parameter (eq. 5.1, section 7.1).
@@ -70,12 +71,22 @@ class Candidate:
     @property
     def name(self) -> str:
         """The regressor's label in result tables (its class name)."""
-        return type(self.regressor).__name__
+        return regressor_label(self.regressor)
 
     @property
     def regularisation(self) -> str | None:
         """The hyper-parameter swept for this candidate, or ``None`` (one cell)."""
-        return getattr(self.regressor, "regularisation", None)
+        return map_regularisation(self.regressor)
+
+
+def regressor_label(regressor: nn.Module) -> str:
+    """The label of a regressor in result tables: its class name."""
+    return type(regressor).__name__
+
+
+def template_for(best: Mapping[str, Any], templates: Sequence[nn.Module]) -> nn.Module:
+    """The unfitted template of the regressor that a table row names."""
+    return next(t for t in templates if regressor_label(t) == best["regressor"])
 
 
 @dataclass
@@ -213,7 +224,7 @@ def regressor_templates(
         if decomposition is not None and "decomposition" in t.get_params(deep=False):
             t = clone(t).set_params(decomposition=decomposition)
         templates.append(t)
-    names = [type(t).__name__ for t in templates]
+    names = [regressor_label(t) for t in templates]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ValueError(
@@ -512,7 +523,7 @@ def grid_search(
     model = None
     if refit:
         t0 = time.perf_counter()
-        template = next(c.regressor for c in candidates if c.name == best["regressor"])
+        template = template_for(best, [c.regressor for c in candidates])
         u_all = [r[None] for r in as_recordings(train[0], "train u")] + [data.u_val]
         z_all = [r[None] for r in as_recordings(train[1], "train z")] + [data.z_val]
         model = refit_best(best, template, u_all, z_all, fs_rig=data.fs_rig, fs_model=data.fs_model)

@@ -194,7 +194,11 @@ class GridConfig:
         overlaps: proportions gamma (eqs. 5.2-5.3), giving a stride per window length; they
             replace ``strides`` when given.
         merges: merge methods (none, first, middle, last, average, sigmoid, ada).
-        regressors: registry names (pcr, ridge, plssvd, sbtr, ...).
+        regressors: registry names (pcr, ridge, plssvd, sbtr, ...), import paths of a
+            user's regressor class (``mypackage.MyRegressor``), or ``{class_path,
+            init_args}`` mappings (see :func:`torchrr.reconstruct.resolve_regressor`).
+        param_grid: explicit values of other swept hyper-parameters by name, for a user's
+            regressor whose ``regularisation`` is neither ``n_components`` nor ``alpha``.
         latent_grid: ``eq5.1`` or explicit latent-variable counts.
         alpha_grid: ``dissertation`` or explicit ridge constants.
         rig_batch: candidate drives simulated per rig call.
@@ -208,13 +212,14 @@ class GridConfig:
     strides: list[PositiveInt] = _listed(1)
     overlaps: list[Proportion] | None = field(default=None, metadata=_NON_EMPTY)
     merges: list[str] = _listed("ada")
-    regressors: list[str] = _listed("sbtr")
+    regressors: list[str | dict[str, Any]] = _listed("sbtr")
     latent_grid: Literal["eq5.1"] | list[PositiveInt] = field(default="eq5.1", metadata=_NON_EMPTY)
     alpha_grid: Literal["dissertation"] | list[NonNegative] = field(
         default="dissertation", metadata=_NON_EMPTY
     )
     rig_batch: PositiveInt = 16
     decomposition: Literal["svd", "gram"] | None = None
+    param_grid: dict[str, list[Any]] | None = None
 
 
 @dataclass(kw_only=True)

@@ -27,6 +27,7 @@ from torchrr.selection import (
     grid_search,
     refit_best,
     regressor_templates,
+    template_for,
 )
 from torchrr.signals import GENERATORS, add_noise, pad
 from torchrr.signals.integrate import integrate
@@ -232,6 +233,7 @@ def search_case(
         cost=run["cost"],
         latent_grid=grid["latent_grid"],
         alpha_grid=grid["alpha_grid"],
+        param_grid=grid.get("param_grid"),
         val_mask=sets["val"]["mask"],
         fs_model=run["fs_model"],
         rig_batch=int(grid["rig_batch"]),
@@ -329,7 +331,7 @@ def run_case(
     best = choose(table)
     # The final model (section 4.4.3), refit on the data that ``refit`` names.
     t_refit = time.perf_counter()
-    template = next(t for t in templates if type(t).__name__ == best["regressor"])
+    template = template_for(best, templates)
     model = refit_model(
         systems.lab, best, template, sets, data=run["refit"], fs_model=run["fs_model"]
     )
