@@ -36,6 +36,7 @@ import yaml
 from jsonargparse import ArgumentError, ArgumentParser, Namespace
 from jsonargparse.typing import NonNegativeInt, NotEmptyStr, PositiveInt, restricted_number_type
 
+from torchrr.nn.regressors.base import DECOMPOSITIONS
 from torchrr.signals.integrate import DETREND_METHODS
 
 Positive = restricted_number_type(
@@ -218,7 +219,7 @@ class GridConfig:
         default="dissertation", metadata=_NON_EMPTY
     )
     rig_batch: PositiveInt = 16
-    decomposition: Literal["svd", "gram"] | None = None
+    decomposition: Literal[DECOMPOSITIONS] | None = None  # type: ignore[valid-type]
     param_grid: dict[str, list[Any]] | None = None
 
 
