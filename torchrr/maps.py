@@ -10,12 +10,17 @@ module is the only place that looks for them:
 - ``path() -> path``: a regularisation path of the map (one decomposition, many values of
   the hyper-parameter named by the class attribute ``regularisation``), used by
   :class:`torchrr.ReconstructionPath` and the search. A path has ``fit(X, Y)``,
-  ``predict(X, grid) -> (G, ..., r)``, ``regressor(value)`` and ``default_grid()``.
+  ``predict(X, grid) -> (G, ..., r)``, ``regressor(value)`` and ``default_grid()``, and
+  optionally ``max_components_`` (the latent variables available after ``fit``, which
+  bounds explicit latent grids). A path that also exposes the factors of
+  :class:`torchrr.nn.regressors.RegularisationPath` gets the FFT route to ADA.
 - ``target``: ``"window"`` (default: predicts whole windows, merged by the window spec's
   merge) or ``"centre"`` (predicts the drive sample at each window's centre, section 7.5;
   such maps are fitted on windows ``(n, o, s)`` with the lag axis apart).
 
-See ``docs/extending.md`` for a worked example of a user's map.
+Fitted tensors are buffers that start as ``None``; :class:`FittedModule` (re-exported here)
+lets a fresh, unfitted instance load a fitted ``state_dict``. See ``docs/extending.md`` for a
+worked example of a user's map.
 """
 
 from __future__ import annotations
@@ -25,8 +30,17 @@ from typing import Any
 from torch import nn
 
 from torchrr.functional.spec import TARGETS
+from torchrr.nn.regressors.base import FittedModule
 
-__all__ = ["check_map", "has_path", "is_closed_form", "map_regularisation", "map_target"]
+__all__ = [
+    "FittedModule",
+    "check_map",
+    "has_path",
+    "is_closed_form",
+    "map_regularisation",
+    "map_target",
+    "path_max_components",
+]
 
 
 def check_map(map: Any) -> nn.Module:
@@ -62,3 +76,9 @@ def map_regularisation(map: Any) -> str | None:
 def has_path(map: Any) -> bool:
     """True for maps that offer a regularisation ``path()``."""
     return callable(getattr(map, "path", None)) and map_regularisation(map) is not None
+
+
+def path_max_components(path: Any) -> int | None:
+    """A fitted path's ``max_components_``, or ``None`` when it does not declare one."""
+    value = getattr(path, "max_components_", None)
+    return None if value is None else int(value)

@@ -69,7 +69,7 @@ class Params:
             if name not in valid:
                 raise ValueError(
                     f"Invalid parameter {name!r} for {type(self).__name__}; valid parameters: "
-                    f"{', '.join(valid)}."
+                    f"{', '.join(valid) or '(none)'}."
                 )
             if sep:
                 nested.setdefault(name, {})[sub] = value
@@ -85,6 +85,8 @@ class Params:
             own[name] = component.set_params(**sub_params)
         current = self.get_params(deep=False)
         current.update(own)
+        # Validate on a new object first, so that a refused value leaves self as it was.
+        type(self)(**current)
         type(self).__init__(self, **current)
         return self
 

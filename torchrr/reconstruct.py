@@ -25,7 +25,7 @@ from torch import Tensor, nn
 
 import torchrr._checks as _checks
 from torchrr.functional import WindowSpec, ada_path, merge, unfold, window_pairs, window_scores
-from torchrr.maps import check_map, is_closed_form, map_target
+from torchrr.maps import check_map, is_closed_form, map_target, path_max_components
 from torchrr.nn import Standardize
 from torchrr.nn.regressors import REGRESSORS, RegularisationPath
 from torchrr.params import Params
@@ -350,10 +350,11 @@ class ReconstructionPath(_WindowedPipeline):
         return super().extra_repr() + f", regressor={type(self.regressor).__name__}"
 
     @property
-    def max_components(self) -> int:
-        """Latent variables available, ``L_max`` (Table 5.16)."""
+    def max_components(self) -> int | None:
+        """Latent variables available, ``L_max`` (Table 5.16); ``None`` when the path does not
+        say (see :func:`torchrr.maps.path_max_components`)."""
         self._check_fitted()
-        return int(self.path.max_components_)
+        return path_max_components(self.path)
 
     def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once."""

@@ -290,7 +290,7 @@ def regularisation_grid(path: Any, name: str, spec: Any, window: WindowSpec) -> 
     if name != "n_components":
         return grid
     values = [_checks.check_int(v, "latent_grid value", minimum=1) for v in grid]
-    if path is None:
+    if path is None or path.max_components is None:
         return values
     kept = [v for v in values if v <= path.max_components]
     if len(kept) < len(values):
@@ -326,8 +326,11 @@ def _candidate_drives(
         drives = path.reconstruct_path(data.z_val_model, grid)
         _add(timings, "reconstruct", time.perf_counter() - t1)
         return drives, grid, path.max_components
-    if name is not None and name not in grids:
-        raise ValueError(f"{cand.name} has no path(); give the values of {name!r} in param_grid.")
+    if name is not None and (name not in grids or isinstance(grids[name], str)):
+        raise ValueError(
+            f"{cand.name} has no path(), so the dissertation's grids do not apply; give the "
+            f"values of {name!r} as an explicit sequence (param_grid={{{name!r}: [...]}})."
+        )
     grid = regularisation_grid(None, name, grids[name], s) if name is not None else [None]
     drives = []
     for value in grid:
