@@ -29,6 +29,7 @@ from torchrr.maps import check_map, is_closed_form, map_target, path_max_compone
 from torchrr.nn import Standardize
 from torchrr.nn.regressors import REGRESSORS, RegularisationPath
 from torchrr.params import Params
+from torchrr.recording import signal_data
 from torchrr.signals import resample, resample_to_length
 
 __all__ = [
@@ -92,9 +93,11 @@ def _regressor_class(spec: str | type) -> type[nn.Module]:
 def as_recordings(x: Recordings, name: str) -> list[Tensor]:
     """Split a batch ``(B, C, m)`` or a sequence of ``(B_i, C, m_i)`` into ``(C, m_i)`` items.
 
-    Recordings may have different lengths when given as a sequence.
+    Recordings may have different lengths when given as a sequence; a
+    :class:`torchrr.recording.Recording` stands for its data.
     """
-    items = [x] if isinstance(x, Tensor) else list(x)
+    x = signal_data(x)
+    items = [x] if isinstance(x, Tensor) else [signal_data(item) for item in x]
     _checks.check_nonempty(items, name)
     out: list[Tensor] = []
     for i, item in enumerate(items):
