@@ -10,6 +10,7 @@ A rig maps drives ``(B, q, m)`` to responses ``(B, o, m)`` at a known ``fs``:
 :func:`perturbation_error` are the well-posedness checks of section 2.2.
 """
 
+from torchrr.rig.half_car import HALF_CAR_SENSORS, HalfCarParams, half_car
 from torchrr.rig.params import QuarterCarParams
 from torchrr.rig.protocol import FunctionRig, Rig, check_cost, check_rig, rig_default_cost
 from torchrr.rig.quarter_car import (
@@ -23,6 +24,9 @@ from torchrr.rig.state_space import LinearRig, StateSpace
 from torchrr.rig.wellposed import convergence_ratio, perturbation_error
 
 __all__ = [
+    "HALF_CAR_SENSORS",
+    "HalfCarParams",
+    "half_car",
     "QuarterCarParams",
     "QuarterCar",
     "StateSpace",
