@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader, Dataset
 import torchrr._checks as _checks
 from torchrr.functional import WindowSpec, window_pairs
 from torchrr.reconstruct import as_recordings, check_pairs
-from torchrr.rig import check_rig
+from torchrr.rig import RigDivergedError, check_rig
 from torchrr.scoring import simulate
 from torchrr.signals import GENERATORS, add_noise, pad
 
@@ -57,7 +57,7 @@ def simulate_split(
     u, mask = pad(u, dead_time, float(rig.fs))
     z = simulate(rig, u, batch_size=rig_batch)
     if not bool(torch.isfinite(z).all()):
-        raise RuntimeError(f"The rig diverged on the {kind} drive {dict(spec)!r}.")
+        raise RigDivergedError(f"The rig diverged on the {kind} drive {dict(spec)!r}.")
     if noise:
         z = add_noise(z, noise, seed=noise_seed)
     return u, z, mask

@@ -6,12 +6,20 @@ A rig maps drives ``(B, q, m)`` to responses ``(B, o, m)`` at a known ``fs``:
 - :class:`LinearRig`, any continuous-time MIMO state-space model, simulated exactly;
 - :class:`FunctionRig`, a wrapper around a user's callable (another simulator, a lab rig).
 
-:func:`check_rig` validates the :class:`Rig` protocol; :func:`convergence_ratio` and
+:func:`check_rig` validates the :class:`Rig` protocol; a rig raises
+:class:`RigDivergedError` for a drive that makes it diverge; :func:`convergence_ratio` and
 :func:`perturbation_error` are the well-posedness checks of section 2.2.
 """
 
 from torchrr.rig.params import QuarterCarParams
-from torchrr.rig.protocol import FunctionRig, Rig, check_cost, check_rig, rig_default_cost
+from torchrr.rig.protocol import (
+    FunctionRig,
+    Rig,
+    RigDivergedError,
+    check_cost,
+    check_rig,
+    rig_default_cost,
+)
 from torchrr.rig.quarter_car import (
     SENSORS,
     STEP_RATE,
@@ -29,6 +37,7 @@ __all__ = [
     "LinearRig",
     "FunctionRig",
     "Rig",
+    "RigDivergedError",
     "check_cost",
     "check_rig",
     "rig_default_cost",

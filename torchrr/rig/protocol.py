@@ -11,7 +11,28 @@ from torch import Tensor, nn
 
 from torchrr._checks import check_choice, check_fs, check_int, check_signal
 
-__all__ = ["Rig", "check_rig", "FunctionRig", "check_cost", "rig_default_cost"]
+__all__ = [
+    "Rig",
+    "RigDivergedError",
+    "check_rig",
+    "FunctionRig",
+    "check_cost",
+    "rig_default_cost",
+]
+
+
+class RigDivergedError(RuntimeError):
+    """A drive made the rig diverge: its response is not finite, or it cannot be followed.
+
+    The library's rigs raise it when a simulated response becomes non-finite
+    (:class:`~torchrr.rig.QuarterCar`, :class:`~torchrr.rig.LinearRig`). A user's rig should
+    raise it (or return non-finite responses) for a drive that it cannot follow, such as one
+    beyond its stroke. :func:`torchrr.scoring.score_drives` scores such a drive ``inf``:
+    the candidate that produced it is infinitely bad, and the search goes on without a
+    warning. Any other exception from a rig is a rig fault (see ``error_score`` of
+    :func:`torchrr.selection.grid_search`). It subclasses ``RuntimeError``, which rigs
+    raised before it existed.
+    """
 
 
 @runtime_checkable
@@ -28,6 +49,15 @@ class Rig(Protocol):
     Shape:
         - Input ``u``: ``(B, q, m)``.
         - Output: ``(B, o, m)`` with ``o = len(sensors)``.
+
+    Raises:
+        RigDivergedError: when a drive makes the rig diverge (or exceeds what it can
+            follow); searches and evaluations score that drive ``inf``. Returning
+            non-finite responses means the same. Raise nothing else for a bad drive: any
+            other exception is treated as a fault of the rig itself (a lost connection, a
+            bug), which a search reports by a :class:`~torchrr.selection.RigErrorWarning`
+            or re-raises (``error_score``), and which :func:`~torchrr.scoring.evaluate`
+            always re-raises.
     """
 
     fs: float

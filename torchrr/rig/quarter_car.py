@@ -12,7 +12,7 @@ from torch import Tensor, nn
 from torchrr._checks import check_choice, check_fs, check_int
 from torchrr.rig._rk4 import LureRK4, rk4_states
 from torchrr.rig.params import QuarterCarParams
-from torchrr.rig.protocol import check_drive, check_sensor_names
+from torchrr.rig.protocol import RigDivergedError, check_drive, check_sensor_names
 from torchrr.rig.state_space import StateSpace, foh_simulate
 
 __all__ = ["QuarterCar", "SENSORS", "STEP_RATE", "default_substeps", "section_5_1_cost"]
@@ -107,6 +107,10 @@ class QuarterCar(nn.Module):
         - Input ``u``: ``(B, 1, m)`` with ``m >= 2``.
         - Output: ``(B, len(sensors), m)``.
 
+    Raises:
+        RigDivergedError: when the RK4 state becomes non-finite (a softening spring,
+            ``cubic_stiffness < 0``, under a large drive, or too few substeps).
+
     Example:
         >>> rig = QuarterCar(fs=200.0)
         >>> rig(torch.zeros(4, 1, 100, dtype=torch.float64)).shape
@@ -165,7 +169,7 @@ class QuarterCar(nn.Module):
 
     def _diverged(self, k: int, X: np.ndarray) -> None:
         items = np.flatnonzero(~np.isfinite(X[k]).all(axis=0)).tolist()
-        raise RuntimeError(
+        raise RigDivergedError(
             f"QuarterCar state became non-finite at sample {k} (t = {k / self.fs:.6g} s, batch "
             f"item(s) {items}) with {self.params}, fs={self.fs}, substeps={self.substeps}. "
             "The response diverged: use more substeps, a smaller drive, or a non-negative "

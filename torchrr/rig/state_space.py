@@ -11,7 +11,7 @@ import torch
 from torch import Tensor, nn
 
 from torchrr._checks import check_fs, check_tensor
-from torchrr.rig.protocol import check_cost, check_drive, check_sensor_names
+from torchrr.rig.protocol import RigDivergedError, check_cost, check_drive, check_sensor_names
 
 __all__ = ["StateSpace", "LinearRig", "foh_simulate"]
 
@@ -208,6 +208,10 @@ class LinearRig(nn.Module):
         - Input ``u``: ``(B, q, m)`` with ``m >= 2``.
         - Output: ``(B, o, m)``, in ``u``'s dtype and on its device.
 
+    Raises:
+        RigDivergedError: when the response is not finite (see
+            :class:`~torchrr.rig.RigDivergedError`).
+
     Example:
         >>> rig = LinearRig([[-1.0]], [[1.0]], [[1.0]], None, fs=100.0)
         >>> rig(torch.ones(2, 1, 10, dtype=torch.float64)).shape
@@ -247,7 +251,15 @@ class LinearRig(nn.Module):
         check_drive(u, self.n_inputs)
         dev = u.device
         mats = [x.to(device=dev) for x in (self.A, self.B, self.C, self.D)]
-        return foh_simulate(*mats, u, self.fs)
+        y = foh_simulate(*mats, u, self.fs)
+        if not bool(torch.isfinite(y).all()):
+            items = torch.nonzero(~torch.isfinite(y).flatten(1).all(1)).flatten().tolist()
+            raise RigDivergedError(
+                f"LinearRig response became non-finite (batch item(s) {items}, fs={self.fs}, "
+                f"{u.shape[-1]} samples): the drive is too large for the dtype {u.dtype} or "
+                "the model is unstable (a pole with positive real part, see linearize().poles())."
+            )
+        return y
 
     def linearize(self) -> StateSpace:
         """The model itself as a :class:`StateSpace`."""
