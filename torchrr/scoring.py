@@ -8,6 +8,7 @@ rig, and the rig's response is scored against the measured response with MFFE. T
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -16,37 +17,95 @@ from torch import Tensor, nn
 import torchrr._checks as _checks
 from torchrr.functional import mffe
 from torchrr.reconstruct import check_pairs
+from torchrr.rig import RigDivergedError
 
-__all__ = ["channel_names", "evaluate", "score_drives", "simulate"]
+__all__ = ["RigFault", "channel_names", "evaluate", "score_drives", "simulate"]
 
 
-def simulate(rig: Any, u: Tensor, *, batch_size: int = 16) -> Tensor:
+@dataclass(frozen=True)
+class RigFault:
+    """A drive on which the rig raised an exception other than :class:`RigDivergedError`.
+
+    Attributes:
+        index: the drive's index in the ``(N, q, m)`` drives given to :func:`simulate`.
+        error: the exception the rig raised.
+    """
+
+    index: int
+    error: Exception
+
+
+def simulate(
+    rig: Any, u: Tensor, *, batch_size: int = 16, faults: list[RigFault] | None = None
+) -> Tensor:
     """Run drives through a rig in batches; diverged drives give NaN responses.
 
-    A batch whose simulation fails is retried one drive at a time, so that one unstable
-    candidate does not discard its neighbours.
+    A drive that makes the rig diverge (it raises :class:`~torchrr.rig.RigDivergedError`)
+    gets a NaN response, and so does a drive that is not finite, which is never sent to the
+    rig. A batch whose rig call raises is retried one drive at a time, so that one bad drive
+    does not discard its neighbours (and a fault that does not repeat is recovered). Any
+    other exception is a fault of the rig: it propagates when ``faults`` is ``None``;
+    otherwise the drive gets a NaN response and a :class:`RigFault` is appended to
+    ``faults``.
+
+    Args:
+        rig: any rig of the protocol.
+        u: the drives.
+        batch_size: drives per rig call.
+        faults: a list that collects the rig faults instead of raising them.
 
     Shape:
         ``(N, q, m) -> (N, o, m)``.
     """
-    outs = []
+    outs: list[Tensor | None] = []
     with torch.no_grad():
         for start in range(0, u.shape[0], batch_size):
-            chunk = u[start : start + batch_size]
-            try:
-                outs.append(rig(chunk))
-            except RuntimeError:
-                outs.append(torch.cat([_simulate_one(rig, c[None]) for c in chunk], 0))
-    return torch.cat(outs, 0)
+            outs += _simulate_chunk(rig, u[start : start + batch_size], start, faults)
+    done = next((z for z in outs if z is not None), None)
+    dtype = u.dtype if done is None else done.dtype
+    nan = torch.full((1, len(rig.sensors), u.shape[-1]), math.nan, dtype=dtype, device=u.device)
+    return torch.cat([nan if z is None else z for z in outs], 0)
 
 
-def _simulate_one(rig: Any, u: Tensor) -> Tensor:
+def _simulate_chunk(
+    rig: Any, chunk: Tensor, start: int, faults: list[RigFault] | None
+) -> list[Tensor | None]:
+    """Responses ``(1, o, m)`` per drive of one batch; ``None`` where there is none."""
+    finite = torch.isfinite(chunk).flatten(1).all(1).tolist()
+    idx = [i for i, ok in enumerate(finite) if ok]
+    out: list[Tensor | None] = [None] * len(finite)
+    if not idx:
+        return out
+    sub = chunk if len(idx) == len(finite) else chunk[idx]
+    try:
+        z = rig(sub)
+    except RigDivergedError:
+        pass
+    except Exception as err:
+        if faults is None:
+            raise
+        if len(idx) == 1:
+            faults.append(RigFault(start + idx[0], err))
+    else:
+        for k, i in enumerate(idx):
+            out[i] = z[k : k + 1]
+        return out
+    if len(idx) > 1:  # retry one drive at a time
+        for i in idx:
+            out[i] = _simulate_one(rig, chunk[i : i + 1], start + i, faults)
+    return out
+
+
+def _simulate_one(rig: Any, u: Tensor, index: int, faults: list[RigFault] | None) -> Tensor | None:
     try:
         return rig(u)
-    except RuntimeError:
-        return torch.full(
-            (1, len(rig.sensors), u.shape[-1]), math.nan, dtype=u.dtype, device=u.device
-        )
+    except RigDivergedError:
+        return None
+    except Exception as err:
+        if faults is None:
+            raise
+        faults.append(RigFault(index, err))
+        return None
 
 
 def score_drives(
@@ -57,11 +116,16 @@ def score_drives(
     *,
     mask: Tensor | None = None,
     batch_size: int = 16,
+    faults: list[RigFault] | None = None,
 ) -> tuple[Tensor, Tensor, Tensor]:
     """Run candidate drives through the rig and score drives and responses (eq. 4.2).
 
-    Simulate, then MFFE against the targets on the masked samples, averaged over the
-    recordings. Candidates whose simulation diverged score ``inf``.
+    Simulate (:func:`simulate`), then MFFE against the targets on the masked samples,
+    averaged over the recordings. A candidate scores ``inf`` when one of its drives is not
+    finite or made the rig diverge (the rig raised
+    :class:`~torchrr.rig.RigDivergedError` or returned a non-finite response). Any other
+    exception from the rig propagates, unless ``faults`` collects it (then that drive
+    scores ``inf`` too, and the caller decides what the fault means).
 
     Args:
         rig: any rig of the protocol.
@@ -70,6 +134,8 @@ def score_drives(
         z: target responses.
         mask: bool ``(m,)``, True on the scored samples.
         batch_size: drives simulated per rig call.
+        faults: a list that collects the rig's faults (indices into the flattened
+            ``(prod(G) * B)`` drives) instead of raising them.
 
     Returns:
         ``(input_mffe, output_mffe, z_hat)``.
@@ -80,7 +146,7 @@ def score_drives(
     """
     lead, (b, q, m), o = u_hat.shape[:-3], u_hat.shape[-3:], z.shape[1]
     flat = u_hat.reshape(-1, q, m)
-    z_hat = simulate(rig, flat, batch_size=batch_size)
+    z_hat = simulate(rig, flat, batch_size=batch_size, faults=faults)
     reps = flat.shape[0] // b
     # A drive that made the rig diverge scores inf instead of failing the whole grid.
     ok = torch.isfinite(z_hat).flatten(1).all(1) & torch.isfinite(flat).flatten(1).all(1)
@@ -105,6 +171,10 @@ def evaluate(
     rig: Any, model: nn.Module, u: Tensor, z: Tensor, *, mask: Tensor | None = None
 ) -> dict[str, Any]:
     """Reconstruct ``u`` from ``z``, run it through ``rig`` and score both with MFFE.
+
+    A reconstruction that makes the rig diverge (see :func:`score_drives`) scores ``inf``;
+    any other exception from the rig propagates, since a single evaluation has no other
+    candidate to fall back on.
 
     Args:
         rig: any rig of the protocol.

@@ -61,7 +61,9 @@ class ReconstructionModule(L.LightningModule):
     :func:`torchrr.selection.grid_search`) and log ``<stage>_mffe/<sensor>``, the input MFFE
     ``<stage>_input_mffe`` and ``<stage>_mffe``, the mean over the ``cost`` sensors (section
     5.1 by default), which ``ModelCheckpoint`` and ``EarlyStopping`` monitor. A drive that
-    makes the rig diverge scores ``inf``.
+    makes the rig diverge scores ``inf`` (:class:`~torchrr.rig.RigDivergedError`, or a
+    non-finite response) and the run goes on; any other exception from the rig is a fault
+    of the rig and stops the run, as :func:`~torchrr.scoring.evaluate` re-raises it.
 
     The scalers are fitted in :meth:`setup` by
     :meth:`~torchrr.ResponseReconstructor.fit_scalers` on the data module's training
@@ -255,7 +257,8 @@ class ReconstructionModule(L.LightningModule):
             self.log("train_loss", loss, on_step=False, on_epoch=True, prog_bar=True, batch_size=n)
             return loss
         u, z, mask = batch["u"], batch["z"], batch.get("mask")
-        # Diverged candidates score inf inside evaluate, as they do in grid_search.
+        # Diverged candidates score inf inside evaluate, as they do in grid_search; a rig
+        # fault (any other exception) propagates.
         res = evaluate(self.rig, self.reconstructor, u, z, mask=mask)
         out, inp = res["output"], sum(res["input"].values()) / len(res["input"])
         cost = check_cost(self.rig, self.cost)
