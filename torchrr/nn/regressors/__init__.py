@@ -5,7 +5,7 @@ hyper-parameter its path sweeps), ``target`` (``"window"`` or ``"centre"``) and 
 classmethod returning a path that predicts a whole grid from one decomposition.
 """
 
-from torchrr.nn.regressors.base import LinearRegressor
+from torchrr.nn.regressors.base import LatentRankError, LinearRegressor
 from torchrr.nn.regressors.fir import (
     FIR,
     PENALTIES,
@@ -51,6 +51,7 @@ __all__ = [
     "AlphaPath",
     "FIRPath",
     "LatentPath",
+    "LatentRankError",
     "LinearRegressor",
     "PCRPath",
     "PLSSVDPath",

@@ -27,6 +27,7 @@ from torchrr.params import Params
 __all__ = [
     "DECOMPOSITIONS",
     "FittedModule",
+    "LatentRankError",
     "LatentRegressor",
     "LinearRegressor",
     "check_n_components",
@@ -210,12 +211,32 @@ def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
     return x, y
 
 
+class LatentRankError(ValueError):
+    """``n_components`` exceeds the latent variables that the fitted data offer.
+
+    A ``ValueError`` that carries the numbers, so that a caller (a search that skips the
+    cell, a refit that clamps it) need not parse the message.
+
+    Attributes:
+        n_components: the requested number of latent variables.
+        bound: the number available (a numerical rank).
+    """
+
+    def __init__(self, message: str, *, n_components: int, bound: int) -> None:
+        super().__init__(message)
+        self.n_components = n_components
+        self.bound = bound
+
+
 def check_n_components(value: int, bound: int, what: str) -> None:
-    """Raise when ``n_components`` exceeds the available rank; never clip silently."""
+    """Raise :class:`LatentRankError` when ``n_components`` exceeds the available rank;
+    never clip silently."""
     if value > bound:
-        raise ValueError(
+        raise LatentRankError(
             f"n_components={value} exceeds the number of available latent variables, "
-            f"{bound} ({what}); choose n_components <= {bound}."
+            f"{bound} ({what}); choose n_components <= {bound}.",
+            n_components=value,
+            bound=bound,
         )
 
 
