@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import pytest
 import torch
@@ -11,9 +12,9 @@ from conftest import smooth_noise
 from torchrr.functional import mffe
 from torchrr.nn import Ridge
 from torchrr.reconstruct import ResponseReconstructor
-from torchrr.rig import FunctionRig
+from torchrr.rig import FunctionRig, RigDivergedError
 from torchrr.scoring import evaluate
-from torchrr.selection import SkippedCellsWarning, grid_search
+from torchrr.selection import RigErrorWarning, SkippedCellsWarning, grid_search
 
 
 @pytest.fixture
@@ -90,15 +91,17 @@ def test_function_rig_and_divergent_candidates(mimo_sets, mimo_rig):
     stroke = 0.9 * float(val[0].abs().max())
 
     def fragile(u):
-        # A lab rig that refuses drives beyond its stroke.
+        # A lab rig that refuses drives beyond its stroke, as the Rig protocol asks.
         if u.abs().max() > stroke:
-            raise RuntimeError("stroke exceeded")
+            raise RigDivergedError("stroke exceeded")
         return mimo_rig(u)
 
     rig = FunctionRig(fragile, fs=100.0, n_inputs=2, sensors=mimo_rig.sensors)
-    result = grid_search(
-        rig, train=train, val=val, window_sizes=[10], regressors=("ridge",), verbose=False
-    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RigErrorWarning)  # divergence is not a rig fault
+        result = grid_search(
+            rig, train=train, val=val, window_sizes=[10], regressors=("ridge",), verbose=False
+        )
     costs = [r["cost"] for r in result.table]
     assert any(math.isinf(c) for c in costs), "no candidate exceeded the stroke"
     assert math.isfinite(result.best["cost"]) and result.best["cost"] == min(costs)

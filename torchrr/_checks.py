@@ -155,3 +155,20 @@ def check_duration(duration: Any, fs: float, name: str = "duration") -> int:
             f"step, {2 / fs:g} s) are needed. Increase {name} or fs."
         )
     return m
+
+
+def check_error_score(value: Any) -> float | str:
+    """Check a search's ``error_score``: ``"raise"`` or a number that is not NaN."""
+    if value == "raise":
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(
+            f"error_score must be 'raise' or a number (e.g. math.inf), got "
+            f"{type(value).__name__} ({value!r})."
+        )
+    if math.isnan(value):
+        raise ValueError(
+            "error_score must be 'raise' or a number that is not NaN (a NaN cost cannot be "
+            "ranked); use math.inf to rank failed cells last."
+        )
+    return float(value)

@@ -14,7 +14,7 @@ import io
 import math
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,8 +23,10 @@ from torch import Tensor, nn
 from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
-from torchrr.functional import WindowSpec
+from torchrr.functional import WindowSpec, n_windows
 from torchrr.maps import has_path, map_regularisation, map_target
+from torchrr.nn.regressors import LatentRankError
+from torchrr.nn.regressors.base import LatentRegressor
 from torchrr.params import clone
 from torchrr.reconstruct import (
     ReconstructionPath,
@@ -35,14 +37,18 @@ from torchrr.reconstruct import (
     with_rate,
 )
 from torchrr.rig import check_cost, check_rig
-from torchrr.scoring import channel_names, score_drives
+from torchrr.scoring import RigFault, channel_names, score_drives
 from torchrr.signals import resample, resample_to_length
 
 __all__ = [
     "Candidate",
     "GridSearchResult",
+    "RefitRankWarning",
+    "RigErrorWarning",
     "SearchData",
     "SkippedCellsWarning",
+    "check_grid_spec",
+    "check_search",
     "choose",
     "expand_candidates",
     "grid_search",
@@ -59,6 +65,22 @@ DEFAULT_GRIDS: dict[str, str] = {"n_components": "eq5.1", "alpha": "dissertation
 
 class SkippedCellsWarning(UserWarning):
     """Explicit latent-grid values above a configuration's rank were skipped."""
+
+
+class RigErrorWarning(UserWarning):
+    """The rig raised on a grid cell's validation drive; the cell scored ``error_score``.
+
+    Issued by :func:`grid_search` for any exception from the rig other than
+    :class:`~torchrr.rig.RigDivergedError` (a lost connection, a bug in a user's rig), once
+    per cell, naming the exception and the cell.
+    """
+
+
+class RefitRankWarning(UserWarning):
+    """The refit data offer fewer latent variables than the chosen cell; the refit clamps.
+
+    See :func:`refit_best`.
+    """
 
 
 @dataclass(frozen=True)
@@ -130,6 +152,8 @@ class GridSearchResult:
         timings: wall seconds per stage.
         sensors: the rig's sensor names.
         cost: the sensors whose mean MFFE is minimised.
+        extra: ``"rig_errors"``: the cells on which the rig raised (cell fields and
+            ``"error"``, the exception as ``"Type: message"``); each scored ``error_score``.
     """
 
     best: dict[str, Any]
@@ -264,22 +288,50 @@ def expand_candidates(
     return list(out.values())
 
 
-def regularisation_grid(path: Any, name: str, spec: Any, window: WindowSpec) -> list[Any]:
-    """The grid values of one candidate: the dissertation's grid, or explicit values.
+def check_grid_spec(
+    name: str, spec: Any, *, owner: str = "The regressor", has_path: bool = True
+) -> str | list[Any]:
+    """Check the grid of the swept hyper-parameter ``name``, before any fit.
 
-    ``"eq5.1"`` (latent variables) and ``"dissertation"`` (ridge constants) take the path's
-    default grid. Explicit latent counts above the configuration's rank do not exist; they
-    are skipped with a :class:`SkippedCellsWarning`, never clipped.
+    Args:
+        name: the hyper-parameter (``"n_components"``, ``"alpha"`` or a user's name).
+        spec: ``"eq5.1"`` / ``"dissertation"`` (the path's default grid), or explicit values:
+            integers ``>= 1`` for ``n_components``, reals ``>= 0`` for ``alpha``.
+        owner: the regressor's label, for messages.
+        has_path: whether the regressor has a ``path()`` (only then is there a default).
+
+    Returns:
+        The default grid's name, or the list of checked values.
+
+    Raises:
+        ValueError: for a missing, unknown or empty grid, or a value out of range.
+        TypeError: for a grid that is not a sequence, or a value of the wrong type.
     """
+    expected = DEFAULT_GRIDS.get(name)
+    where = {"n_components": "latent_grid", "alpha": "alpha_grid"}.get(name, "param_grid")
+    if spec is None:
+        raise ValueError(
+            f"{owner} sweeps {name!r}, but no grid gives its values; give them in {where}."
+        )
     if isinstance(spec, str):
-        expected = DEFAULT_GRIDS.get(name)
-        if spec != expected or path is None:
+        if spec != expected:
             raise ValueError(
                 f"The grid of {name!r} must be an explicit sequence"
                 + (f" or {expected!r}" if expected else "")
                 + f", got {spec!r}."
             )
-        return path.default_grid()
+        if not has_path:
+            raise ValueError(
+                f"{owner} has no path(), so {name!r} has no default grid {spec!r}; give the "
+                f"values of {name!r} in {where}."
+            )
+        return spec
+    if not isinstance(spec, Iterable) or isinstance(spec, Mapping):
+        raise TypeError(
+            f"The grid of {name!r} ({where}) must be a sequence of values"
+            + (f" or {expected!r}" if expected else "")
+            + f", got {type(spec).__name__}."
+        )
     grid = list(spec)
     if not grid:
         raise ValueError(
@@ -287,21 +339,99 @@ def regularisation_grid(path: Any, name: str, spec: Any, window: WindowSpec) -> 
         )
     if name == "alpha":
         return [_checks.check_positive(v, "alpha_grid value", allow_zero=True) for v in grid]
-    if name != "n_components":
-        return grid
-    values = [_checks.check_int(v, "latent_grid value", minimum=1) for v in grid]
-    if path is None:
-        return values
-    kept = [v for v in values if v <= path.max_components]
+    if name == "n_components":
+        return [_checks.check_int(v, "latent_grid value", minimum=1) for v in grid]
+    return grid
+
+
+def regularisation_grid(path: Any, name: str, spec: Any, window: WindowSpec) -> list[Any]:
+    """The grid values of one candidate: the dissertation's grid, or explicit values.
+
+    ``"eq5.1"`` (latent variables) and ``"dissertation"`` (ridge constants) take the path's
+    default grid. Explicit latent counts above the configuration's rank do not exist; they
+    are skipped with a :class:`SkippedCellsWarning`, never clipped.
+    """
+    spec = check_grid_spec(name, spec, has_path=path is not None)
+    if isinstance(spec, str):
+        return path.default_grid()
+    if name != "n_components" or path is None:
+        return spec
+    return _skip_above(spec, path.max_components, window, "latent variables available")
+
+
+def _skip_above(values: list[int], bound: int, window: WindowSpec, what: str) -> list[int]:
+    """Latent counts up to ``bound``; the others are skipped with a SkippedCellsWarning."""
+    kept = [v for v in values if v <= bound]
     if len(kept) < len(values):
         warnings.warn(
-            f"latent_grid values {[v for v in values if v > path.max_components]} exceed "
-            f"the {path.max_components} latent variables available for window "
-            f"{window.size} (stride {window.stride}); those cells are skipped.",
+            f"latent_grid values {[v for v in values if v > bound]} exceed the {bound} {what} "
+            f"for window {window.size} (stride {window.stride}); those cells are skipped.",
             SkippedCellsWarning,
-            stacklevel=3,
+            stacklevel=4,
         )
     return kept
+
+
+def check_search(
+    candidates: Sequence[Candidate], grids: Mapping[str, Any], data: SearchData
+) -> list[tuple[Candidate, dict[str, Any]]]:
+    """Every candidate with its checked grid, so that nothing knowable fails half-way.
+
+    Before any fit: every window fits the validation recording and each training recording;
+    each swept hyper-parameter has a valid grid (:func:`check_grid_spec`); explicit latent
+    counts of the library's latent regressors above ``min(N, o*s)`` (windows, columns), an
+    upper bound of the rank of the window matrix, are skipped with a
+    :class:`SkippedCellsWarning`. The exact numerical rank is known only after the
+    decomposition; :func:`regularisation_grid` skips the counts above it then.
+
+    Returns:
+        ``(candidate, {name: grid})`` pairs; candidates left with no value are dropped.
+
+    Raises:
+        ValueError: when a window is too long, a grid is invalid, or no cell remains.
+        TypeError: for grid values of the wrong type.
+    """
+    m_val = data.z_val_model.shape[-1]
+    largest = max(c.spec.size for c in candidates)
+    if largest > m_val:
+        raise ValueError(
+            f"The validation set has {m_val} samples (at {data.fs_model} Hz) but the largest "
+            f"window is {largest}; use shorter windows or a longer validation recording."
+        )
+    checked = []
+    for cand in candidates:
+        windows = _training_windows(cand.spec, data)
+        name = cand.regularisation
+        if name is None:
+            checked.append((cand, {}))
+            continue
+        spec = check_grid_spec(
+            name, grids.get(name), owner=cand.name, has_path=has_path(cand.regressor)
+        )
+        if name == "n_components" and isinstance(cand.regressor, LatentRegressor):
+            if not isinstance(spec, str):
+                bound = min(windows, data.z_fit[0].shape[0] * cand.spec.size)
+                spec = _skip_above(spec, bound, cand.spec, "windows or columns")
+        if spec:
+            checked.append((cand, {name: spec}))
+    if not checked:
+        raise ValueError(
+            "No grid cell can be evaluated: every explicit latent_grid value exceeds the "
+            "windows or columns of its window configuration; use smaller latent_grid values."
+        )
+    return checked
+
+
+def _training_windows(spec: WindowSpec, data: SearchData) -> int:
+    """Training windows of one configuration; refuses a recording shorter than a window."""
+    for i, z in enumerate(data.z_fit):
+        if z.shape[-1] < spec.size:
+            raise ValueError(
+                f"Training recording {i} has {z.shape[-1]} samples (at {data.fs_model} Hz), "
+                f"fewer than the window size {spec.size}; use shorter windows or longer "
+                "recordings."
+            )
+    return sum(n_windows(z.shape[-1], spec.size, spec.stride) for z in data.z_fit)
 
 
 def _candidate_drives(
@@ -309,7 +439,9 @@ def _candidate_drives(
 ) -> tuple[Tensor | None, list[Any], int | None]:
     """Validation drives ``(G, B, q, m)`` at the model rate for every grid value of ``cand``.
 
-    Regressors with a ``path()`` are decomposed once; others are fitted once per value.
+    Regressors with a ``path()`` are decomposed once; others are fitted once per value, and
+    latent counts that their fit refuses (:class:`~torchrr.nn.regressors.LatentRankError`)
+    are skipped with a :class:`SkippedCellsWarning`.
     """
     t0 = time.perf_counter()
     u_fit, z_fit = [r[None] for r in data.u_fit], [r[None] for r in data.z_fit]
@@ -326,18 +458,26 @@ def _candidate_drives(
         drives = path.reconstruct_path(data.z_val_model, grid)
         _add(timings, "reconstruct", time.perf_counter() - t1)
         return drives, grid, path.max_components
-    if name is not None and name not in grids:
-        raise ValueError(f"{cand.name} has no path(); give the values of {name!r} in param_grid.")
-    grid = regularisation_grid(None, name, grids[name], s) if name is not None else [None]
-    drives = []
+    grid = [None]
+    if name is not None:
+        grid = check_grid_spec(name, grids.get(name), owner=cand.name, has_path=False)
+    drives, kept, refused = [], [], []
     for value in grid:
         reg = clone(cand.regressor)
         if name is not None:
             reg.set_params(**{name: value})
-        rec = ResponseReconstructor(s.size, reg, **window).fit(u_fit, z_fit)
+        try:
+            rec = ResponseReconstructor(s.size, reg, **window).fit(u_fit, z_fit)
+        except LatentRankError as err:
+            refused.append(value)
+            bound = err.bound
+            continue
         drives.append(rec(data.z_val_model))
+        kept.append(value)
     _add(timings, "fit_path", time.perf_counter() - t0)  # one fit per value: no split
-    return torch.stack(drives), grid, None
+    if refused:
+        _skip_above(kept + refused, bound, s, "latent variables available")
+    return (torch.stack(drives) if drives else None), kept, None
 
 
 def _add(timings: dict[str, float], key: str, seconds: float) -> None:
@@ -353,12 +493,27 @@ def score_candidate(
     *,
     rig_batch: int = 16,
     timings: dict[str, float] | None = None,
+    error_score: float | str = math.inf,
+    faults: list[RigFault] | None = None,
 ) -> list[dict[str, Any]]:
     """Fit one candidate, reconstruct the validation drives along its grid, score them.
+
+    Args:
+        rig, cand, data, grids, cost: the rig, the candidate, the recordings, the grids by
+            hyper-parameter name and the cost sensors.
+        rig_batch: drives simulated per rig call.
+        timings: wall seconds per stage, accumulated in place.
+        error_score: what a cell scores when the rig raises on one of its drives anything
+            but :class:`~torchrr.rig.RigDivergedError`: a number (default ``inf``), with a
+            :class:`RigErrorWarning` naming the exception and the cell; or ``"raise"`` to
+            re-raise the exception. Diverged drives always score ``inf``.
+        faults: a list that collects the rig's faults (indices into the ``G * B_v``
+            validation drives of this candidate).
 
     Returns:
         One table row per grid value (empty when every explicit value was skipped).
     """
+    error_score = _checks.check_error_score(error_score)
     timings = {} if timings is None else timings
     u_hat, grid, max_components = _candidate_drives(cand, data, grids, timings)
     if u_hat is None:
@@ -368,36 +523,82 @@ def score_candidate(
         u_hat = resample_to_length(u_hat, data.fs_model, data.fs_rig, data.z_val.shape[-1])
     t1 = time.perf_counter()
     _add(timings, "reconstruct", t1 - t0)
+    found: list[RigFault] | None = None if error_score == "raise" else []
     in_err, out_err, _ = score_drives(
-        rig, u_hat, data.u_val, data.z_val, mask=data.val_mask, batch_size=rig_batch
+        rig, u_hat, data.u_val, data.z_val, mask=data.val_mask, batch_size=rig_batch, faults=found
     )
     _add(timings, "rig_and_score", time.perf_counter() - t1)
     sensors = tuple(rig.sensors)
-    cost_idx = [sensors.index(s) for s in cost]
-    costs = out_err[:, cost_idx].mean(1)
+    costs = out_err[:, [sensors.index(s) for s in cost]].mean(1)
     inputs = channel_names(in_err.shape[1])
+    by_cell = _faults_by_cell(found or [], data.u_val.shape[0])
     rows = []
     for g, value in enumerate(grid):
         c = float(costs[g])
-        rows.append(
-            {
-                "window_size": cand.spec.size,
-                "stride": cand.spec.stride,
-                "merge": cand.spec.merge,
-                "regressor": cand.name,
-                "regularisation": cand.regularisation,
-                "value": value,
-                "max_components": max_components,
-                "val_mffe": {s: float(out_err[g, i]) for i, s in enumerate(sensors)},
-                "val_input_mffe": {ch: float(in_err[g, j]) for j, ch in enumerate(inputs)},
-                "cost": c if math.isfinite(c) else math.inf,
-            }
-        )
+        row = {
+            "window_size": cand.spec.size,
+            "stride": cand.spec.stride,
+            "merge": cand.spec.merge,
+            "regressor": cand.name,
+            "regularisation": cand.regularisation,
+            "value": value,
+            "max_components": max_components,
+            "val_mffe": {s: float(out_err[g, i]) for i, s in enumerate(sensors)},
+            "val_input_mffe": {ch: float(in_err[g, j]) for j, ch in enumerate(inputs)},
+            "cost": c if math.isfinite(c) else math.inf,
+        }
+        if g in by_cell:
+            _score_fault(row, by_cell[g], data.u_val.shape[0], float(error_score))
+        rows.append(row)
+    if faults is not None:
+        faults.extend(found or [])
     return rows
 
 
-def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The row of lowest cost; refuses an empty table or one where every drive diverged."""
+def _faults_by_cell(faults: Sequence[RigFault], b: int) -> dict[int, list[RigFault]]:
+    """The faults of each grid index, from indices into the ``G * B`` drives."""
+    out: dict[int, list[RigFault]] = {}
+    for f in faults:
+        out.setdefault(f.index // b, []).append(f)
+    return out
+
+
+def _cell_label(row: Mapping[str, Any]) -> str:
+    """A grid cell in words: window, stride, merge, regressor and its swept value."""
+    value = "" if row["regularisation"] is None else f" {row['regularisation']}={row['value']}"
+    return (
+        f"window {row['window_size']}, stride {row['stride']}, merge {row['merge']!r}, "
+        f"{row['regressor']}{value}"
+    )
+
+
+def _score_fault(
+    row: dict[str, Any], faults: Sequence[RigFault], b: int, error_score: float
+) -> None:
+    """Score a cell on whose drives the rig raised ``error_score``, with a warning."""
+    err = faults[-1].error
+    row["val_mffe"] = dict.fromkeys(row["val_mffe"], error_score)
+    row["val_input_mffe"] = dict.fromkeys(row["val_input_mffe"], error_score)
+    row["cost"] = error_score
+    warnings.warn(
+        f"The rig raised {type(err).__name__}: {err} on {len(faults)} of the {b} validation "
+        f"drive(s) of the cell {_cell_label(row)}; the cell scores {error_score} "
+        "(error_score). Pass error_score='raise' to stop at the exception instead.",
+        RigErrorWarning,
+        stacklevel=3,
+    )
+
+
+def choose(
+    table: Sequence[Mapping[str, Any]], *, rig_errors: Sequence[Mapping[str, Any]] = ()
+) -> dict[str, Any]:
+    """The row of lowest cost; refuses an empty table or one where every cell scored inf.
+
+    Args:
+        table: the rows of a search.
+        rig_errors: the cells on which the rig raised (``GridSearchResult.extra
+            ["rig_errors"]``), so that an all-``inf`` table is explained correctly.
+    """
     if not table:
         raise ValueError(
             "No grid cell could be evaluated: every explicit latent_grid value exceeds the "
@@ -405,6 +606,12 @@ def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         )
     best = dict(min(table, key=lambda r: r["cost"]))
     if not math.isfinite(best["cost"]):
+        if rig_errors:
+            raise RuntimeError(
+                f"Every grid cell scored inf: the rig raised on {len(rig_errors)} cell(s) "
+                f"(last: {rig_errors[-1]['error']}; see the RigErrorWarning messages) and "
+                "the validation drives of the others made it diverge."
+            )
         raise RuntimeError("Every candidate's validation drive made the rig diverge.")
     return best
 
@@ -420,6 +627,13 @@ def refit_best(
 ) -> nn.Module:
     """The final model (section 4.4.3): the chosen cell fitted on the given recordings.
 
+    A latent count chosen on the training windows can exceed the numerical rank of the
+    refit windows, because the rank cutoff ``s_max * max(n, p) * eps``
+    (:func:`~torchrr.nn.regressors.base.matrix_rank_tol`) grows with the number of windows
+    ``n``. The refit then **clamps** ``n_components`` to the rank of the refit data, with a
+    :class:`RefitRankWarning`, instead of failing after a successful search; the fitted
+    regressor's ``n_components`` says what was used.
+
     Args:
         best: the chosen row (window_size, stride, merge, regularisation, value).
         regressor: the candidate's unfitted template (its other hyper-parameters are kept),
@@ -433,13 +647,112 @@ def refit_best(
         A fitted :class:`~torchrr.ResponseReconstructor`, or a
         :class:`~torchrr.reconstruct.ResampledReconstructor` around one.
     """
+    name = best.get("regularisation")
+    value = best.get("value")
+    try:
+        return _refit(best, regressor, name, value, u, z, fs_rig, fs_model)
+    except LatentRankError as err:
+        if name != "n_components":
+            raise
+        warnings.warn(
+            f"The chosen n_components={value} exceeds the {err.bound} latent variables of the "
+            "refit data (the numerical-rank cutoff s_max * max(n, p) * eps grows with the "
+            f"number of windows); the final model uses n_components={err.bound}.",
+            RefitRankWarning,
+            stacklevel=2,
+        )
+        return _refit(best, regressor, name, err.bound, u, z, fs_rig, fs_model)
+
+
+def _refit(
+    best: Mapping[str, Any],
+    regressor: Any,
+    name: str | None,
+    value: Any,
+    u: Sequence[Tensor],
+    z: Sequence[Tensor],
+    fs_rig: float,
+    fs_model: float | None,
+) -> nn.Module:
     reg = clone(resolve_regressor(regressor))
-    if best.get("regularisation") is not None:
-        reg.set_params(**{best["regularisation"]: best["value"]})
+    if name is not None:
+        reg.set_params(**{name: value})
     rec = ResponseReconstructor(
         best["window_size"], reg, stride=best["stride"], merge=best["merge"]
     )
     return with_rate(rec, fs_rig, fs_model).fit(list(u), list(z))
+
+
+def score_search(
+    rig: Any,
+    plan: Sequence[tuple[Candidate, Mapping[str, Any]]],
+    data: SearchData,
+    cost: Sequence[str],
+    *,
+    rig_batch: int,
+    timings: dict[str, float],
+    error_score: float | str,
+    verbose: bool,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Score every checked candidate (:func:`check_search`): the table and the rig errors.
+
+    A rig that raises on every drive of the first candidate it is given, before it ever
+    returned a response, is broken rather than challenged by a candidate: the search stops
+    with that exception (a note says why) instead of scoring every cell ``error_score``.
+
+    Returns:
+        The table rows and one ``{cell fields..., "error": "Type: message"}`` per cell on
+        which the rig raised.
+    """
+    table: list[dict[str, Any]] = []
+    errors: list[dict[str, Any]] = []
+    answered = False  # has the rig returned a response (finite or diverged) yet
+    b = data.u_val.shape[0]
+    for cand, grids in tqdm(plan, disable=not verbose, desc="grid_search"):
+        faults: list[RigFault] = []
+        with warnings.catch_warnings(record=True) as caught:
+            # Re-issued below (through the caller's filters), except when a broken rig
+            # stops the search: then its exception replaces one warning per cell.
+            warnings.simplefilter("always")
+            rows = score_candidate(
+                rig,
+                cand,
+                data,
+                grids,
+                cost,
+                rig_batch=rig_batch,
+                timings=timings,
+                error_score=error_score,
+                faults=faults,
+            )
+        stop = not answered and bool(faults) and len(faults) == len(rows) * b
+        for w in caught:
+            if not (stop and issubclass(w.category, RigErrorWarning)):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        if stop:
+            _stop_search(faults[-1].error, len(faults), rows[0])
+        answered = answered or len(faults) < len(rows) * b
+        for g, cell in _faults_by_cell(faults, b).items():
+            err = cell[-1].error
+            errors.append({**_cell_key(rows[g]), "error": f"{type(err).__name__}: {err}"})
+        table += rows
+    return table, errors
+
+
+def _stop_search(err: Exception, n: int, row: Mapping[str, Any]) -> None:
+    """Re-raise the exception of a rig that has failed on every drive so far, with a note."""
+    err.add_note(
+        f"grid_search stopped: the rig raised on all {n} validation drives of the first "
+        f"candidate ({_cell_label(row)}) and has not returned a response yet, so the rig "
+        "itself fails. Fix the rig; raise torchrr.rig.RigDivergedError only for drives that "
+        "make it diverge."
+    )
+    raise err
+
+
+def _cell_key(row: Mapping[str, Any]) -> dict[str, Any]:
+    keys = ("window_size", "stride", "merge", "regressor", "regularisation", "value")
+    return {k: row[k] for k in keys}
 
 
 def grid_search(
@@ -461,6 +774,7 @@ def grid_search(
     refit: bool = True,
     verbose: bool = True,
     decomposition: str | None = None,
+    error_score: float | str = math.inf,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -490,9 +804,22 @@ def grid_search(
         verbose: show a progress bar.
         decomposition: ``"svd"`` or ``"gram"`` for the regressors that take a
             ``decomposition`` (PCR and Ridge); ``None``: their own setting.
+        error_score: what a cell scores when the rig raises anything but
+            :class:`~torchrr.rig.RigDivergedError` on one of its validation drives
+            (scikit-learn's convention): a number, by default ``inf``, with a
+            :class:`RigErrorWarning` naming the exception and the cell, so that one fault
+            does not lose the table; or ``"raise"`` to re-raise the exception. A rig that
+            raises on every drive of the first candidate, before it ever returned a
+            response, stops the search with its exception. Diverged drives always score
+            ``inf``.
 
     Returns:
-        A :class:`GridSearchResult`.
+        A :class:`GridSearchResult`; ``extra["rig_errors"]`` lists the cells on which the rig
+        raised, with the exception.
+
+    Raises:
+        ValueError, TypeError: for invalid arguments, found before the first fit (see
+            :func:`check_search`).
 
     Shape:
         - train: ``u`` ``(B, q, m)`` and ``z`` ``(B, o, m)``, or sequences of ``(B_i, ., m_i)``.
@@ -501,25 +828,25 @@ def grid_search(
     t_start = time.perf_counter()
     data = search_data(rig, train, val, val_mask, fs_model)
     cost_sensors = check_cost(rig, cost)
+    rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
+    error_score = _checks.check_error_score(error_score)
     candidates = expand_candidates(
         window_sizes, strides, merges, regressors, decomposition=decomposition
     )
-    largest = max(c.spec.size for c in candidates)
-    if largest > data.z_val_model.shape[-1]:
-        raise ValueError(
-            f"The validation set has {data.z_val_model.shape[-1]} samples (at "
-            f"{data.fs_model} Hz) but the largest window is {largest}; use shorter windows "
-            "or a longer validation recording."
-        )
     grids = {"n_components": latent_grid, "alpha": alpha_grid, **dict(param_grid or {})}
-    rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
+    plan = check_search(candidates, grids, data)
     timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig_and_score": 0.0, "refit": 0.0}
-    table: list[dict[str, Any]] = []
-    for cand in tqdm(candidates, disable=not verbose, desc="grid_search"):
-        table += score_candidate(
-            rig, cand, data, grids, cost_sensors, rig_batch=rig_batch, timings=timings
-        )
-    best = choose(table)
+    table, rig_errors = score_search(
+        rig,
+        plan,
+        data,
+        cost_sensors,
+        rig_batch=rig_batch,
+        timings=timings,
+        error_score=error_score,
+        verbose=verbose,
+    )
+    best = choose(table, rig_errors=rig_errors)
     model = None
     if refit:
         t0 = time.perf_counter()
@@ -536,4 +863,5 @@ def grid_search(
         timings=timings,
         sensors=tuple(rig.sensors),
         cost=cost_sensors,
+        extra={"rig_errors": rig_errors},
     )
