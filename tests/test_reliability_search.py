@@ -113,7 +113,7 @@ def test_search_on_diverging_rig(mimo_rig, sets):
         )
     costs = [r["cost"] for r in result.table]
     assert [math.isinf(c) for c in costs] == [False, True, False, True]
-    assert result.extra["rig_errors"] == []
+    assert all(r["rig_error"] is None for r in result.table)
 
     def unstable(v):
         raise RigDivergedError("unstable")
@@ -137,8 +137,9 @@ def test_flaky_rig_leaves_a_complete_table_with_one_inf_cell(mimo_rig, sets):
     assert all(math.isinf(v) for v in inf[0]["val_mffe"].values())
     for got, ref in zip(result.table, clean.table, strict=True):
         assert got is inf[0] or got["cost"] == ref["cost"]
-    [error] = result.extra["rig_errors"]
-    assert error["value"] == 0.1 and error["error"] == "OSError: controller connection lost"
+    assert inf[0]["rig_error"] == "OSError: controller connection lost"
+    assert sum(r["rig_error"] is not None for r in result.table) == 1
+    assert "rig_error" in result.to_csv().splitlines()[0]
     # In a batch, the retry one drive at a time recovers a fault that does not repeat.
     flaky = _wrap(_Calls(mimo_rig, _lost_connection(2)), mimo_rig)
     with warnings.catch_warnings():

@@ -146,14 +146,13 @@ class GridSearchResult:
         best: the winning cell: window_size, stride, merge, regressor, regularisation (name
             and value), val_mffe per sensor, cost.
         table: one row per grid cell with the validation output MFFE per sensor, the
-            validation input MFFE, the cost and the latent variables available
-            (``max_components``).
+            validation input MFFE, the cost, the latent variables available
+            (``max_components``) and ``rig_error``: ``None``, or the exception the rig raised
+            on the cell's drives as ``"Type: message"`` (the cell scored ``error_score``).
         model: the final model refit on training + validation (section 4.4.3), or ``None``.
         timings: wall seconds per stage.
         sensors: the rig's sensor names.
         cost: the sensors whose mean MFFE is minimised.
-        extra: ``"rig_errors"``: the cells on which the rig raised (cell fields and
-            ``"error"``, the exception as ``"Type: message"``); each scored ``error_score``.
     """
 
     best: dict[str, Any]
@@ -546,6 +545,7 @@ def score_candidate(
             "val_mffe": {s: float(out_err[g, i]) for i, s in enumerate(sensors)},
             "val_input_mffe": {ch: float(in_err[g, j]) for j, ch in enumerate(inputs)},
             "cost": c if math.isfinite(c) else math.inf,
+            "rig_error": None,
         }
         if g in by_cell:
             _score_fault(row, by_cell[g], data.u_val.shape[0], float(error_score))
@@ -580,6 +580,7 @@ def _score_fault(
     row["val_mffe"] = dict.fromkeys(row["val_mffe"], error_score)
     row["val_input_mffe"] = dict.fromkeys(row["val_input_mffe"], error_score)
     row["cost"] = error_score
+    row["rig_error"] = f"{type(err).__name__}: {err}"
     warnings.warn(
         f"The rig raised {type(err).__name__}: {err} on {len(faults)} of the {b} validation "
         f"drive(s) of the cell {_cell_label(row)}; the cell scores {error_score} "
@@ -589,15 +590,11 @@ def _score_fault(
     )
 
 
-def choose(
-    table: Sequence[Mapping[str, Any]], *, rig_errors: Sequence[Mapping[str, Any]] = ()
-) -> dict[str, Any]:
+def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The row of lowest cost; refuses an empty table or one where every cell scored inf.
 
-    Args:
-        table: the rows of a search.
-        rig_errors: the cells on which the rig raised (``GridSearchResult.extra
-            ["rig_errors"]``), so that an all-``inf`` table is explained correctly.
+    The error for an all-``inf`` table says whether the rig raised on some cells (their
+    ``rig_error``) or diverged on every one.
     """
     if not table:
         raise ValueError(
@@ -606,11 +603,12 @@ def choose(
         )
     best = dict(min(table, key=lambda r: r["cost"]))
     if not math.isfinite(best["cost"]):
-        if rig_errors:
+        faulted = [r["rig_error"] for r in table if r.get("rig_error")]
+        if faulted:
             raise RuntimeError(
-                f"Every grid cell scored inf: the rig raised on {len(rig_errors)} cell(s) "
-                f"(last: {rig_errors[-1]['error']}; see the RigErrorWarning messages) and "
-                "the validation drives of the others made it diverge."
+                f"Every grid cell scored inf: the rig raised on {len(faulted)} cell(s) "
+                f"(last: {faulted[-1]}; see the RigErrorWarning messages) and the validation "
+                "drives of the others made it diverge."
             )
         raise RuntimeError("Every candidate's validation drive made the rig diverge.")
     return best
@@ -693,19 +691,17 @@ def score_search(
     timings: dict[str, float],
     error_score: float | str,
     verbose: bool,
-) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Score every checked candidate (:func:`check_search`): the table and the rig errors.
+) -> list[dict[str, Any]]:
+    """Score every checked candidate (:func:`check_search`) into one table.
 
     A rig that raises on every drive of the first candidate it is given, before it ever
     returned a response, is broken rather than challenged by a candidate: the search stops
     with that exception (a note says why) instead of scoring every cell ``error_score``.
 
     Returns:
-        The table rows and one ``{cell fields..., "error": "Type: message"}`` per cell on
-        which the rig raised.
+        The table rows.
     """
     table: list[dict[str, Any]] = []
-    errors: list[dict[str, Any]] = []
     answered = False  # has the rig returned a response (finite or diverged) yet
     b = data.u_val.shape[0]
     for cand, grids in tqdm(plan, disable=not verbose, desc="grid_search"):
@@ -732,11 +728,8 @@ def score_search(
         if stop:
             _stop_search(faults[-1].error, len(faults), rows[0])
         answered = answered or len(faults) < len(rows) * b
-        for g, cell in _faults_by_cell(faults, b).items():
-            err = cell[-1].error
-            errors.append({**_cell_key(rows[g]), "error": f"{type(err).__name__}: {err}"})
         table += rows
-    return table, errors
+    return table
 
 
 def _stop_search(err: Exception, n: int, row: Mapping[str, Any]) -> None:
@@ -748,11 +741,6 @@ def _stop_search(err: Exception, n: int, row: Mapping[str, Any]) -> None:
         "make it diverge."
     )
     raise err
-
-
-def _cell_key(row: Mapping[str, Any]) -> dict[str, Any]:
-    keys = ("window_size", "stride", "merge", "regressor", "regularisation", "value")
-    return {k: row[k] for k in keys}
 
 
 def grid_search(
@@ -814,8 +802,8 @@ def grid_search(
             ``inf``.
 
     Returns:
-        A :class:`GridSearchResult`; ``extra["rig_errors"]`` lists the cells on which the rig
-        raised, with the exception.
+        A :class:`GridSearchResult`; the ``rig_error`` of a row names the exception the rig
+        raised on that cell, if any.
 
     Raises:
         ValueError, TypeError: for invalid arguments, found before the first fit (see
@@ -836,7 +824,7 @@ def grid_search(
     grids = {"n_components": latent_grid, "alpha": alpha_grid, **dict(param_grid or {})}
     plan = check_search(candidates, grids, data)
     timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig_and_score": 0.0, "refit": 0.0}
-    table, rig_errors = score_search(
+    table = score_search(
         rig,
         plan,
         data,
@@ -846,7 +834,7 @@ def grid_search(
         error_score=error_score,
         verbose=verbose,
     )
-    best = choose(table, rig_errors=rig_errors)
+    best = choose(table)
     model = None
     if refit:
         t0 = time.perf_counter()
@@ -863,5 +851,4 @@ def grid_search(
         timings=timings,
         sensors=tuple(rig.sensors),
         cost=cost_sensors,
-        extra={"rig_errors": rig_errors},
     )
