@@ -3,8 +3,11 @@
 Every candidate is judged by its **output** error (:mod:`torchrr.scoring`). The outer loop
 runs over window configurations and regressors (Fig. 4.2); the inner loop runs over the
 regularisation path of one decomposition (Fig. 4.3). The search is built from small steps:
-:func:`expand_candidates`, :func:`score_candidate`, :func:`choose` and :func:`refit_best`,
-the one refit that :func:`grid_search` and the experiments share.
+:func:`expand_candidates` and :func:`check_search` (everything knowable is checked before the
+first fit), :func:`score_candidate`, :func:`choose` and :func:`refit_best`, the one refit that
+:func:`grid_search` and the experiments share. A drive that makes the rig diverge scores
+``inf``; any other exception from the rig follows ``error_score`` (scikit-learn's
+convention), so that one rig fault does not lose the table.
 """
 
 from __future__ import annotations
