@@ -342,3 +342,34 @@ def test_lightning_validation_of_a_diverging_candidate_logs_inf(mimo_rig, sets):
     lost = _wrap(_Calls(mimo_rig, _lost_connection(1)), mimo_rig)
     with pytest.raises(OSError, match="controller connection lost"):
         trainer.validate(model, WindowDataModule(10, train=sets[0], val=sets[1], rig=lost))
+
+
+STUDY = """
+name: groups
+rig: {fs: 40.0, linear: true}
+sensors: [sprung_acc, spring_defl]
+signals:
+  dead_time: 0.5
+  train: {duration: 5.0}
+  val: {duration: 3.0}
+  test: {duration: 2.5, band: [0.01, 2.0]}
+grid:
+  window_lengths: [0.4, 0.2]
+  latent_grid: [20]
+  regressors: [pcr]
+cases:
+  - {name: Overlaps, grid: {merges: [ada], overlaps: [0.5]}}
+"""
+
+
+def test_study_checks_every_window_group_before_the_first_fit(tmp_path, no_fit):
+    from torchrr.experiments import load_config
+    from torchrr.experiments.runner import run_case
+
+    path = tmp_path / "study.yaml"
+    path.write_text(STUDY)
+    run = load_config(path)["runs"]["Overlaps"]
+    # One search per window length: 16 samples (32 columns) can take L = 20, but the
+    # second group, 8 samples (16 columns), has no cell at all.
+    with pytest.raises(ValueError, match="No grid cell can be evaluated"):
+        run_case(run)

@@ -55,6 +55,7 @@ __all__ = [
     "choose",
     "expand_candidates",
     "grid_search",
+    "plan_search",
     "refit_best",
     "regressor_templates",
     "regularisation_grid",
@@ -746,6 +747,40 @@ def _stop_search(err: Exception, n: int, row: Mapping[str, Any]) -> None:
     raise err
 
 
+def plan_search(
+    rig: Any,
+    *,
+    train: tuple[Any, Any],
+    val: tuple[Tensor, Tensor],
+    window_sizes: Sequence[int],
+    strides: Sequence[int] = (1,),
+    merges: Sequence[str] = ("ada",),
+    regressors: Sequence[Any] = ("ridge",),
+    latent_grid: str | Sequence[int] = "eq5.1",
+    alpha_grid: str | Sequence[float] = "dissertation",
+    param_grid: Mapping[str, Sequence[Any]] | None = None,
+    val_mask: Tensor | None = None,
+    fs_model: float | None = None,
+    decomposition: str | None = None,
+) -> tuple[SearchData, list[tuple[Candidate, dict[str, Any]]]]:
+    """Everything of a search that can be checked before the first fit.
+
+    The recordings against each other and the rig (at ``fs_model``), the candidates
+    (:func:`expand_candidates`) and their grids (:func:`check_search`). :func:`grid_search`
+    starts with it; a caller that runs several searches (the experiment runner) calls it
+    for all of them first. The arguments are :func:`grid_search`'s.
+
+    Returns:
+        The search data and the checked ``(candidate, grids)`` pairs.
+    """
+    data = search_data(rig, train, val, val_mask, fs_model)
+    candidates = expand_candidates(
+        window_sizes, strides, merges, regressors, decomposition=decomposition
+    )
+    grids = {"n_components": latent_grid, "alpha": alpha_grid, **dict(param_grid or {})}
+    return data, check_search(candidates, grids, data)
+
+
 def grid_search(
     rig: Any,
     *,
@@ -810,22 +845,31 @@ def grid_search(
 
     Raises:
         ValueError, TypeError: for invalid arguments, found before the first fit (see
-            :func:`check_search`).
+            :func:`plan_search`).
 
     Shape:
         - train: ``u`` ``(B, q, m)`` and ``z`` ``(B, o, m)``, or sequences of ``(B_i, ., m_i)``.
         - val: ``u`` ``(B_v, q, m_v)`` and ``z`` ``(B_v, o, m_v)``; val_mask ``(m_v,)``.
     """
     t_start = time.perf_counter()
-    data = search_data(rig, train, val, val_mask, fs_model)
+    data, plan = plan_search(
+        rig,
+        train=train,
+        val=val,
+        window_sizes=window_sizes,
+        strides=strides,
+        merges=merges,
+        regressors=regressors,
+        latent_grid=latent_grid,
+        alpha_grid=alpha_grid,
+        param_grid=param_grid,
+        val_mask=val_mask,
+        fs_model=fs_model,
+        decomposition=decomposition,
+    )
     cost_sensors = check_cost(rig, cost)
     rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
     error_score = _checks.check_error_score(error_score)
-    candidates = expand_candidates(
-        window_sizes, strides, merges, regressors, decomposition=decomposition
-    )
-    grids = {"n_components": latent_grid, "alpha": alpha_grid, **dict(param_grid or {})}
-    plan = check_search(candidates, grids, data)
     timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig_and_score": 0.0, "refit": 0.0}
     table = score_search(
         rig,
@@ -841,7 +885,7 @@ def grid_search(
     model = None
     if refit:
         t0 = time.perf_counter()
-        template = template_for(best, [c.regressor for c in candidates])
+        template = template_for(best, [c.regressor for c, _ in plan])
         u_all = [r[None] for r in as_recordings(train[0], "train u")] + [data.u_val]
         z_all = [r[None] for r in as_recordings(train[1], "train z")] + [data.z_val]
         model = refit_best(best, template, u_all, z_all, fs_rig=data.fs_rig, fs_model=data.fs_model)

@@ -25,6 +25,7 @@ from torchrr.selection import (
     SkippedCellsWarning,
     choose,
     grid_search,
+    plan_search,
     refit_best,
     regressor_templates,
     template_for,
@@ -244,6 +245,11 @@ def search_case(
         if grid["overlaps"] is None
         else [([s], _strides_for(s, grid)) for s in sizes]
     )
+    checks = {k: v for k, v in common.items() if k not in ("cost", "rig_batch", "verbose")}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SkippedCellsWarning)
+        for window_sizes, strides in groups:  # every group is checked before the first fit
+            plan_search(systems.lab, window_sizes=window_sizes, strides=strides, **checks)
     table: list[dict[str, Any]] = []
     timings: dict[str, float] = {}
     for window_sizes, strides in groups:
