@@ -158,13 +158,13 @@ def test_bad_cases_and_files(tmp_path: Path) -> None:
         load_config(write_config(tmp_path, "name: [unclosed"))
     with pytest.raises(ValueError, match="is empty"):
         load_config(write_config(tmp_path, ""))
-    # Unknown generator keywords and rig parameters surface when the case runs.
+    # Unknown generator keywords and rig parameters are refused when the config loads.
     text = TINY.replace("train: {duration: 5.0}", "train: {duration: 5.0, holdd: 0.2}")
-    with pytest.raises(ValueError, match=r"'holdd' in signals.train; valid keys: .*hold"):
-        run_study(load_config(write_config(tmp_path, text)), out=tmp_path / "o")
+    with pytest.raises(ValueError, match=r"'holdd' in case 'No Overlap': signals.train; valid"):
+        load_config(write_config(tmp_path, text))
     text = TINY.replace("linear: true}", "linear: true, params: {mass: 3}}")
-    with pytest.raises(ValueError, match=r"'mass' in rig.params; valid keys: sprung_mass"):
-        run_study(load_config(write_config(tmp_path, text)), out=tmp_path / "o")
+    with pytest.raises(ValueError, match=r"'mass' in case 'No Overlap': rig.params; valid keys"):
+        load_config(write_config(tmp_path, text))
     # A bad config on the command line is exit status 2 with the message, not a traceback.
     assert main([str(write_config(tmp_path, "name: x\ncases: []\n")), "--quiet"]) == 2
 

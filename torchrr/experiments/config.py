@@ -24,9 +24,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import inspect
 import math
 import types
 import typing
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +38,12 @@ import yaml
 from jsonargparse import ArgumentError, ArgumentParser, Namespace
 from jsonargparse.typing import NonNegativeInt, NotEmptyStr, PositiveInt, restricted_number_type
 
+from torchrr.experiments.files import check_folder_name, slug
+from torchrr.functional import MERGE_METHODS
 from torchrr.nn.regressors.base import DECOMPOSITIONS
+from torchrr.reconstruct import resolve_regressor
+from torchrr.rig import QuarterCarParams
+from torchrr.signals import GENERATORS
 from torchrr.signals.integrate import DETREND_METHODS
 
 Positive = restricted_number_type(
@@ -58,6 +65,16 @@ Matrix = list[list[float]] | list[float] | float | None
 
 #: The three recordings of a case, in the order they are simulated.
 SETS: tuple[str, ...] = typing.get_args(SetName)
+
+#: Bounds that keep a config from exhausting memory before anything runs: window lengths
+#: of a ``{start, stop, num}`` range, samples of one padded recording at the rig rate, and
+#: nodes of a YAML file with its aliases expanded (the "billion laughs" bomb).
+MAX_WINDOW_LENGTHS = 10_000
+MAX_RECORD_SAMPLES = 10_000_000
+MAX_YAML_NODES = 200_000
+
+#: Drive keywords that the runner sets itself, never a config.
+RESERVED_SIGNAL_KEYS = ("duration", "fs", "generator", "dtype", "device")
 
 #: What ``--quick`` does on top of a config's own ``quick`` section.
 QUICK_DEFAULTS = {"max_window_lengths": 2, "max_strides": 2, "max_latent": 6}
@@ -390,16 +407,27 @@ def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str
     return out
 
 
-def window_lengths(spec: list[float] | Mapping[str, Any]) -> list[float]:
+def window_lengths(
+    spec: list[float] | Mapping[str, Any], where: str = "grid.window_lengths"
+) -> list[float]:
     """Window lengths in seconds from a validated list or ``{start, stop, num}`` (linspace).
+
+    Raises:
+        ValueError: for more than :data:`MAX_WINDOW_LENGTHS` values, naming ``where``.
 
     Example:
         >>> window_lengths({"start": 1.0, "stop": 2.0, "num": 3})
         [1.0, 1.5, 2.0]
     """
+    num = len(spec) if not isinstance(spec, Mapping) else int(spec["num"])
+    if num > MAX_WINDOW_LENGTHS:
+        raise ValueError(
+            f"{where} asks for {num} window lengths; at most {MAX_WINDOW_LENGTHS} are allowed "
+            "(each is a column of the grid search). Use a coarser grid."
+        )
     if not isinstance(spec, Mapping):
         return [float(v) for v in spec]
-    start, stop, num = float(spec["start"]), float(spec["stop"]), int(spec["num"])
+    start, stop = float(spec["start"]), float(spec["stop"])
     if num == 1:
         return [start]
     return [start + (stop - start) * i / (num - 1) for i in range(num)]
@@ -595,13 +623,34 @@ def _resolve_signals(signals: Any) -> Any:
     return out
 
 
-def _check_run(run: Mapping[str, Any], where: str) -> None:
-    """The rules of one resolved run that its types cannot express."""
-    rig = run["rig"]
-    if rig["kind"] == "linear" and any(rig[m] is None for m in "ABCD"):
-        raise ValueError(f"{where}: rig.kind 'linear' needs the matrices A, B, C and D.")
-    if rig["kind"] == "linear" and rig["mismatch"]:
-        raise ValueError(f"{where}: rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
+def drive_call(spec: Mapping[str, Any], where: str) -> tuple[Any, float, dict[str, Any]]:
+    """The generator, duration and keywords of a drive ``{kind, duration, <keywords>}``.
+
+    Raises:
+        ValueError: for an unknown kind (listing the valid ones) or a keyword that is not
+            the generator's (listing its keywords), naming ``where``.
+    """
+    spec = dict(spec)
+    kind = spec.pop("kind")
+    if kind not in GENERATORS:
+        raise ValueError(
+            f"{where}: unknown signal kind {kind!r}; valid kinds: {', '.join(GENERATORS)}."
+        )
+    fn = GENERATORS[kind]
+    valid = [p for p in inspect.signature(fn).parameters if p not in RESERVED_SIGNAL_KEYS]
+    duration = spec.pop("duration")
+    check_keys(spec, valid, where)
+    if isinstance(spec.get("band"), list):
+        spec["band"] = tuple(spec["band"])
+    return fn, float(duration), spec
+
+
+def _check_signals(run: Mapping[str, Any], where: str) -> None:
+    """Every drive: kind and duration given, keywords the generator's, a bounded size."""
+    fs = float(run["rig"]["fs"])
+    lengths = window_lengths(run["grid"]["window_lengths"], f"{where}: grid.window_lengths")
+    dead = run["signals"]["dead_time"]
+    dead = max(lengths) + 2.0 / float(run["fs_model"] or fs) if dead == "auto" else float(dead)
     for name in SETS:
         spec = run["signals"][name]
         missing = [k for k in ("kind", "duration") if k not in spec]
@@ -613,6 +662,54 @@ def _check_run(run: Mapping[str, Any], where: str) -> None:
         reason = _explain(Positive, spec["duration"], f"{where}: ", f"signals.{name}.duration", "")
         if reason is not None:
             raise ValueError(reason)
+        samples = (float(spec["duration"]) + 2 * dead) * fs
+        if samples > MAX_RECORD_SAMPLES:
+            raise ValueError(
+                f"{where}: signals.{name} would record {samples:.3g} samples (duration "
+                f"{spec['duration']} s plus 2 x {dead:.3g} s dead time at rig.fs = {fs} Hz); at "
+                f"most {MAX_RECORD_SAMPLES} are allowed. Shorten the drive or lower rig.fs."
+            )
+        fn, duration, kwargs = drive_call(spec, f"{where}: signals.{name}")
+        try:
+            # Cheap next to the rig: wrong keyword values are refused before any simulation.
+            # Its warnings (e.g. a band above Nyquist) come when the case runs.
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                fn(duration, fs, **kwargs)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{where}: signals.{name}: {err}") from None
+
+
+def _check_grid(run: Mapping[str, Any], where: str) -> None:
+    """Merge names and regressors of the grid, and the rig parameters' names."""
+    check_keys(
+        run["rig"]["params"],
+        [f.name for f in dataclasses.fields(QuarterCarParams)],
+        f"{where}: rig.params",
+    )
+    grid = run["grid"]
+    for i, merge in enumerate(grid["merges"]):
+        if merge not in MERGE_METHODS:
+            raise ValueError(
+                f"{where}: grid.merges[{i}] must be one of {', '.join(MERGE_METHODS)}, got "
+                f"{merge!r}."
+            )
+    for i, regressor in enumerate(grid["regressors"]):
+        try:
+            resolve_regressor(regressor)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{where}: grid.regressors[{i}]: {err}") from None
+
+
+def _check_run(run: Mapping[str, Any], where: str) -> None:
+    """The rules of one resolved run that its types cannot express."""
+    rig = run["rig"]
+    if rig["kind"] == "linear" and any(rig[m] is None for m in "ABCD"):
+        raise ValueError(f"{where}: rig.kind 'linear' needs the matrices A, B, C and D.")
+    if rig["kind"] == "linear" and rig["mismatch"]:
+        raise ValueError(f"{where}: rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
+    _check_grid(run, where)
+    _check_signals(run, where)
 
 
 def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, Any]:
@@ -701,10 +798,10 @@ def _apply_quick(config: dict[str, Any], quick: Mapping[str, Any]) -> dict[str, 
     caps = QUICK_DEFAULTS
     quick_lengths = (quick.get("grid") or {}).get("window_lengths")
 
-    def shrink(grid: Mapping[str, Any]) -> dict[str, Any]:
+    def shrink(grid: Mapping[str, Any], where: str) -> dict[str, Any]:
         out = dict(grid)
         if "window_lengths" in out:
-            lengths = window_lengths(out["window_lengths"])
+            lengths = window_lengths(out["window_lengths"], f"{where}.window_lengths")
             keep = caps["max_window_lengths"]
             out["window_lengths"] = lengths[:keep] if len(lengths) > keep else lengths
         for key in ("strides", "overlaps"):
@@ -715,15 +812,15 @@ def _apply_quick(config: dict[str, Any], quick: Mapping[str, Any]) -> dict[str, 
                 out[key] = out[key][: caps["max_latent"]]
         return out
 
-    config["grid"] = shrink(config["grid"])
+    config["grid"] = shrink(config["grid"], "grid")
     if config["grid"].get("latent_grid", "eq5.1") == "eq5.1":
         config["grid"]["latent_grid"] = [1, 2, 4, 8, 16, 32][: caps["max_latent"]]
-    for case in config["cases"]:
+    for i, case in enumerate(config["cases"]):
         if isinstance(case.get("grid"), Mapping):
             if quick_lengths is not None and "window_lengths" in case["grid"]:
                 # The quick section's window lengths win over the cases' own.
                 case["grid"] = {**case["grid"], "window_lengths": quick_lengths}
-            case["grid"] = shrink(case["grid"])
+            case["grid"] = shrink(case["grid"], f"cases[{i}].grid")
     config["repeats"] = 1
     return config
 
@@ -756,6 +853,20 @@ def _parse_study(
     return study
 
 
+def _check_slugs(names: list[str]) -> None:
+    """Case names that give the same file name (``grid_<slug>.csv``) would overwrite each other."""
+    by_slug: dict[str, list[str]] = {}
+    for name in names:
+        by_slug.setdefault(slug(name), []).append(name)
+    clashes = [group for group in by_slug.values() if len(group) > 1]
+    if clashes:
+        listed = "; ".join(" and ".join(map(repr, g)) + f" -> {slug(g[0])!r}" for g in clashes)
+        raise ValueError(
+            f"Case names must give distinct file names; {listed}. Rename one of each (file "
+            "names keep letters and digits, lower-cased, and join the rest with '_')."
+        )
+
+
 def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     """Check a parsed config, fill in defaults and resolve every case.
 
@@ -781,10 +892,12 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     )
     if quick:
         study = _apply_quick(patched, section)
+    check_folder_name(study["name"], "name")
     names = [case["name"] for case in study["cases"]]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise ValueError(f"Case names must be unique; repeated: {', '.join(dupes)}.")
+    _check_slugs(names)
     if study["baseline"] is not None and study["baseline"] not in names:
         raise ValueError(
             f"baseline {study['baseline']!r} is not a case; cases: {', '.join(names)}."
@@ -794,8 +907,67 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
     return study
 
 
+class ConfigLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses duplicate keys and oversized alias expansions.
+
+    An alias shares its anchor's node, so a few lines can describe a document of billions of
+    nodes ("billion laughs"); anything that copies it (validation does) would exhaust memory.
+    The composed document is measured with its aliases expanded, in time proportional to the
+    distinct nodes, and refused above :data:`MAX_YAML_NODES`.
+    """
+
+    def get_single_node(self) -> Any:
+        node = super().get_single_node()
+        if node is not None:
+            size = _expanded_size(node, {}, set())
+            if size > MAX_YAML_NODES:
+                raise yaml.YAMLError(
+                    f"the document expands to {size:.3g} nodes through its aliases (&anchor / "
+                    f"*alias); at most {MAX_YAML_NODES} are allowed. Write the values out "
+                    "instead of nesting aliases."
+                )
+        return node
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(
+                key_node, yaml.ScalarNode
+            ):
+                continue
+            key = self.construct_object(key_node)
+            if key in seen:
+                raise yaml.YAMLError(
+                    f"duplicate key {key!r} at line {key_node.start_mark.line + 1} (first at "
+                    f"line {seen[key].start_mark.line + 1}); give each key once."
+                )
+            seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
+
+
+def _expanded_size(node: Any, sizes: dict[int, int], stack: set[int]) -> int:
+    """Nodes under ``node`` with aliases expanded (memoised on the shared nodes)."""
+    if id(node) in sizes:
+        return sizes[id(node)]
+    if id(node) in stack:
+        raise yaml.YAMLError("an alias refers to a node that contains it (a recursive alias).")
+    stack.add(id(node))
+    size = 1
+    if isinstance(node, yaml.SequenceNode):
+        size += sum(_expanded_size(child, sizes, stack) for child in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            size += _expanded_size(key, sizes, stack) + _expanded_size(value, sizes, stack)
+    stack.discard(id(node))
+    sizes[id(node)] = size
+    return size
+
+
 def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
-    """Read a study config with ``yaml.safe_load`` and validate it (see :func:`validate`).
+    """Read a study config with a safe YAML loader and validate it (see :func:`validate`).
+
+    The loader (:class:`ConfigLoader`) is ``yaml.SafeLoader`` that also refuses duplicate
+    keys and alias expansions beyond :data:`MAX_YAML_NODES` nodes.
 
     Args:
         path: the YAML file.
@@ -803,13 +975,13 @@ def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
 
     Raises:
         FileNotFoundError: when ``path`` does not exist.
-        ValueError: for YAML syntax errors or an invalid config.
+        ValueError: for YAML syntax errors, duplicate keys, alias bombs or an invalid config.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"Study config {str(path)!r} not found.")
     try:
-        config = yaml.safe_load(path.read_text())
+        config = yaml.load(path.read_text(), Loader=ConfigLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: not valid YAML: {err}") from err
     if config is None:

@@ -11,7 +11,22 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write", "jsonable", "slug", "write_json", "write_text"]
+__all__ = [
+    "atomic_write",
+    "check_folder_name",
+    "file_mode",
+    "jsonable",
+    "slug",
+    "write_json",
+    "write_text",
+]
+
+
+def file_mode() -> int:
+    """The mode a new file gets from ``open``: ``0o666`` less the process's umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
 
 
 def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
@@ -25,6 +40,8 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
+        # mkstemp creates the file 0600; results follow the umask as ``open`` would.
+        os.chmod(tmp, file_mode())
         write(Path(tmp))
         os.replace(tmp, path)
     except BaseException:
@@ -57,3 +74,25 @@ def jsonable(value: Any) -> Any:
 def slug(name: str) -> str:
     """A file-name-safe form of a case name."""
     return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "case"
+
+
+def check_folder_name(name: str, what: str) -> str:
+    """``name`` if it is one plain folder name, else ``ValueError``.
+
+    A study's name is its default output folder (``runs/<name>``), so it must not climb out
+    of ``runs`` (``..``), name another place (an absolute path) or nest folders (``/``).
+    """
+    bad = (
+        not name
+        or name in (".", "..")
+        or any(c in name for c in "/\\\0")
+        or Path(name).is_absolute()
+        or ":" in name[:2]
+    )
+    if bad:
+        raise ValueError(
+            f"{what} must be a plain folder name (no '/', '\\', '..' or absolute path), got "
+            f"{name!r}; it names the default output folder runs/<name>. Rename it, e.g. "
+            f"{slug(name)!r}, and give the output folder with --out."
+        )
+    return name

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
 import statistics
 import time
@@ -29,11 +28,8 @@ from torchrr.selection import (
     regressor_templates,
     template_for,
 )
-from torchrr.signals import GENERATORS, add_noise, pad
+from torchrr.signals import add_noise, pad
 from torchrr.signals.integrate import integrate
-
-# Set by the runner itself, never by a config.
-_RESERVED = ("duration", "fs", "generator", "dtype", "device")
 
 #: Sensor names after one integration (section 5.6: acceleration -> velocity -> displacement).
 _INTEGRATED = {
@@ -125,22 +121,10 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
 
 def make_drive(spec: Mapping[str, Any], fs: float, where: str, seed_offset: int) -> Tensor:
     """A drive ``(B, 1, m)`` from ``{kind, duration, seed, <generator keywords>}``."""
-    spec = dict(spec)
-    kind = spec.pop("kind")
-    if kind not in GENERATORS:
-        raise ValueError(
-            f"{where}: unknown signal kind {kind!r}; valid kinds: {', '.join(GENERATORS)}."
-        )
-    fn = GENERATORS[kind]
-    valid = [p for p in inspect.signature(fn).parameters if p not in _RESERVED]
-    duration = spec.pop("duration")
-    cfg.check_keys(spec, valid, where)
-    if spec.get("seed") is not None:
-        spec["seed"] = int(spec["seed"]) + seed_offset
-    for key in ("band",):
-        if isinstance(spec.get(key), list):
-            spec[key] = tuple(spec[key])
-    return fn(float(duration), fs, **spec)
+    fn, duration, kwargs = cfg.drive_call(spec, where)
+    if kwargs.get("seed") is not None:
+        kwargs["seed"] = int(kwargs["seed"]) + seed_offset
+    return fn(duration, fs, **kwargs)
 
 
 def window_samples(lengths_s: list[float], fs_model: float) -> list[int]:
