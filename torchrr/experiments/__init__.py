@@ -1,7 +1,8 @@
 """The dissertation's studies, run from YAML configs.
 
 Run a study with ``python -m torchrr.experiments configs/merge_methods.yaml [--out DIR]
-[--quick] [--quiet] [--case NAME ...]`` or the ``torchrr`` console script. Each case follows
+[--quick] [--quiet] [--case NAME ...] [--overwrite | --resume]`` or the ``torchrr`` console
+script. Each case follows
 the procedure of section 4.6: APRBS training and validation drives and an ISO 8608 test road
 (section 4.1), padded with dead time (section 4.1.4) and passed through the rig; a grid
 search over window configurations and the regularisation path, scored by validation output
@@ -10,7 +11,12 @@ model (section 4.4.3) is then scored on every set by input and output MFFE (eq. 
 time excluded.
 
 Outputs, in ``--out`` (default: the config's ``out``, else ``runs/<name>``), all written
-atomically:
+atomically and nowhere else (case names become file names through a slug; a study ``name``
+must be a plain folder name). The folder is checked before anything is computed: it must be
+writable and, if it exists and is not empty, the run needs ``--overwrite`` (the earlier run's
+files are removed first) or ``--resume`` (cases recorded with the same settings are kept).
+Each case is recorded in ``cases/<slug>.json`` as soon as it finishes, so a run that fails
+or is killed keeps its finished cases, and ``--resume`` runs only the rest:
 
 - ``results.md``: the MFFE table (rows: cases, columns: set x signal), the chosen
   hyper-parameters and the settings; ``results.csv`` (long format) and ``results.json``
@@ -67,16 +73,16 @@ from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from pathlib import Path
 
 from torchrr.experiments.config import load_config, validate
-from torchrr.experiments.runner import run_case, run_study
+from torchrr.experiments.runner import CaseFailedError, run_case, run_study
 
-__all__ = ["load_config", "main", "run_case", "run_study", "validate"]
+__all__ = ["CaseFailedError", "load_config", "main", "run_case", "run_study", "validate"]
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line: run one or more study configs. Returns the exit status."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="torchrr",
         description="Run dissertation studies from YAML configs (see torchrr.experiments).",
@@ -86,18 +92,54 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="tiny grids, for smoke runs")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--case", action="append", default=None, help="run only this case")
+    again = parser.add_mutually_exclusive_group()
+    again.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="reuse a non-empty output folder: remove the earlier run's files, run every case",
+    )
+    again.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse a non-empty output folder: keep its finished cases, run the rest",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: run one or more study configs. Returns the exit status.
+
+    Exit status 2: a config, an option or an output folder was refused before anything was
+    computed; 1: a case failed (the cases finished before it are recorded, see ``--resume``).
+    """
+    parser = _parser()
     args = parser.parse_args(argv)
     if args.out is not None and len(args.configs) > 1:
         parser.error("--out takes one config; omit it to use runs/<name> per study.")
-    for path in args.configs:
+    try:
+        # Every config is read before any study runs.
+        configs = [load_config(path, quick=args.quick) for path in args.configs]
+    except (FileNotFoundError, ValueError) as err:
+        print(f"torchrr: {err}", file=sys.stderr)
+        return 2
+    for config in configs:
         try:
-            config = load_config(path, quick=args.quick)
-        except (FileNotFoundError, ValueError) as err:
-            print(f"torchrr: {err}", file=sys.stderr)
+            doc = run_study(
+                config,
+                out=args.out,
+                quick=args.quick,
+                verbose=not args.quiet,
+                cases=args.case,
+                overwrite=args.overwrite,
+                resume=args.resume,
+            )
+        except ValueError as err:
+            print(f"torchrr: {config['name']}: {err}", file=sys.stderr)
             return 2
-        doc = run_study(
-            config, out=args.out, quick=args.quick, verbose=not args.quiet, cases=args.case
-        )
+        except CaseFailedError as err:
+            traceback.print_exception(err.__cause__, file=sys.stderr)
+            print(f"torchrr: {config['name']}: {err}", file=sys.stderr)
+            return 1
         if not args.quiet:
             out_dir = Path(doc["files"][0]).parent
             print(f"{config['name']}: {doc['wall_time_s']:.1f} s, results in {out_dir}")

@@ -15,6 +15,7 @@ import torch
 from torch import Tensor
 
 import torchrr.experiments.config as cfg
+import torchrr.experiments.folder as folder
 import torchrr.experiments.outputs as outputs
 from torchrr.experiments.files import jsonable
 from torchrr.functional import mffe
@@ -402,6 +403,92 @@ def _summary(
     return out
 
 
+class CaseFailedError(RuntimeError):
+    """A case of a study failed; the cases finished before it are recorded in its folder.
+
+    Attributes:
+        case: the name of the case that failed (its exception is ``__cause__``).
+        finished: the cases recorded in ``folder / "cases"``, this run's and earlier ones'.
+        folder: the study's output folder.
+    """
+
+    def __init__(self, case: str, finished: list[str], folder: Path, err: BaseException):
+        self.case, self.finished, self.folder = case, finished, folder
+        kept = (
+            f"the {len(finished)} finished case(s) ({', '.join(finished)}) are recorded in "
+            f"{str(folder / 'cases')!r}"
+            if finished
+            else "no case had finished"
+        )
+        super().__init__(
+            f"case {case!r} failed ({type(err).__name__}: {err}); {kept}. Fix the cause and "
+            "rerun with --resume (resume=True) to run only the cases that did not finish."
+        )
+
+
+def _selected(config: Mapping[str, Any], cases: list[str] | None) -> list[str]:
+    names = [c["name"] for c in config["cases"]]
+    if cases:
+        unknown = [c for c in cases if c not in names]
+        if unknown:
+            raise ValueError(f"Unknown case(s) {', '.join(unknown)}; cases: {', '.join(names)}.")
+        names = [n for n in names if n in cases]
+    return names
+
+
+def _case_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """What a case record must match to be resumed: the run settings and the repeats."""
+    return {
+        "run": config["runs"][name],
+        "repeats": config["repeats"],
+        "reseed": config.get("reseed", "noise"),
+    }
+
+
+def _run_repeats(config: Mapping[str, Any], name: str, verbose: bool) -> list[dict[str, Any]]:
+    """Every repeat of one case (section 7.2's paired repeats)."""
+    runs = []
+    reseed = config.get("reseed", "noise")
+    for r in range(config["repeats"]):
+        res = run_case(
+            config["runs"][name],
+            seed_offset=1000 * r,
+            signal_seed_offset=1000 * r if reseed == "all" else 0,
+            verbose=verbose,
+        )
+        runs.append(res)
+        if verbose:
+            b = res["best"]
+            print(
+                f"[{config['name']}] {name} (repeat {r}): T_w={b['window_length_s']:.3g} s, "
+                f"stride={b['stride']}, {b['regularisation']}={b['value']:.4g}, "
+                f"{res['timings']['case_total']:.1f} s",
+                flush=True,
+            )
+    return runs
+
+
+def _run_cases(
+    config: Mapping[str, Any], names: list[str], out_dir: Path, resume: bool, verbose: bool
+) -> dict[str, list[dict[str, Any]]]:
+    """Run (or, resuming, load) every case, recording each one as soon as it finishes."""
+    results: dict[str, list[dict[str, Any]]] = {}
+    for name in names:
+        settings = _case_settings(config, name)
+        runs = folder.read_case(out_dir, name, settings) if resume else None
+        if runs is not None:
+            if verbose:
+                print(f"[{config['name']}] {name}: finished by an earlier run, kept", flush=True)
+        else:
+            try:
+                runs = _run_repeats(config, name, verbose)
+            except Exception as err:
+                raise CaseFailedError(name, list(results), out_dir, err) from err
+            folder.write_case(out_dir, name, runs, settings)
+        results[name] = runs
+    return results
+
+
 def run_study(
     config: Mapping[str, Any] | str | Path,
     *,
@@ -409,8 +496,15 @@ def run_study(
     quick: bool = False,
     verbose: bool = False,
     cases: list[str] | None = None,
+    overwrite: bool = False,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Run every case of a study and write its tables, hyper-parameters and figures.
+
+    Before anything is computed, the config is validated, every case's rig is built and the
+    output folder is checked (:func:`torchrr.experiments.folder.prepare`): it must be a
+    writable folder, and an existing non-empty one needs ``overwrite`` or ``resume``. Each
+    case is recorded in ``cases/<slug>.json`` as soon as it finishes.
 
     Args:
         config: a validated config (:func:`~torchrr.experiments.load_config`) or a YAML path.
@@ -419,45 +513,33 @@ def run_study(
             ``load_config`` otherwise).
         verbose: progress bars and one line per case.
         cases: run only these case names.
+        overwrite: reuse a non-empty folder, removing the files of the earlier run first.
+        resume: reuse a non-empty folder, keeping the cases its records hold (recorded
+            with the same settings) and running only the others.
 
     Returns:
         The results document that is also written to ``results.json``, with ``files``: the
         paths written.
+
+    Raises:
+        ValueError: before anything is computed, for an invalid config, an unknown case, a
+            rig that cannot be built, or an output folder that cannot take the results.
+        CaseFailedError: when a case fails; the finished cases stay recorded.
     """
     if not isinstance(config, Mapping):
         config = cfg.load_config(config, quick=quick)
     elif "runs" not in config:
         config = cfg.validate(dict(config), quick=quick)
-    names = [c["name"] for c in config["cases"]]
-    if cases:
-        unknown = [c for c in cases if c not in names]
-        if unknown:
-            raise ValueError(f"Unknown case(s) {', '.join(unknown)}; cases: {', '.join(names)}.")
-        names = [n for n in names if n in cases]
-    out_dir = Path(out or config["out"] or Path("runs") / config["name"])
-    t0 = time.perf_counter()
-    results: dict[str, list[dict[str, Any]]] = {}
-    reseed = config.get("reseed", "noise")
+    names = _selected(config, cases)
     for name in names:
-        results[name] = []
-        for r in range(config["repeats"]):
-            res = run_case(
-                config["runs"][name],
-                seed_offset=1000 * r,
-                signal_seed_offset=1000 * r if reseed == "all" else 0,
-                verbose=verbose,
-            )
-            results[name].append(res)
-            if verbose:
-                b = res["best"]
-                print(
-                    f"[{config['name']}] {name} (repeat {r}): T_w={b['window_length_s']:.3g} s, "
-                    f"stride={b['stride']}, {b['regularisation']}={b['value']:.4g}, "
-                    f"{res['timings']['case_total']:.1f} s",
-                    flush=True,
-                )
+        build_systems(config["runs"][name])  # sensor names, integration: refused up front
+    out_dir = Path(out or config["out"] or Path("runs") / config["name"])
+    folder.prepare(out_dir, overwrite=overwrite, resume=resume)
+    t0 = time.perf_counter()
+    results = _run_cases(config, names, out_dir, resume, verbose)
     wall = time.perf_counter() - t0
 
+    reseed = config.get("reseed", "noise")
     baselines = config.get("baselines") or cfg.resolve_baselines(config)
     summary = {name: _summary(runs, results, baselines.get(name)) for name, runs in results.items()}
     doc = {
@@ -476,5 +558,6 @@ def run_study(
         "source": config.get("source"),
     }
     files = outputs.write_all(out_dir, config, doc, results)
+    folder.remove_stale(out_dir, files)
     doc["files"] = [str(f) for f in files]
     return doc
