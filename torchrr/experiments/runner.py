@@ -439,7 +439,7 @@ def _selected(config: Mapping[str, Any], cases: list[str] | None) -> list[str]:
 def _case_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
     """What a case record must match to be resumed: the run settings and the repeats."""
     return {
-        "run": config["runs"][name],
+        **config["runs"][name],
         "repeats": config["repeats"],
         "reseed": config.get("reseed", "noise"),
     }
