@@ -13,10 +13,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from torchrr.experiments import CaseFailedError, load_config, main, run_study, validate
 from torchrr.experiments import runner as runner_module
-from torchrr.experiments.files import write_text
+from torchrr.experiments.files import check_folder_name, slug, write_text
+from torchrr.experiments.folder import record_path
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,6 +90,21 @@ def test_study_names_must_be_plain_folder_names(name: str) -> None:
         validate(mini(name=name))
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.text(min_size=1, max_size=12, alphabet=st.characters(codec="utf-8")))
+def test_any_name_stays_inside(name: str) -> None:
+    out = Path("/srv/out")
+    # Case names only reach the folder through their slug.
+    for path in (out / f"grid_{slug(name)}.csv", record_path(out, name)):
+        assert ".." not in path.parts and path.parent in (out, out / "cases")
+    try:
+        check_folder_name(name, "name")
+    except ValueError:
+        return
+    # An accepted study name is one folder below runs/.
+    assert (Path("runs") / name).parent == Path("runs") and name not in (".", "..")
+
+
 def test_case_names_that_give_one_file_name_are_refused() -> None:
     config = mini()
     config["cases"][1]["name"] = "First!"
@@ -126,8 +144,12 @@ def test_folder_is_checked_before_anything_runs(tmp_path, monkeypatch, capsys) -
     bad["cases"][2]["sensors"] = ["sprung_acc", "speedometer"]
     with pytest.raises(ValueError, match="speedometer"):
         run_study(validate(bad), out=tmp_path / "fresh")
+    # Several configs: every output folder is checked before the first study runs.
+    one = write_config(tmp_path, mini(name="one", out=str(tmp_path / "one")), "one.yaml")
+    two = write_config(tmp_path, mini(name="two", out=str(busy)), "two.yaml")
+    assert main([str(one), str(two), "--quiet"]) == 2
     assert (busy / "notes.txt").read_text() == "mine"
-    assert not (tmp_path / "fresh").exists()
+    assert not (tmp_path / "fresh").exists() and not (tmp_path / "one").exists()
 
 
 def _comparable(out: Path) -> dict[str, str]:
@@ -136,18 +158,16 @@ def _comparable(out: Path) -> dict[str, str]:
     doc.pop("wall_time_s")
     for case in doc["cases"].values():
         case.pop("timings")
-    md = [
-        line.rsplit("|", 2)[0] if line.startswith("| ") and "#" not in line else line
-        for line in (out / "results.md").read_text().splitlines()
-        if not line.startswith("- wall time")
-    ]
+    md, hyper = [], False
+    for line in (out / "results.md").read_text().splitlines():
+        hyper = line == "## Chosen hyper-parameters" or (hyper and not line.startswith("## "))
+        if hyper and line.startswith("| "):
+            line = line.rsplit("|", 2)[0]  # the time [s] column
+        if not line.startswith("- wall time"):
+            md.append(line)
     tables = {p.name: p.read_text() for p in sorted(out.glob("grid_*.csv"))}
-    return {
-        "json": json.dumps(doc),
-        "md": "\n".join(md),
-        "csv": (out / "results.csv").read_text(),
-        **tables,
-    }
+    csv = (out / "results.csv").read_text()
+    return {"json": json.dumps(doc), "md": "\n".join(md), "csv": csv, **tables}
 
 
 def test_failed_case_keeps_finished_ones_and_resume_completes_them(

@@ -29,15 +29,18 @@ or is killed keeps its finished cases, and ``--resume`` runs only the rest:
   window length x regularisation, or x overlap when strides vary; cf. Fig. 5.14) and
   ``latent_curves.png`` (validation cost along the path at the chosen window; cf. Fig. 5.16).
 
-Config schema: YAML read with ``yaml.safe_load``, then typed configs read by jsonargparse
+Config schema: YAML read with a safe loader that also refuses duplicate keys and alias bombs
+(:class:`~torchrr.experiments.config.ConfigLoader`), then typed configs read by jsonargparse
 (the library of ``torchrr-train``). The dataclasses of :mod:`torchrr.experiments.config` are
 the single source of truth: each key is declared once there, with its type, its default and
-its meaning. Unknown keys (the message lists the valid ones), wrong types (it says the
-expected one), bad choices (it lists them) and missing required keys raise ``ValueError``
+its meaning. Unknown keys (the message lists the valid ones; rig parameters, signal keywords,
+merge and regressor names included), wrong types (it says the expected one), bad choices (it
+lists them), missing required keys and sizes that would exhaust memory raise ``ValueError``
 before anything is computed. Top level (:class:`~torchrr.experiments.config.StudyConfig`):
 
 ``name`` (required), ``title``, ``reference``, ``description``, ``reduced``, ``seed``
-    Study id (the default output folder is ``runs/<name>``) and free text for the report;
+    Study id (the default output folder is ``runs/<name>``, so a plain folder name: no
+    ``/``, ``\\`` or ``..``) and free text for the report;
     ``reduced`` says what was scaled down from the dissertation.
 ``rig``, ``sensors``, ``fs_model``, ``signals``, ``noise``, ``transform``, ``sources``, ...
     The study's run settings (:class:`~torchrr.experiments.config.RunConfig`, also ``grid``,
@@ -76,8 +79,9 @@ import sys
 import traceback
 from pathlib import Path
 
+from torchrr.experiments import folder
 from torchrr.experiments.config import load_config, validate
-from torchrr.experiments.runner import CaseFailedError, run_case, run_study
+from torchrr.experiments.runner import CaseFailedError, output_folder, run_case, run_study
 
 __all__ = ["CaseFailedError", "load_config", "main", "run_case", "run_study", "validate"]
 
@@ -117,8 +121,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None and len(args.configs) > 1:
         parser.error("--out takes one config; omit it to use runs/<name> per study.")
     try:
-        # Every config is read before any study runs.
+        # Every config and output folder is checked before any study runs.
         configs = [load_config(path, quick=args.quick) for path in args.configs]
+        for config in configs:
+            folder.check(
+                output_folder(config, args.out), overwrite=args.overwrite, resume=args.resume
+            )
     except (FileNotFoundError, ValueError) as err:
         print(f"torchrr: {err}", file=sys.stderr)
         return 2

@@ -17,6 +17,10 @@ must be an integer >= 1, got 0.``, and for unknown keys the valid ones. The few 
 types cannot express are checked by hand afterwards: non-empty lists (fields declared with
 ``metadata={"non_empty": True}``), ``rig.kind: linear`` needs its matrices, every signal set
 needs a kind and a duration, unique case names, and the baselines (:func:`resolve_baselines`).
+So are the names inside open mappings and lists (rig parameters, signal keywords, merge and
+regressor names), the study name (a plain folder name), case names that would share a file
+name, and sizes that would exhaust memory (:data:`MAX_WINDOW_LENGTHS`,
+:data:`MAX_RECORD_SAMPLES`; :class:`ConfigLoader` bounds YAML alias expansion).
 """
 
 from __future__ import annotations

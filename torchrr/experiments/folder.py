@@ -25,6 +25,7 @@ from torchrr.experiments.files import slug, write_text
 __all__ = [
     "CASES",
     "OWNED",
+    "check",
     "owned_files",
     "prepare",
     "read_case",
@@ -67,18 +68,12 @@ def owned_files(out_dir: Path, *, records: bool = True) -> list[Path]:
     return sorted(found)
 
 
-def prepare(out_dir: Path, *, overwrite: bool = False, resume: bool = False) -> None:
-    """Check that ``out_dir`` can take a run's results, before anything is computed.
-
-    Args:
-        out_dir: the output folder; created with its parents when missing.
-        overwrite: an existing non-empty folder is reused; the runner's files of the earlier
-            run are removed now, so that none remains beside the new ones.
-        resume: an existing non-empty folder is reused and its case records are kept.
+def check(out_dir: Path, *, overwrite: bool = False, resume: bool = False) -> None:
+    """The checks of :func:`prepare` that touch nothing: options, file, non-empty folder.
 
     Raises:
-        ValueError: when both options are given, ``out_dir`` is a file, it is not empty
-            without either option, or it cannot be written.
+        ValueError: when both options are given, ``out_dir`` is a file, or it is a
+            non-empty folder and neither option is given.
     """
     if overwrite and resume:
         raise ValueError(
@@ -95,6 +90,22 @@ def prepare(out_dir: Path, *, overwrite: bool = False, resume: bool = False) -> 
             "(overwrite=True) to replace the results in it, --resume (resume=True) to keep its "
             "finished cases and run the rest, or choose another --out."
         )
+
+
+def prepare(out_dir: Path, *, overwrite: bool = False, resume: bool = False) -> None:
+    """Check that ``out_dir`` can take a run's results, before anything is computed.
+
+    Args:
+        out_dir: the output folder; created with its parents when missing.
+        overwrite: an existing non-empty folder is reused; the runner's files of the earlier
+            run are removed now, so that none remains beside the new ones. Other files are
+            left alone.
+        resume: an existing non-empty folder is reused and its case records are kept.
+
+    Raises:
+        ValueError: as :func:`check` does, and when the folder cannot be written.
+    """
+    check(out_dir, overwrite=overwrite, resume=resume)
     try:
         (out_dir / CASES).mkdir(parents=True, exist_ok=True)
         fd, probe = tempfile.mkstemp(prefix=".write-check.", dir=out_dir / CASES)

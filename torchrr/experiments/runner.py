@@ -436,6 +436,11 @@ def _selected(config: Mapping[str, Any], cases: list[str] | None) -> list[str]:
     return names
 
 
+def output_folder(config: Mapping[str, Any], out: str | Path | None = None) -> Path:
+    """The study's output folder: ``out``, else the config's ``out``, else ``runs/<name>``."""
+    return Path(out or config["out"] or Path("runs") / config["name"])
+
+
 def _case_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
     """What a case record must match to be resumed: the run settings and the repeats."""
     return {
@@ -533,7 +538,7 @@ def run_study(
     names = _selected(config, cases)
     for name in names:
         build_systems(config["runs"][name])  # sensor names, integration: refused up front
-    out_dir = Path(out or config["out"] or Path("runs") / config["name"])
+    out_dir = output_folder(config, out)
     folder.prepare(out_dir, overwrite=overwrite, resume=resume)
     t0 = time.perf_counter()
     results = _run_cases(config, names, out_dir, resume, verbose)
