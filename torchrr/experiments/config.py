@@ -680,7 +680,7 @@ def _check_signals(run: Mapping[str, Any], where: str) -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 fn(duration, fs, **kwargs)
-        except (TypeError, ValueError) as err:
+        except (TypeError, ValueError, RuntimeError) as err:
             raise ValueError(f"{where}: signals.{name}: {err}") from None
 
 
