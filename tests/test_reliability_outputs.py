@@ -318,6 +318,10 @@ def _case(**patch) -> dict:
             _case(signals={"train": {"duration": 1.0e9}}),
             r"case 'a': signals.train would record 1e\+11 samples .* at most 10000000",
         ),
+        (
+            _case(signals={"train": {"batch": 100_000_000}}),
+            r"case 'a': signals.train would record 2.83e\+11 samples \(100000000 x",
+        ),
         (_case(grid={"strides": [1, "two"]}), r"cases\[0\].grid.strides\[1\] must be an integer"),
     ],
 )

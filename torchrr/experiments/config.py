@@ -666,14 +666,17 @@ def _check_signals(run: Mapping[str, Any], where: str) -> None:
         reason = _explain(Positive, spec["duration"], f"{where}: ", f"signals.{name}.duration", "")
         if reason is not None:
             raise ValueError(reason)
-        samples = (float(spec["duration"]) + 2 * dead) * fs
+        fn, duration, kwargs = drive_call(spec, f"{where}: signals.{name}")
+        batch = kwargs.get("batch", 1)
+        batch = batch if isinstance(batch, int) and not isinstance(batch, bool) else 1
+        samples = (duration + 2 * dead) * fs * max(batch, 1)
         if samples > MAX_RECORD_SAMPLES:
             raise ValueError(
-                f"{where}: signals.{name} would record {samples:.3g} samples (duration "
-                f"{spec['duration']} s plus 2 x {dead:.3g} s dead time at rig.fs = {fs} Hz); at "
-                f"most {MAX_RECORD_SAMPLES} are allowed. Shorten the drive or lower rig.fs."
+                f"{where}: signals.{name} would record {samples:.3g} samples ({batch} x "
+                f"(duration {duration:g} s plus 2 x {dead:.3g} s dead time) at rig.fs = {fs:g} "
+                f"Hz); at most {MAX_RECORD_SAMPLES} are allowed. Shorten the drive, lower "
+                "batch or rig.fs."
             )
-        fn, duration, kwargs = drive_call(spec, f"{where}: signals.{name}")
         try:
             # Cheap next to the rig: wrong keyword values are refused before any simulation.
             # Its warnings (e.g. a band above Nyquist) come when the case runs.
