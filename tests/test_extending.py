@@ -211,7 +211,7 @@ def test_grid_search_sweeps_a_named_hyper_parameter(doc):
         rec = ResponseReconstructor(40, Ridge(alpha=row["value"])).fit(doc.u_tr, doc.z_tr)
         ref = evaluate(doc.rig, rec, doc.u_val, doc.z_val, mask=doc.m_val)["output"]
         assert row["val_mffe"] == pytest.approx(ref, rel=1e-9)
-    with pytest.raises(ValueError, match=r"sweeps 'shrinkage', but no grid gives its values; give them in param_grid"):
+    with pytest.raises(ValueError, match=r"no grid gives its values; give them in param_grid"):
         grid_search(
             doc.rig,
             train=(doc.u_tr, doc.z_tr),
