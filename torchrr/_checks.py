@@ -25,10 +25,35 @@ def skip_value_checks() -> bool:
     return bool(torch.compiler.is_compiling())
 
 
+#: The dtypes that signals, windows and fitted tensors may have. Half precision (float16,
+#: bfloat16) lacks the SVD, solves and FFTs the pipeline needs (or, where kernels exist, its
+#: ~3 significant digits are below the tolerance of the closed-form algebra), and complex
+#: tensors are not signals of a rig; both would fail deep inside a kernel or return wrong
+#: numbers, so they are refused where data enter.
+SUPPORTED_DTYPES: tuple[torch.dtype, ...] = (torch.float32, torch.float64)
+
+
+def check_dtype(dtype: Any, name: str) -> torch.dtype:
+    """Check that ``dtype`` is float32 or float64 (see :data:`SUPPORTED_DTYPES`)."""
+    if dtype not in SUPPORTED_DTYPES:
+        raise TypeError(
+            f"{name} must be floating point, float32 or float64, got {dtype}. Half precision (float16, "
+            "bfloat16) and complex tensors are not supported: convert with .double() or "
+            ".float() (for complex data, pass the real part or real and imaginary parts as "
+            "separate channels)."
+        )
+    return dtype
+
+
 def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = True) -> Tensor:
-    """Check that ``x`` is a floating tensor of ``ndim`` dimensions with finite values.
+    """Check that ``x`` is a float32/float64 tensor of ``ndim`` dimensions with finite values.
 
     Returns ``x`` unchanged so that calls can be chained.
+
+    Raises:
+        TypeError: for a non-tensor, or a dtype other than float32 and float64 (half
+            precision, complex and integer tensors, see :data:`SUPPORTED_DTYPES`).
+        ValueError: for a wrong number of dimensions, or NaN/Inf when ``finite``.
     """
     if not isinstance(x, Tensor):
         raise TypeError(f"{name} must be a torch.Tensor, got {type(x).__name__}.")
@@ -41,8 +66,7 @@ def check_tensor(x: Any, name: str, *, ndim: int | None = None, finite: bool = T
                 else ""
             )
         )
-    if not (x.is_floating_point() or x.is_complex()):
-        raise TypeError(f"{name} must be a floating tensor, got dtype {x.dtype}.")
+    check_dtype(x.dtype, name)
     if finite and not skip_value_checks() and not bool(torch.isfinite(x).all()):
         raise ValueError(f"{name} contains NaN or Inf; clean or mask the signal first.")
     return x
@@ -54,6 +78,16 @@ def check_signal(x: Any, name: str, *, channels: int | None = None) -> Tensor:
     if channels is not None and x.shape[1] != channels:
         raise ValueError(
             f"{name} must have {channels} channel(s) in dim 1, got shape {tuple(x.shape)}."
+        )
+    return x
+
+
+def check_batch(x: Tensor, name: str) -> Tensor:
+    """Check that a batch-first signal ``(B, C, m)`` holds at least one recording."""
+    if x.shape[0] == 0:
+        raise ValueError(
+            f"{name} has no recordings (shape {tuple(x.shape)}, B = 0); give at least one "
+            "recording in dim 0."
         )
     return x
 

@@ -182,7 +182,7 @@ class _WindowedPipeline(Params, nn.Module):
         X, Y = self.training_windows(u, z)
         self.x_scaler.fit(X)
         self.y_scaler.fit(Y)
-        dtype = self._work_dtype(X.dtype)
+        dtype = _checks.check_dtype(self._work_dtype(X.dtype), "The map's parameter dtype")
         if dtype != X.dtype:
             self.x_scaler.to(dtype)
             self.y_scaler.to(dtype)

@@ -77,10 +77,8 @@ def check_cost(rig: Any, cost: str | Iterable[str] | None = None) -> tuple[str, 
 
 
 def check_drive(u: Any, n_inputs: int, name: str = "u") -> Tensor:
-    """Check a drive ``(B, q, m)``: real floating, finite, ``q == n_inputs`` and ``m >= 2``."""
+    """Check a drive ``(B, q, m)``: float32/float64, finite, ``q == n_inputs`` and ``m >= 2``."""
     check_signal(u, name, channels=n_inputs)
-    if u.is_complex():
-        raise TypeError(f"{name} must be a real floating tensor, got dtype {u.dtype}.")
     if u.shape[-1] < 2:
         raise ValueError(
             f"{name} must have at least 2 samples (one sample step) in dim 2, got shape "

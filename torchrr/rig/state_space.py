@@ -18,7 +18,8 @@ __all__ = ["StateSpace", "LinearRig", "foh_simulate"]
 
 def _as_matrix(x: Any, name: str) -> Tensor:
     t = x.detach() if isinstance(x, Tensor) else torch.as_tensor(np.asarray(x))
-    if not t.is_floating_point():
+    # Integer and half-precision matrices convert to float64 exactly; complex ones are refused.
+    if not (t.is_floating_point() or t.is_complex()) or t.dtype in (torch.float16, torch.bfloat16):
         t = t.to(torch.float64)
     check_tensor(t, name, ndim=2)
     return t.to(torch.float64)

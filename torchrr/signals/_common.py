@@ -6,6 +6,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from torchrr._checks import check_dtype as check_supported_dtype
 from torchrr._checks import check_int
 
 
@@ -36,10 +37,8 @@ def numpy_rng(generator: torch.Generator) -> np.random.Generator:
 
 
 def check_dtype(dtype: torch.dtype) -> torch.dtype:
-    """Generators produce real floating signals only."""
-    if not isinstance(dtype, torch.dtype) or not dtype.is_floating_point:
-        raise TypeError(f"dtype must be a real floating torch.dtype, got {dtype!r}.")
-    return dtype
+    """Generators produce float32 or float64 signals only (what the pipeline accepts)."""
+    return check_supported_dtype(dtype, "dtype")
 
 
 def time_grid(m: int, fs: float) -> Tensor:
