@@ -19,9 +19,15 @@ def zscore_stats(
 ) -> tuple[Tensor, Tensor]:
     """Mean (eq. 3.51) and population standard deviation (eq. 3.52, ``1/N``) along ``dim``.
 
-    A column whose standard deviation is at most ``eps * (1 + |mean|)`` is constant up to
-    rounding; its std is set to ``1`` so that :func:`zscore` only centres it instead of
-    dividing by (almost) zero.
+    The statistics are scale-invariant: each column is first divided by the power of two
+    just above its largest magnitude (an exact operation), so multiplying ``X`` by any
+    factor within the dtype's range (``1e-20`` or ``1e20`` alike) multiplies ``mean`` and
+    ``std`` by it and changes nothing else, with no overflow or underflow of the squares.
+    A column whose standard deviation is at most ``eps`` times its largest magnitude is
+    constant up to rounding; its std is set to ``1`` so that :func:`zscore` only centres it
+    instead of dividing by (almost) zero. The test is relative to the column itself, so a
+    column of tiny but valid values is standardized like any other (a column that holds
+    nothing but rounding noise of another computation cannot be told apart from it).
 
     Args:
         X: Data, e.g. a window matrix with observations in ``dim``.
@@ -48,13 +54,24 @@ def zscore_stats(
         eps = 10.0 * torch.finfo(X.dtype).eps
     elif isinstance(eps, bool) or not isinstance(eps, (int, float)) or eps < 0:
         raise ValueError(f"eps must be a real number >= 0, got {eps!r}.")
-    mean = X.mean(dim=dim, keepdim=True)
-    std = (X - mean).pow(2).mean(dim=dim, keepdim=True).sqrt()
-    constant = std <= eps * (1.0 + mean.abs())
-    std = torch.where(constant, torch.ones_like(std), std)
+    scale = _power_of_two_scale(X.abs().amax(dim=dim, keepdim=True))
+    Xn = X / scale  # exact: a power of two
+    mean_n = Xn.mean(dim=dim, keepdim=True)
+    std_n = (Xn - mean_n).pow(2).mean(dim=dim, keepdim=True).sqrt()
+    constant = std_n <= eps  # relative to the column's magnitude (in [1, 2) after scaling)
+    mean = mean_n * scale
+    std = torch.where(constant, torch.ones_like(std_n), std_n * scale)
     if not keepdim:
         mean, std = mean.squeeze(dim), std.squeeze(dim)
     return mean, std
+
+
+def _power_of_two_scale(magnitude: Tensor) -> Tensor:
+    """``2**k`` with ``magnitude / 2**k`` in ``[1, 2)``; ``1`` for zero magnitudes."""
+    _, exponent = torch.frexp(magnitude)
+    # 2**(e - 1) keeps the scale finite for magnitudes up to the largest float.
+    scale = torch.ldexp(torch.ones_like(magnitude), exponent - 1)
+    return torch.where(magnitude > 0, scale, torch.ones_like(magnitude))
 
 
 def zscore(X: Tensor, mean: Tensor, std: Tensor) -> Tensor:

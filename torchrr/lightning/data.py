@@ -11,7 +11,7 @@ from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset
 
 import torchrr._checks as _checks
-from torchrr.functional import WindowSpec, window_pairs
+from torchrr.functional import WindowSpec, window_pairs, zscore_stats
 from torchrr.reconstruct import as_recordings, check_pairs
 from torchrr.rig import check_rig
 from torchrr.scoring import simulate
@@ -260,7 +260,8 @@ class WindowDataModule(L.LightningDataModule):
         check_pairs(us, zs, "train u", "train z")
         X, Y = window_pairs(zs, us, WindowSpec(self.window_size, self.stride))
         # Channel scale of the training responses: the "response" loss is an MSE in these units.
-        self.z_scale = torch.cat(zs, -1).std(dim=-1, correction=0)
+        # zscore_stats is scale-invariant and gives a constant channel the scale 1, not 0.
+        self.z_scale = zscore_stats(torch.cat(zs, -1).detach(), dim=-1)[1]
         self.train_recordings = (us, zs)
         self.train_windows = (X, Y)
         for name in ("val", "test"):
