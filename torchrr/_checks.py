@@ -37,8 +37,8 @@ def check_dtype(dtype: Any, name: str) -> torch.dtype:
     """Check that ``dtype`` is float32 or float64 (see :data:`SUPPORTED_DTYPES`)."""
     if dtype not in SUPPORTED_DTYPES:
         raise TypeError(
-            f"{name} must be floating point, float32 or float64, got {dtype}. Half precision (float16, "
-            "bfloat16) and complex tensors are not supported: convert with .double() or "
+            f"{name} must be floating point, float32 or float64, got {dtype}. Half precision "
+            "(float16, bfloat16) and complex tensors are not supported: convert with .double() or "
             ".float() (for complex data, pass the real part or real and imaginary parts as "
             "separate channels)."
         )

@@ -34,6 +34,7 @@ __all__ = [
     "check_xy",
     "gram_svd_flipped",
     "matrix_rank_tol",
+    "ridge_filters",
     "svd_flipped",
     "thin_svd",
 ]
@@ -165,6 +166,26 @@ def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
         v = (a.mT @ u) / s
     signs = _flip_signs(u)
     return u * signs, s, v * signs, rank
+
+
+def ridge_filters(s: Tensor, alpha: Any) -> Tensor:
+    """Ridge filter factors ``s / (s^2 + alpha^2)`` (eq. 3.23) without overflow.
+
+    Evaluated as ``1 / (s + alpha * (alpha / s))``, which is the same number but forms no
+    square: ``alpha = 1e300`` gives factors that underflow to ``0`` (the ridge limit,
+    ``coef -> 0``) instead of an ``OverflowError`` or ``inf / inf``, and ``alpha = 0`` gives
+    ``1 / s`` exactly (the pseudo-inverse). ``s`` holds the retained singular values, all
+    ``> 0``.
+
+    Args:
+        s: singular values.
+        alpha: one ridge constant (a real number) or a tensor of them.
+
+    Shape:
+        - s: ``(K,)``; alpha: scalar or ``(G, 1)``.
+        - output: ``(K,)``, or ``(G, K)`` for ``(G, 1)`` alphas.
+    """
+    return 1.0 / (s + alpha * (alpha / s))
 
 
 def check_decomposition(value: Any) -> str:

@@ -31,7 +31,7 @@ import torch
 from torch import Tensor
 
 from torchrr._checks import check_choice, check_int, check_positive
-from torchrr.nn.regressors.base import LinearRegressor, check_xy, svd_flipped
+from torchrr.nn.regressors.base import LinearRegressor, check_xy, ridge_filters, svd_flipped
 from torchrr.nn.regressors.paths import AlphaPath
 
 __all__ = [
@@ -152,7 +152,7 @@ class FIR(LinearRegressor):
     def fit(self, X: Tensor, Y: Tensor) -> FIR:
         """Fit ``coef_`` (o*s, q) from windows X (n, o, s) and centre targets Y (n, q)."""
         _, s, weights, loadings = _standard_svd(X, Y, self.penalty)
-        self.coef_ = (weights * (s / (s**2 + self.alpha**2))) @ loadings
+        self.coef_ = (weights * ridge_filters(s, self.alpha)) @ loadings
         return self
 
     @classmethod

@@ -45,6 +45,7 @@ from torchrr.nn.regressors.base import (
     LinearRegressor,
     check_decomposition,
     check_xy,
+    ridge_filters,
     thin_svd,
 )
 from torchrr.params import Params
@@ -202,7 +203,7 @@ class AlphaPath(RegularisationPath):
             dtype=s.dtype,
             device=s.device,
         )
-        return s[None, :] / (s[None, :] ** 2 + alphas[:, None] ** 2)
+        return ridge_filters(s[None, :], alphas[:, None])
 
 
 class DecompositionOption:

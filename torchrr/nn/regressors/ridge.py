@@ -7,7 +7,13 @@ from typing import ClassVar
 from torch import Tensor
 
 from torchrr._checks import check_positive
-from torchrr.nn.regressors.base import LinearRegressor, check_decomposition, check_xy, thin_svd
+from torchrr.nn.regressors.base import (
+    LinearRegressor,
+    check_decomposition,
+    check_xy,
+    ridge_filters,
+    thin_svd,
+)
 from torchrr.nn.regressors.paths import AlphaPath, DecompositionOption
 
 __all__ = ["Ridge", "RidgePath"]
@@ -51,7 +57,7 @@ class Ridge(LinearRegressor):
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         check_xy(X, Y)
         u, s, v, _ = thin_svd(X, self.decomposition)
-        d = s / (s**2 + self.alpha**2)
+        d = ridge_filters(s, self.alpha)
         self.coef_ = (v * d) @ (u.mT @ Y)
         return self
 
