@@ -292,7 +292,8 @@ class ResponseReconstructor(_WindowedPipeline):
                 "torchrr.lightning.ReconstructionModule(reconstructor)."
             )
         Xs, Ys = self._scaled_training_windows(u, z)
-        self.map.fit(self._fit_layout(Xs), Ys)
+        # A fitted map is a constant of the data: no autograd graph goes into its buffers.
+        self.map.fit(self._fit_layout(Xs.detach()), Ys.detach())
         return self
 
     def predict_windows(self, z: Tensor) -> Tensor:
@@ -358,7 +359,7 @@ class ReconstructionPath(_WindowedPipeline):
     def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once."""
         Xs, Ys = self._scaled_training_windows(u, z)
-        self.path.fit(self._fit_layout(Xs), Ys)
+        self.path.fit(self._fit_layout(Xs.detach()), Ys.detach())
         return self
 
     def default_grid(self) -> list:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -13,7 +14,7 @@ from torch import Tensor, nn
 from torchrr._checks import check_fs, check_tensor
 from torchrr.rig.protocol import check_cost, check_drive, check_sensor_names
 
-__all__ = ["StateSpace", "LinearRig", "foh_simulate"]
+__all__ = ["FFT_MAX_LOG_GROWTH", "StateSpace", "LinearRig", "foh_matrices", "foh_simulate"]
 
 
 def _as_matrix(x: Any, name: str) -> Tensor:
@@ -148,33 +149,77 @@ def _powers_rows(C: Tensor, Phi: Tensor, m: int) -> Tensor:
     return G[:m]
 
 
-def foh_simulate(A: Tensor, B: Tensor, C: Tensor, D: Tensor, u: Tensor, fs: float) -> Tensor:
-    """Exact response of a continuous-time model to a piecewise-linear drive, from rest.
+#: Largest growth of the impulse response over a record, ``max Re(pole) * duration``, that
+#: the FFT convolution accepts (a factor 2). Its rounding error is relative to the largest
+#: kernel sample, so a kernel that grows by ``G`` loses ``log10(G)`` digits in the early
+#: samples (and overflows to NaN for long records); beyond this bound the exact discrete
+#: recursion is used instead, which is accurate relative to each sample.
+FFT_MAX_LOG_GROWTH = math.log(2.0)
 
-    The model is discretised exactly under a first-order hold (``u`` linear between
-    samples) with one matrix exponential of the augmented matrix
-    ``[[A T, B T, 0], [0, 0, I], [0, 0, 0]]``. The sampled response is then a causal
-    convolution with the discrete kernel, evaluated by FFT, which vectorises over time
-    and is differentiable with respect to ``u`` and the matrices.
 
-    Args:
-        A, B, C, D: float64 model matrices on ``u``'s device.
-        u: the drive; the computation follows its dtype.
-        fs: sampling rate in Hz.
+def foh_matrices(A: Tensor, B: Tensor, T: float) -> tuple[Tensor, Tensor, Tensor]:
+    """Exact first-order-hold discretisation ``(Phi, G0, G1)`` for the sample period ``T``.
+
+    ``x_{k+1} = Phi x_k + G0 u_k + G1 (u_{k+1} - u_k)`` for ``u`` linear between samples,
+    from one matrix exponential of ``[[A T, B T, 0], [0, 0, I], [0, 0, 0]]``.
 
     Shape:
-        - Input ``u``: ``(B, q, m)``.
-        - Output: ``(B, o, m)``.
+        - A: ``(n, n)``; B: ``(n, q)``.
+        - output: ``Phi (n, n)``, ``G0 (n, q)``, ``G1 (n, q)``.
     """
     n, q = B.shape
-    m = u.shape[-1]
-    T = 1.0 / fs
     M = torch.zeros(n + 2 * q, n + 2 * q, dtype=A.dtype, device=A.device)
     M[:n, :n] = A * T
     M[:n, n : n + q] = B * T
     M[n : n + q, n + q :] = torch.eye(q, dtype=A.dtype, device=A.device)
     E = torch.linalg.matrix_exp(M)
-    Phi, G0, G1 = E[:n, :n], E[:n, n : n + q], E[:n, n + q :]
+    return E[:n, :n], E[:n, n : n + q], E[:n, n + q :]
+
+
+def foh_simulate(A: Tensor, B: Tensor, C: Tensor, D: Tensor, u: Tensor, fs: float) -> Tensor:
+    """Exact response of a continuous-time model to a piecewise-linear drive, from rest.
+
+    The model is discretised exactly under a first-order hold (``u`` linear between
+    samples, :func:`foh_matrices`). For a model whose impulse response cannot grow by more
+    than a factor 2 over the record (stable and marginally stable ones, see
+    :data:`FFT_MAX_LOG_GROWTH`), the sampled response is a causal convolution with the
+    discrete kernel, evaluated by FFT, which vectorises over time. An unstable model is
+    simulated by the discrete recursion itself, in float64, which is exact up to rounding
+    relative to each sample. Both are differentiable with respect to ``u`` and the matrices.
+
+    Args:
+        A, B, C, D: float64 model matrices on ``u``'s device.
+        u: the drive; the computation follows its dtype (the recursion runs in float64).
+        fs: sampling rate in Hz.
+
+    Returns:
+        The response; an empty batch gives an empty response.
+
+    Raises:
+        RuntimeError: when the response of an unstable model overflows the dtype (it grows
+            as ``exp(max Re(pole) * t)``): the message gives the sample and the pole.
+
+    Shape:
+        - Input ``u``: ``(B, q, m)``.
+        - Output: ``(B, o, m)``.
+    """
+    m = u.shape[-1]
+    if u.shape[0] == 0:
+        return u.new_zeros(0, C.shape[0], m)
+    Phi, G0, G1 = foh_matrices(A, B, 1.0 / fs)
+    max_re = float(torch.linalg.eigvals(A).real.max())
+    if max_re * (m - 1) / fs > FFT_MAX_LOG_GROWTH:
+        y = _foh_recursion(Phi, G0, G1, C, D, u)
+        _check_finite_response(y, max_re, fs)
+        return y
+    return _foh_convolution(Phi, G0, G1, C, D, u)
+
+
+def _foh_convolution(
+    Phi: Tensor, G0: Tensor, G1: Tensor, C: Tensor, D: Tensor, u: Tensor
+) -> Tensor:
+    """The FOH response as a convolution with the discrete kernel, by FFT."""
+    m = u.shape[-1]
     # x_{k+1} = Phi x_k + G0 u_k + G1 (u_{k+1} - u_k). With w_k = x_k - G1 u_k the update
     # is a plain convolution, w_{k+1} = Phi w_k + W u_k, from w_0 = -G1 u_0.
     W = Phi @ G1 + G0 - G1
@@ -190,11 +235,46 @@ def foh_simulate(A: Tensor, B: Tensor, C: Tensor, D: Tensor, u: Tensor, fs: floa
     return y + torch.einsum("koq,bq->bok", free.to(dt), u[..., 0])
 
 
+def _foh_recursion(Phi: Tensor, G0: Tensor, G1: Tensor, C: Tensor, D: Tensor, u: Tensor) -> Tensor:
+    """The FOH response by the recursion ``x_{k+1} = Phi x_k + G0 u_k + G1 du_k``, float64."""
+    u64 = u.to(torch.float64)
+    # Drive terms of every step at once; the loop is one small matrix product per sample.
+    steps = torch.einsum("nq,bqk->kbn", G0, u64[..., :-1]) + torch.einsum(
+        "nq,bqk->kbn", G1, u64.diff(dim=-1)
+    )
+    x = u64.new_zeros(u.shape[0], Phi.shape[0])
+    states = [x]
+    phi_t = Phi.mT
+    for step in steps:
+        x = torch.addmm(step, x, phi_t)
+        states.append(x)
+    X = torch.stack(states, dim=-1)  # (B, n, m)
+    y = torch.einsum("on,bnm->bom", C, X) + torch.einsum("oq,bqm->bom", D, u64)
+    return y.to(u.dtype)
+
+
+def _check_finite_response(y: Tensor, max_re: float, fs: float) -> None:
+    """Raise when the response of an unstable model overflowed."""
+    finite = torch.isfinite(y).flatten(0, 1).all(0)
+    if bool(finite.all()):
+        return
+    k = int(torch.nonzero(~finite)[0])
+    raise RuntimeError(
+        f"The response of the linear model became non-finite at sample {k} (t = {k / fs:.6g} "
+        f"s): the model is unstable, with a pole of real part {max_re:.6g} 1/s, so its "
+        f"response grows as exp({max_re:.6g} t) and overflows {y.dtype}. Simulate a shorter "
+        "record or stabilise the model"
+        + (" (or drive it in float64)." if y.dtype != torch.float64 else ".")
+    )
+
+
 class LinearRig(nn.Module):
     """A rig simulating any continuous-time MIMO state-space model exactly.
 
     ``x' = A x + B u``, ``y = C x + D u`` with ``u`` read as piecewise linear between samples
-    (first-order hold) and ``x(0) = 0``. The result is exact up to rounding at any ``fs``.
+    (first-order hold) and ``x(0) = 0``. The result is exact up to rounding at any ``fs``,
+    for unstable models too (see :func:`foh_simulate`); when an unstable model's growing
+    response overflows, forward raises ``RuntimeError`` instead of returning ``inf``/NaN.
 
     Args:
         A: ``(n, n)`` state matrix.

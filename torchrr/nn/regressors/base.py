@@ -217,7 +217,11 @@ def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Ten
 
 
 def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
-    """Validate the 2-D training pair ``X (n, p)``, ``Y (n, r)`` of a regressor's ``fit``."""
+    """Validate the 2-D training pair ``X (n, p)``, ``Y (n, r)`` of a regressor's ``fit``.
+
+    Returns the pair detached from autograd: fitted buffers are constants and keep no graph
+    of the inputs, even when those require grad.
+    """
     check_tensor(x, "X", ndim=2)
     check_tensor(y, "Y", ndim=2)
     check_same_dtype_device(("X", x), ("Y", y))
@@ -228,7 +232,7 @@ def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
         )
     if x.shape[0] < 1 or x.shape[1] < 1 or y.shape[1] < 1:
         raise ValueError(f"X and Y must be non-empty, got {tuple(x.shape)}, {tuple(y.shape)}.")
-    return x, y
+    return x.detach(), y.detach()
 
 
 def check_n_components(value: int, bound: int, what: str) -> None:

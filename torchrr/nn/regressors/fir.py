@@ -109,10 +109,10 @@ def _standard_svd(X: Any, Y: Tensor, penalty: str) -> tuple[Tensor, Tensor, Tens
     X is ``(n, o, s)`` (the lag axis apart, so the penalty acts per channel) or ``(n, s)``.
     """
     X, channels = lag_blocks(X)
-    check_xy(X, Y)
-    xt, g_inv = _standard_form(X.detach(), penalty, channels)
+    X, Y = check_xy(X, Y)
+    xt, g_inv = _standard_form(X, penalty, channels)
     u, s, v, _ = svd_flipped(xt)
-    return u, s, _back(v, g_inv, channels), u.mT @ Y.detach()
+    return u, s, _back(v, g_inv, channels), u.mT @ Y
 
 
 def _back(v: Tensor, g_inv: Tensor, channels: int) -> Tensor:

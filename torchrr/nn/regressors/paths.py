@@ -105,8 +105,7 @@ class RegularisationPath(Params, FittedModule):
             - X: ``(n, p)``.
             - Y: ``(n, r)``.
         """
-        check_xy(X, Y)
-        self._decompose(X.detach(), Y.detach())
+        self._decompose(*check_xy(X, Y))
         return self
 
     @property

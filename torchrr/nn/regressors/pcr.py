@@ -50,7 +50,7 @@ class PCR(LatentRegressor):
 
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
-        check_xy(X, Y)
+        X, Y = check_xy(X, Y)
         u, s, v, rank = thin_svd(X, self.decomposition)
         check_n_components(self.n_components, rank, "the numerical rank of X")
         L = self.n_components

@@ -39,7 +39,7 @@ class PLSSVD(LatentRegressor):
 
     def fit(self, X: Tensor, Y: Tensor) -> PLSSVD:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
-        check_xy(X, Y)
+        X, Y = check_xy(X, Y)
         u, _, _, rank = svd_flipped(X.mT @ Y)
         check_n_components(self.n_components, rank, "the numerical rank of X'Y")
         w, q = _qr_weights(X, u[:, : self.n_components])

@@ -55,7 +55,7 @@ class Ridge(LinearRegressor):
 
     def fit(self, X: Tensor, Y: Tensor) -> Ridge:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
-        check_xy(X, Y)
+        X, Y = check_xy(X, Y)
         u, s, v, _ = thin_svd(X, self.decomposition)
         d = ridge_filters(s, self.alpha)
         self.coef_ = (v * d) @ (u.mT @ Y)

@@ -29,7 +29,7 @@ class SBTR(LatentRegressor):
 
     def fit(self, X: Tensor, Y: Tensor) -> SBTR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
-        check_xy(X, Y)
+        X, Y = check_xy(X, Y)
         ux, sx, vx, rx = svd_flipped(X)
         uy, sy, vy, ry = svd_flipped(Y)
         check_n_components(
