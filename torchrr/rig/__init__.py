@@ -13,6 +13,8 @@ A rig maps drives ``(B, q, m)`` to responses ``(B, o, m)`` at a known ``fs``:
 from torchrr.rig.params import QuarterCarParams
 from torchrr.rig.protocol import FunctionRig, Rig, check_cost, check_rig, rig_default_cost
 from torchrr.rig.quarter_car import (
+    MAX_STEP_RATE,
+    MAX_SUBSTEPS,
     SENSORS,
     STEP_RATE,
     QuarterCar,
@@ -37,5 +39,7 @@ __all__ = [
     "perturbation_error",
     "SENSORS",
     "STEP_RATE",
+    "MAX_STEP_RATE",
+    "MAX_SUBSTEPS",
     "default_substeps",
 ]

@@ -21,7 +21,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
-_CHECK_EVERY = 256  # sample intervals between divergence checks
+_CHECK_EVERY = 256  # sample intervals between divergence checks (at most)
+_CHUNK_ELEMENTS = 1 << 22  # drive terms computed at once (32 MiB of float64), bounds memory
 
 
 class LureRK4:
@@ -114,9 +115,11 @@ def _forward(rk: LureRK4, u: np.ndarray) -> tuple[np.ndarray, int | None]:
     Wv = {b0: Z[b0 : b0 + S, n + 4 :] for b0 in {0, S % P}}
     dot, mul = np.dot, np.multiply
     bad = None
+    # Sample intervals per chunk: up to _CHECK_EVERY, fewer when the substeps are many.
+    every = max(1, min(_CHECK_EVERY, _CHUNK_ELEMENTS // (S * (4 + n) * max(Bsz, 1))))
     with np.errstate(over="ignore", invalid="ignore"):
-        for c0 in range(0, m - 1, _CHECK_EVERY):
-            c1 = min(c0 + _CHECK_EVERY, m - 1)
+        for c0 in range(0, m - 1, every):
+            c1 = min(c0 + every, m - 1)
             # beta and rho of every substep of the chunk in one call.
             Wc = np.matmul(Q, UD[c0:c1]).reshape(c1 - c0, S, 4 + n, Bsz)
             for k in range(c0, c1):

@@ -15,7 +15,16 @@ from torchrr.rig.params import QuarterCarParams
 from torchrr.rig.protocol import check_drive, check_sensor_names
 from torchrr.rig.state_space import StateSpace, foh_simulate
 
-__all__ = ["QuarterCar", "SENSORS", "STEP_RATE", "default_substeps", "section_5_1_cost"]
+__all__ = [
+    "MAX_STEP_RATE",
+    "MAX_SUBSTEPS",
+    "QuarterCar",
+    "SENSORS",
+    "STEP_RATE",
+    "check_substeps",
+    "default_substeps",
+    "section_5_1_cost",
+]
 
 #: Valid sensor names, in the order of the internal output matrix.
 SENSORS: tuple[str, ...] = (
@@ -34,6 +43,20 @@ SENSORS: tuple[str, ...] = (
 #: 350 Hz, 3 at 1000 Hz) to keep every sensor within 1e-6 relative L2 error of a tight
 #: DOP853 reference (tests/test_rig_quarter_car.py).
 STEP_RATE = 2800.0
+
+#: Most RK4 steps per second of signal, ``substeps * fs``, that :class:`QuarterCar` accepts
+#: (one step per sample is always allowed). It is about 360 times :data:`STEP_RATE`: RK4's
+#: error falls as ``h^4``, so steps that much shorter are already ~1e10 times more accurate
+#: than the 1e-6 of the default, below the float64 rounding that accumulates over the
+#: steps, and further steps only add rounding and cost (about 10 us per step for a batch
+#: of 16 drives, i.e. about 10 s of compute per simulated second at this bound).
+MAX_STEP_RATE = 1_000_000.0
+
+#: Most RK4 steps per sample interval. The integrator's buffers grow with
+#: ``substeps * batch`` (about 400 bytes per substep and drive with the backward pass), so
+#: this bounds them to about 40 MB per drive; it also bounds the default
+#: ``ceil(STEP_RATE / fs)`` to rates ``fs >= 0.028`` Hz, far below the car's modes.
+MAX_SUBSTEPS = 100_000
 
 _METHODS = ("auto", "rk4", "exact")
 
@@ -54,7 +77,31 @@ def section_5_1_cost(sensors: Iterable[str]) -> tuple[str, ...]:
 
 def default_substeps(fs: float) -> int:
     """RK4 substeps per sample at ``fs``: ``ceil(STEP_RATE / fs)``, at least 1."""
-    return max(1, math.ceil(STEP_RATE / check_fs(fs) - 1e-9))
+    return _default_substeps(check_fs(fs))
+
+
+def check_substeps(substeps: int, fs: float) -> int:
+    """Check RK4 ``substeps`` per sample at ``fs`` against :data:`MAX_SUBSTEPS` and
+    :data:`MAX_STEP_RATE` (steps per second, ``substeps * fs``; one step per sample is always
+    allowed), and return it."""
+    substeps = check_int(substeps, "substeps", minimum=1)
+    fs = check_fs(fs)
+    bound = min(MAX_SUBSTEPS, max(1, math.floor(MAX_STEP_RATE / fs)))
+    if substeps > bound:
+        raise ValueError(
+            f"substeps={substeps} at fs={fs:g} Hz means {substeps * fs:.3g} RK4 steps per second "
+            f"of signal; at most {bound} substeps per sample are allowed here (substeps * fs <= "
+            f"MAX_STEP_RATE = {MAX_STEP_RATE:.0e} steps/s and substeps <= MAX_SUBSTEPS = "
+            f"{MAX_SUBSTEPS}). More steps only add rounding and cost: the default "
+            f"{_default_substeps(fs)} substeps already meet 1e-6 relative accuracy "
+            "(see STEP_RATE). Use fewer substeps (or substeps=None)."
+        )
+    return substeps
+
+
+def _default_substeps(fs: float) -> int:
+    """``ceil(STEP_RATE / fs)``, at least 1, without the bounds of :func:`check_substeps`."""
+    return max(1, math.ceil(STEP_RATE / fs - 1e-9))
 
 
 def _matrices(p: QuarterCarParams):
@@ -99,7 +146,9 @@ class QuarterCar(nn.Module):
             ``("sprung_acc", "spring_defl")``.
         fs: sampling rate in Hz.
         substeps: RK4 steps per sample. ``None`` uses :func:`default_substeps`, i.e.
-            ``ceil(2800 / fs)`` (see :data:`STEP_RATE`).
+            ``ceil(2800 / fs)`` (see :data:`STEP_RATE`). At most :data:`MAX_SUBSTEPS` per
+            sample and :data:`MAX_STEP_RATE` steps per second (``substeps * fs``); more
+            raise ``ValueError`` (see :func:`check_substeps`).
         method: ``"auto"`` (exact when linear, RK4 otherwise), ``"rk4"`` or ``"exact"``
             (linear cars only).
 
@@ -135,10 +184,8 @@ class QuarterCar(nn.Module):
         self.sensors = check_sensor_names(sensors)
         for s in self.sensors:
             check_choice(s, "sensor", SENSORS)
-        self.substeps = (
-            default_substeps(self.fs)
-            if substeps is None
-            else check_int(substeps, "substeps", minimum=1)
+        self.substeps = check_substeps(
+            default_substeps(self.fs) if substeps is None else substeps, self.fs
         )
         check_choice(method, "method", _METHODS)
         if method == "exact" and not params.is_linear:
