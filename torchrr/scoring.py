@@ -8,16 +8,17 @@ rig, and the rig's response is scored against the measured response with MFFE. T
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import torch
 from torch import Tensor, nn
 
 import torchrr._checks as _checks
-from torchrr.functional import mffe
+from torchrr.functional import constant_channels, mffe
 from torchrr.reconstruct import check_pairs
 
-__all__ = ["channel_names", "evaluate", "score_drives", "simulate"]
+__all__ = ["channel_names", "check_scorable", "evaluate", "score_drives", "simulate"]
 
 
 def simulate(rig: Any, u: Tensor, *, batch_size: int = 16) -> Tensor:
@@ -61,7 +62,12 @@ def score_drives(
     """Run candidate drives through the rig and score drives and responses (eq. 4.2).
 
     Simulate, then MFFE against the targets on the masked samples, averaged over the
-    recordings. Candidates whose simulation diverged score ``inf``.
+    recordings. Candidates whose drive is not finite (a map whose weights became NaN) are
+    not simulated, and they and candidates whose simulation diverged score ``inf``. A
+    target channel that is constant over the scored samples has no MFFE (see
+    :func:`~torchrr.functional.mffe`): it scores NaN in the recordings where it is
+    constant, the mean over recordings skips those, and every other channel is scored as
+    usual (a search checks its cost sensors first, :func:`check_scorable`).
 
     Args:
         rig: any rig of the protocol.
@@ -78,22 +84,62 @@ def score_drives(
         - u_hat: ``(*G, B, q, m)``; u: ``(B, q, m)``; z: ``(B, o, m)``.
         - input_mffe: ``(*G, q)``; output_mffe: ``(*G, o)``; z_hat: ``(*G, B, o, m)``.
     """
+    _checks.check_batch(z, "z")
+    batch_size = _checks.check_int(batch_size, "batch_size", minimum=1)
     lead, (b, q, m), o = u_hat.shape[:-3], u_hat.shape[-3:], z.shape[1]
     flat = u_hat.reshape(-1, q, m)
-    z_hat = simulate(rig, flat, batch_size=batch_size)
+    finite = torch.isfinite(flat).flatten(1).all(1)
+    z_hat = _simulate_finite(rig, flat, finite, o, batch_size)
     reps = flat.shape[0] // b
     # A drive that made the rig diverge scores inf instead of failing the whole grid.
-    ok = torch.isfinite(z_hat).flatten(1).all(1) & torch.isfinite(flat).flatten(1).all(1)
-    bad = ~ok[:, None]
-    out_err = mffe(z.expand(reps, *z.shape).reshape(-1, o, m), z_hat.nan_to_num(0.0), mask)
-    in_err = mffe(u.expand(reps, *u.shape).reshape(-1, q, m), flat.nan_to_num(0.0), mask)
-    out_err = out_err.masked_fill(bad, math.inf)
-    in_err = in_err.masked_fill(bad, math.inf)
+    ok = (torch.isfinite(z_hat).flatten(1).all(1) & finite)[:, None, None]
+    zero = torch.zeros((), dtype=flat.dtype, device=flat.device)
+    z_ok, u_ok = torch.where(ok, z_hat, zero), torch.where(ok, flat, zero)
+    out_err = mffe(z.expand(reps, *z.shape).reshape(-1, o, m), z_ok, mask, undefined="nan")
+    in_err = mffe(u.expand(reps, *u.shape).reshape(-1, q, m), u_ok, mask, undefined="nan")
+    out_err = out_err.masked_fill(~ok[:, :, 0], math.inf)
+    in_err = in_err.masked_fill(~ok[:, :, 0], math.inf)
     return (
-        in_err.reshape(*lead, b, q).mean(-2),
-        out_err.reshape(*lead, b, o).mean(-2),
+        in_err.reshape(*lead, b, q).nanmean(-2),
+        out_err.reshape(*lead, b, o).nanmean(-2),
         z_hat.reshape(*lead, b, o, m),
     )
+
+
+def _simulate_finite(rig: Any, u: Tensor, finite: Tensor, o: int, batch_size: int) -> Tensor:
+    """Responses to the finite drives; NaN for the others, which never reach the rig."""
+    if bool(finite.all()):
+        return simulate(rig, u, batch_size=batch_size)
+    z_hat = u.new_full((u.shape[0], o, u.shape[-1]), math.nan)
+    if bool(finite.any()):
+        z_hat[finite] = simulate(rig, u[finite], batch_size=batch_size)
+    return z_hat
+
+
+def check_scorable(
+    z: Tensor, sensors: Sequence[str], cost: Sequence[str], mask: Tensor | None = None
+) -> None:
+    """Check that every cost sensor has an MFFE: it is not constant in any target recording.
+
+    A constant target (a sensor that reads a constant, a recording of an all-zero drive)
+    has no MFFE (eq. 4.2 divides by its centred sum). Sensors outside the cost may be
+    constant: they score NaN and do not affect the choice.
+
+    Raises:
+        ValueError: naming the cost sensors that are constant and the recordings.
+
+    Shape:
+        - z: ``(B, o, m)``; mask: ``(m,)``.
+    """
+    const = constant_channels(z, mask)
+    bad = [s for s in cost if bool(const[:, list(sensors).index(s)].any())]
+    if bad:
+        recs = {s: torch.nonzero(const[:, list(sensors).index(s)]).flatten().tolist() for s in bad}
+        raise ValueError(
+            f"The cost sensor(s) {bad} are constant over the scored samples of the target "
+            f"recording(s) {recs}, so their MFFE is undefined. Choose other cost sensors "
+            "(cost=...) or targets in which they vary."
+        )
 
 
 def channel_names(q: int) -> list[str]:
@@ -102,7 +148,13 @@ def channel_names(q: int) -> list[str]:
 
 
 def evaluate(
-    rig: Any, model: nn.Module, u: Tensor, z: Tensor, *, mask: Tensor | None = None
+    rig: Any,
+    model: nn.Module,
+    u: Tensor,
+    z: Tensor,
+    *,
+    mask: Tensor | None = None,
+    batch_size: int = 16,
 ) -> dict[str, Any]:
     """Reconstruct ``u`` from ``z``, run it through ``rig`` and score both with MFFE.
 
@@ -112,10 +164,13 @@ def evaluate(
         u: target drives.
         z: target responses.
         mask: bool, True on the scored samples.
+        batch_size: drives simulated per rig call.
 
     Returns:
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
-        MFFE values are means over the batch, in percent.
+        MFFE values are means over the batch, in percent. A reconstructed drive that is not
+        finite (a map whose weights became NaN) or makes the rig diverge scores ``inf``; a
+        channel whose target is constant scores NaN (see :func:`score_drives`).
 
     Shape:
         - u: ``(B, q, m)`` target drives; z: ``(B, o, m)`` target responses.
@@ -124,6 +179,7 @@ def evaluate(
     """
     _checks.check_signal(u, "u", channels=rig.n_inputs)
     _checks.check_signal(z, "z", channels=len(rig.sensors))
+    _checks.check_batch(z, "z")
     check_pairs(list(u.unbind(0)), list(z.unbind(0)))
     with torch.no_grad():
         u_hat = model(z)
@@ -132,7 +188,7 @@ def evaluate(
             f"The model reconstructed drives of shape {tuple(u_hat.shape)} but u has shape "
             f"{tuple(u.shape)}; the model must map (B, o, m) responses to (B, q, m) drives."
         )
-    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask)
+    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask, batch_size=batch_size)
     return {
         "input": dict(zip(channel_names(in_err.numel()), map(float, in_err))),
         "output": {s: float(v) for s, v in zip(rig.sensors, out_err)},

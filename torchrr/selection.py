@@ -35,7 +35,7 @@ from torchrr.reconstruct import (
     with_rate,
 )
 from torchrr.rig import check_cost, check_rig
-from torchrr.scoring import channel_names, score_drives
+from torchrr.scoring import channel_names, check_scorable, score_drives
 from torchrr.signals import resample, resample_to_length
 
 __all__ = [
@@ -180,8 +180,8 @@ def search_data(
     u_tr, z_tr = as_recordings(train[0], "train u"), as_recordings(train[1], "train z")
     check_pairs(u_tr, z_tr, "train u", "train z")
     u_val, z_val = val
-    _checks.check_signal(u_val, "val u")
-    _checks.check_signal(z_val, "val z")
+    _checks.check_batch(_checks.check_signal(u_val, "val u"), "val u")
+    _checks.check_batch(_checks.check_signal(z_val, "val z"), "val z")
     check_pairs(list(u_val.unbind(0)), list(z_val.unbind(0)), "val u", "val z")
     q, o = u_tr[0].shape[0], z_tr[0].shape[0]
     if u_val.shape[1] != q or z_val.shape[1] != o:
@@ -501,6 +501,7 @@ def grid_search(
     t_start = time.perf_counter()
     data = search_data(rig, train, val, val_mask, fs_model)
     cost_sensors = check_cost(rig, cost)
+    check_scorable(data.z_val, rig.sensors, cost_sensors, data.val_mask)
     candidates = expand_candidates(
         window_sizes, strides, merges, regressors, decomposition=decomposition
     )

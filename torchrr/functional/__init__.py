@@ -5,7 +5,7 @@ All state (a :class:`WindowSpec`, fitted means) is passed in explicitly; the mod
 """
 
 from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
-from torchrr.functional.metrics import mffe
+from torchrr.functional.metrics import constant_channels, mffe
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.spec import TARGETS, WindowSpec
 from torchrr.functional.windows import (
@@ -24,6 +24,7 @@ __all__ = [
     "WindowSpec",
     "ada_lowrank",
     "ada_path",
+    "constant_channels",
     "coverage",
     "merge",
     "mffe",
