@@ -98,7 +98,8 @@ def as_recordings(x: Recordings, name: str) -> list[Tensor]:
     _checks.check_nonempty(items, name)
     out: list[Tensor] = []
     for i, item in enumerate(items):
-        _checks.check_signal(item, f"{name}[{i}]" if len(items) > 1 else name)
+        label = f"{name}[{i}]" if len(items) > 1 else name
+        _checks.check_batch(_checks.check_signal(item, label), label)
         out.extend(item.unbind(0))
     channels = {r.shape[0] for r in out}
     if len(channels) != 1:
@@ -133,6 +134,23 @@ def recording_pairs(u: Recordings, z: Recordings) -> tuple[list[Tensor], list[Te
     us, zs = as_recordings(u, "u"), as_recordings(z, "z")
     check_pairs(us, zs)
     return us, zs
+
+
+def finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
+    """``x`` with its non-finite recordings zeroed, and which they were.
+
+    Shape:
+        - x: ``(B, ...)``.
+        - output: ``(B, ...)`` and a bool mask broadcastable to it, ``(B, 1, ..., 1)``.
+    """
+    bad = ~torch.isfinite(x).flatten(1).all(1)
+    bad = bad.reshape(-1, *([1] * (x.ndim - 1)))
+    return torch.where(bad, torch.zeros((), dtype=x.dtype, device=x.device), x), bad
+
+
+def as_nan(x: Tensor, bad: Tensor) -> Tensor:
+    """``x`` with the recordings flagged by :func:`finite_recordings` set to NaN."""
+    return torch.where(bad, torch.full((), float("nan"), dtype=x.dtype, device=x.device), x)
 
 
 class _WindowedPipeline(Params, nn.Module):
@@ -302,10 +320,15 @@ class ResponseReconstructor(_WindowedPipeline):
         return self.y_scaler.inverse(self.map(self.x_scaler(X)))
 
     def forward(self, z: Tensor) -> Tensor:
-        """Reconstruct drives ``(B, q, m)`` from responses ``(B, o, m)``."""
-        Y = self.predict_windows(z)
+        """Reconstruct drives ``(B, q, m)`` from responses ``(B, o, m)``.
+
+        A recording for which the map predicts NaN or Inf (a network whose weights
+        diverged) gets an all-NaN drive: every rig refuses it, and scoring
+        (:func:`torchrr.scoring.evaluate`) gives it ``inf``.
+        """
+        Y, bad = finite_recordings(self.predict_windows(z))
         u_hat = merge(Y, self.spec, channels=self.drive_channels, length=z.shape[-1])
-        return u_hat.to(z.dtype)
+        return as_nan(u_hat, bad).to(z.dtype)
 
 
 class ReconstructionPath(_WindowedPipeline):
@@ -469,8 +492,11 @@ class ResampledReconstructor(Params, nn.Module):
 
     def forward(self, z: Tensor) -> Tensor:
         _checks.check_signal(z, "z")
-        u_model = self.reconstructor(resample(z, self.fs_rig, self.fs_model))
-        return resample_to_length(u_model, self.fs_model, self.fs_rig, z.shape[-1])
+        u_model, bad = finite_recordings(
+            self.reconstructor(resample(z, self.fs_rig, self.fs_model))
+        )
+        u_hat = resample_to_length(u_model, self.fs_model, self.fs_rig, z.shape[-1])
+        return as_nan(u_hat, bad)
 
 
 def with_rate(reconstructor: nn.Module, fs_rig: float, fs_model: float | None) -> nn.Module:

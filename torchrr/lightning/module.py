@@ -14,7 +14,7 @@ import torchrr._checks as _checks
 from torchrr.maps import is_closed_form
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import check_cost
-from torchrr.scoring import evaluate
+from torchrr.scoring import check_scorable, evaluate
 
 __all__ = ["LOSSES", "ReconstructionModule"]
 
@@ -61,7 +61,9 @@ class ReconstructionModule(L.LightningModule):
     :func:`torchrr.selection.grid_search`) and log ``<stage>_mffe/<sensor>``, the input MFFE
     ``<stage>_input_mffe`` and ``<stage>_mffe``, the mean over the ``cost`` sensors (section
     5.1 by default), which ``ModelCheckpoint`` and ``EarlyStopping`` monitor. A drive that
-    makes the rig diverge scores ``inf``.
+    makes the rig diverge scores ``inf``, and so does a map whose weights became NaN: the run
+    goes on and ``ModelCheckpoint`` keeps the best finite epoch. A cost sensor whose
+    validation target is constant has no MFFE and raises ``ValueError``.
 
     The scalers are fitted in :meth:`setup` by
     :meth:`~torchrr.ResponseReconstructor.fit_scalers` on the data module's training
@@ -190,6 +192,9 @@ class ReconstructionModule(L.LightningModule):
                 f"The data module windows {dm.window_size} samples but the model "
                 f"{self.window_size}; link data.window_size to model.window_size."
             )
+        rig = self._rig if self._rig is not None else getattr(dm, "rig", None)
+        if rig is not None:
+            check_cost(rig, self.cost)  # a wrong cost fails here, not after the first epoch
         if dm.z_scale is not None:
             self.z_scale_ = dm.z_scale.to(self.device).clone()
         if stage == "fit" and self.loss_name == "response":
@@ -239,7 +244,12 @@ class ReconstructionModule(L.LightningModule):
                 "WindowDataModule(segment=...)."
             )
         z = batch["z"]
-        z_hat = self.rig(self(z))
+        u_hat = self(z)
+        if not bool(torch.isfinite(u_hat).all()):
+            # The map predicts NaN/Inf (its weights diverged): a NaN loss, which Lightning
+            # logs, instead of a NaN drive that the rig would refuse.
+            return u_hat.sum()
+        z_hat = self.rig(u_hat)
         scale = self.z_scale_.to(z.dtype)[None, :, None]
         err = (z_hat - z)[..., self.burn_in :] / scale
         return err.pow(2).mean()
@@ -255,10 +265,13 @@ class ReconstructionModule(L.LightningModule):
             self.log("train_loss", loss, on_step=False, on_epoch=True, prog_bar=True, batch_size=n)
             return loss
         u, z, mask = batch["u"], batch["z"], batch.get("mask")
-        # Diverged candidates score inf inside evaluate, as they do in grid_search.
-        res = evaluate(self.rig, self.reconstructor, u, z, mask=mask)
-        out, inp = res["output"], sum(res["input"].values()) / len(res["input"])
         cost = check_cost(self.rig, self.cost)
+        check_scorable(z, self.rig.sensors, cost, mask)
+        # Diverged candidates, and a map whose weights became NaN, score inf inside
+        # evaluate, as they do in grid_search: the run goes on and checkpoints keep the
+        # best finite epoch.
+        res = evaluate(self.rig, self.reconstructor, u, z, mask=mask, batch_size=self.rig_batch)
+        out, inp = res["output"], sum(res["input"].values()) / len(res["input"])
         metrics = {f"{stage}_mffe/{s}": out[s] for s in self.rig.sensors}
         metrics[f"{stage}_input_mffe"] = inp
         metrics[f"{stage}_mffe"] = sum(out[s] for s in cost) / len(cost)
