@@ -84,7 +84,8 @@ def configs(draw, methods=MERGE_METHODS):
         stride = draw(st.integers(1, 10))
     else:
         stride = draw(st.integers(1, size))
-    length = draw(st.integers(size, size + 25))
+    # A stride longer than the signal is refused unless the window is the whole signal.
+    length = draw(st.integers(size, size + 25).filter(lambda n: stride <= n or n == size))
     batch = draw(st.integers(1, 2))
     channels = draw(st.integers(1, 3))
     seed = draw(st.integers(0, 2**16))

@@ -34,7 +34,8 @@ def n_windows(length: int, size: int, stride: int = 1) -> int:
     to eq. 1.5 when ``stride == size``.
 
     Raises:
-        ValueError: if ``size > length``, ``size < 1`` or ``stride < 1``.
+        ValueError: if ``size > length``, ``stride > length`` with ``size < length`` (one
+            window, the rest of the signal never windowed), ``size < 1`` or ``stride < 1``.
     """
     size = check_int(size, "size", minimum=1)
     stride = check_int(stride, "stride", minimum=1)
@@ -43,6 +44,13 @@ def n_windows(length: int, size: int, stride: int = 1) -> int:
         raise ValueError(
             f"Window size={size} is longer than the signal (length={length} samples); "
             "use a shorter window or a longer signal."
+        )
+    if stride > length and size < length:
+        raise ValueError(
+            f"stride={stride} is longer than the signal (length={length} samples): only the "
+            f"window at sample 0 would be used and samples {size}..{length - 1} never "
+            f"predicted; use a stride <= {length} (at most the window size, {size}, to "
+            "cover every sample)."
         )
     return (length - size) // stride + 1
 
