@@ -303,33 +303,70 @@ class _PoisonFromSecondEpoch(L.Callback):
                     p.fill_(math.nan)
 
 
-def test_nan_weights_score_inf_and_the_best_checkpoint_survives(tmp_path):
-    from lightning.pytorch.callbacks import ModelCheckpoint
-
-    from torchrr.lightning import ReconstructionModule, WindowDataModule, simulate_split
+@pytest.fixture(scope="module")
+def car_splits():
+    from torchrr.lightning import simulate_split
 
     rig = QuarterCar(fs=FS)
     train = simulate_split(rig, {"kind": "aprbs", "duration": 4.0, "seed": 0})
     val = simulate_split(rig, {"kind": "aprbs", "duration": 3.0, "seed": 1})
-    dm = WindowDataModule(16, train=train[:2], val=val[:2], rig=rig, batch_size=64)
-    model = ReconstructionModule(MLP(16, 2, 1, hidden=(8,)), 16, lr=1e-3)
-    ckpt = ModelCheckpoint(dirpath=tmp_path, monitor="val_mffe", mode="min", save_top_k=1)
-    trainer = L.Trainer(
+    return rig, train[:2], val[:2]
+
+
+def _car_dm(car_splits, **kw):
+    from torchrr.lightning import WindowDataModule
+
+    rig, train, val = car_splits
+    return WindowDataModule(16, train=train, val=val, rig=rig, batch_size=64, **kw)
+
+
+def _fast_trainer(tmp_path, **kw):
+    opts = dict(
         accelerator="cpu",
         logger=False,
         enable_progress_bar=False,
         enable_model_summary=False,
-        max_epochs=3,
-        limit_train_batches=2,
-        callbacks=[ckpt, _PoisonFromSecondEpoch()],
         default_root_dir=tmp_path,
     )
-    trainer.fit(model, dm)  # does not raise
+    return L.Trainer(**{**opts, **kw})
+
+
+def test_nan_weights_score_inf_and_the_best_checkpoint_survives(car_splits, tmp_path):
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    from torchrr.lightning import ReconstructionModule
+
+    model = ReconstructionModule(MLP(16, 2, 1, hidden=(8,)), 16, lr=1e-3)
+    ckpt = ModelCheckpoint(dirpath=tmp_path, monitor="val_mffe", mode="min", save_top_k=1)
+    callbacks = [ckpt, _PoisonFromSecondEpoch()]
+    trainer = _fast_trainer(tmp_path, max_epochs=3, limit_train_batches=2, callbacks=callbacks)
+    trainer.fit(model, _car_dm(car_splits))  # does not raise
     assert trainer.current_epoch == 3
     assert float(trainer.callback_metrics["val_mffe"]) == math.inf
     assert math.isfinite(float(ckpt.best_model_score)) and "epoch=0" in ckpt.best_model_path
     state = torch.load(ckpt.best_model_path, weights_only=True)["state_dict"]
     assert all(bool(torch.isfinite(v).all()) for v in state.values() if v.is_floating_point())
+
+
+def test_nan_weights_give_a_nan_response_loss_and_cost_is_checked_at_setup(car_splits, tmp_path):
+    from torchrr.lightning import ReconstructionModule
+    from torchrr.models import TemporalConvMap
+
+    dm = _car_dm(car_splits, segment=50, segment_hop=25)
+    dm.setup("fit")
+    model = ReconstructionModule(
+        TemporalConvMap(16, 2, 1, channels=2, layers=1), 16, loss="response"
+    )
+    us, zs = ([r[None] for r in part] for part in dm.train_recordings)
+    model.reconstructor.fit_scalers(us, zs)
+    model._rig, model.z_scale_ = car_splits[0], dm.z_scale
+    with torch.no_grad():
+        for p in model.map.parameters():
+            p.fill_(math.nan)
+    assert math.isnan(float(model._response_loss(next(iter(dm.train_dataloader())))))
+    bad_cost = ReconstructionModule(MLP(16, 2, 1, hidden=(4,)), 16, cost=[])
+    with pytest.raises(ValueError, match="cost must name at least one sensor"):
+        _fast_trainer(tmp_path, max_epochs=1).fit(bad_cost, _car_dm(car_splits))
 
 
 # --- 6. no autograd graph in fitted buffers ----------------------------------------------------
