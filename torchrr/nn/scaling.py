@@ -18,12 +18,15 @@ class Standardize(nn.Module):
 
     :meth:`fit` stores the column means and population standard deviations as the buffers
     ``mean_`` and ``std_``, so they appear in ``state_dict()`` and follow ``.to()``. A column
-    that is constant in the fitted data gets ``std_ = 1`` (it is only centred), see
-    :func:`torchrr.functional.zscore_stats`. A fitted ``state_dict`` loads into a fresh,
-    unfitted instance.
+    that is constant in the fitted data (up to rounding) gets ``std_ = 1`` (it is only
+    centred), see :func:`torchrr.functional.zscore_stats`. The scaling is relative to the
+    data, not to an absolute threshold: data of any magnitude (``1e-20`` or ``1e20``) are
+    standardized alike, so reconstructions do not depend on the units of the signals. A
+    fitted ``state_dict`` loads into a fresh, unfitted instance.
 
     Args:
-        eps: Relative tolerance below which a column counts as constant. Default: ``None``,
+        eps: Tolerance, relative to each column's largest magnitude, below which its
+            standard deviation counts as zero (a constant column). Default: ``None``,
             ``10 * machine epsilon`` of the fitted dtype.
 
     Shape:
