@@ -136,7 +136,7 @@ def recording_pairs(u: Recordings, z: Recordings) -> tuple[list[Tensor], list[Te
     return us, zs
 
 
-def finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
+def _finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
     """``x`` with its non-finite recordings zeroed, and which they were.
 
     Shape:
@@ -148,8 +148,8 @@ def finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
     return torch.where(bad, torch.zeros((), dtype=x.dtype, device=x.device), x), bad
 
 
-def as_nan(x: Tensor, bad: Tensor) -> Tensor:
-    """``x`` with the recordings flagged by :func:`finite_recordings` set to NaN."""
+def _as_nan(x: Tensor, bad: Tensor) -> Tensor:
+    """``x`` with the recordings flagged by :func:`_finite_recordings` set to NaN."""
     return torch.where(bad, torch.full((), float("nan"), dtype=x.dtype, device=x.device), x)
 
 
@@ -326,9 +326,9 @@ class ResponseReconstructor(_WindowedPipeline):
         diverged) gets an all-NaN drive: every rig refuses it, and scoring
         (:func:`torchrr.scoring.evaluate`) gives it ``inf``.
         """
-        Y, bad = finite_recordings(self.predict_windows(z))
+        Y, bad = _finite_recordings(self.predict_windows(z))
         u_hat = merge(Y, self.spec, channels=self.drive_channels, length=z.shape[-1])
-        return as_nan(u_hat, bad).to(z.dtype)
+        return _as_nan(u_hat, bad).to(z.dtype)
 
 
 class ReconstructionPath(_WindowedPipeline):
@@ -492,11 +492,11 @@ class ResampledReconstructor(Params, nn.Module):
 
     def forward(self, z: Tensor) -> Tensor:
         _checks.check_signal(z, "z")
-        u_model, bad = finite_recordings(
+        u_model, bad = _finite_recordings(
             self.reconstructor(resample(z, self.fs_rig, self.fs_model))
         )
         u_hat = resample_to_length(u_model, self.fs_model, self.fs_rig, z.shape[-1])
-        return as_nan(u_hat, bad)
+        return _as_nan(u_hat, bad)
 
 
 def with_rate(reconstructor: nn.Module, fs_rig: float, fs_model: float | None) -> nn.Module:
