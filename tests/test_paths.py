@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as tF
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import torchrr.functional.lowrank as lowrank
@@ -284,8 +284,9 @@ def test_ada_lowrank_fill_and_gaps():
 def test_window_scores_equal_unfold_matmul(
     batch, channels, size, stride, extra, components, standardize, seed
 ):
-    g = torch.Generator().manual_seed(seed)
     m = size + extra
+    assume(stride <= m or size == m)  # a longer stride is refused (tests/test_reliability_numerics)
+    g = torch.Generator().manual_seed(seed)
     p = channels * size
     # A large offset checks that the per-channel shift keeps the FFT route accurate.
     z = 3.0 * torch.randn(batch, channels, m, generator=g, dtype=F64) + 50.0

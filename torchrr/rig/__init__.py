@@ -22,6 +22,8 @@ from torchrr.rig.protocol import (
     rig_default_cost,
 )
 from torchrr.rig.quarter_car import (
+    MAX_STEP_RATE,
+    MAX_SUBSTEPS,
     SENSORS,
     STEP_RATE,
     QuarterCar,
@@ -50,5 +52,7 @@ __all__ = [
     "perturbation_error",
     "SENSORS",
     "STEP_RATE",
+    "MAX_STEP_RATE",
+    "MAX_SUBSTEPS",
     "default_substeps",
 ]

@@ -35,6 +35,7 @@ __all__ = [
     "check_xy",
     "gram_svd_flipped",
     "matrix_rank_tol",
+    "ridge_filters",
     "svd_flipped",
     "thin_svd",
 ]
@@ -168,6 +169,26 @@ def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
     return u * signs, s, v * signs, rank
 
 
+def ridge_filters(s: Tensor, alpha: Any) -> Tensor:
+    """Ridge filter factors ``s / (s^2 + alpha^2)`` (eq. 3.23) without overflow.
+
+    Evaluated as ``1 / (s + alpha * (alpha / s))``, which is the same number but forms no
+    square: ``alpha = 1e300`` gives factors that underflow to ``0`` (the ridge limit,
+    ``coef -> 0``) instead of an ``OverflowError`` or ``inf / inf``, and ``alpha = 0`` gives
+    ``1 / s`` exactly (the pseudo-inverse). ``s`` holds the retained singular values, all
+    ``> 0``.
+
+    Args:
+        s: singular values.
+        alpha: one ridge constant (a real number) or a tensor of them.
+
+    Shape:
+        - s: ``(K,)``; alpha: scalar or ``(G, 1)``.
+        - output: ``(K,)``, or ``(G, K)`` for ``(G, 1)`` alphas.
+    """
+    return 1.0 / (s + alpha * (alpha / s))
+
+
 def check_decomposition(value: Any) -> str:
     """Validate a ``decomposition=`` argument (one of :data:`DECOMPOSITIONS`)."""
     if value not in DECOMPOSITIONS:
@@ -197,7 +218,11 @@ def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Ten
 
 
 def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
-    """Validate the 2-D training pair ``X (n, p)``, ``Y (n, r)`` of a regressor's ``fit``."""
+    """Validate the 2-D training pair ``X (n, p)``, ``Y (n, r)`` of a regressor's ``fit``.
+
+    Returns the pair detached from autograd: fitted buffers are constants and keep no graph
+    of the inputs, even when those require grad.
+    """
     check_tensor(x, "X", ndim=2)
     check_tensor(y, "Y", ndim=2)
     check_same_dtype_device(("X", x), ("Y", y))
@@ -208,7 +233,7 @@ def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
         )
     if x.shape[0] < 1 or x.shape[1] < 1 or y.shape[1] < 1:
         raise ValueError(f"X and Y must be non-empty, got {tuple(x.shape)}, {tuple(y.shape)}.")
-    return x, y
+    return x.detach(), y.detach()
 
 
 class LatentRankError(ValueError):

@@ -45,6 +45,7 @@ from torchrr.nn.regressors.base import (
     LinearRegressor,
     check_decomposition,
     check_xy,
+    ridge_filters,
     thin_svd,
 )
 from torchrr.params import Params
@@ -104,8 +105,7 @@ class RegularisationPath(Params, FittedModule):
             - X: ``(n, p)``.
             - Y: ``(n, r)``.
         """
-        check_xy(X, Y)
-        self._decompose(X.detach(), Y.detach())
+        self._decompose(*check_xy(X, Y))
         return self
 
     @property
@@ -202,7 +202,7 @@ class AlphaPath(RegularisationPath):
             dtype=s.dtype,
             device=s.device,
         )
-        return s[None, :] / (s[None, :] ** 2 + alphas[:, None] ** 2)
+        return ridge_filters(s[None, :], alphas[:, None])
 
 
 class DecompositionOption:
