@@ -51,7 +51,7 @@ import yaml
 from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 
-from torchrr.experiments.files import atomic_write
+from torchrr._files import atomic_write
 from torchrr.lightning import ReconstructionModule, WindowDataModule, simulate_split
 from torchrr.models import MLP, TemporalConvMap
 from torchrr.nn.regressors import Ridge

@@ -151,7 +151,8 @@ def test_noise_level_is_per_channel(percent, seed):
     e = noisy - z
     ratio = e.std(dim=-1) / z.std(dim=-1)
     torch.testing.assert_close(ratio, torch.full_like(ratio, percent / 100), rtol=0.03, atol=0)
-    assert (e.mean(dim=-1).abs() < 4 * e.std(dim=-1) / math.sqrt(20000)).all()
+    # 5.5 standard errors: under 1e-4 false alarms over 6 channels in 100 drawn examples.
+    assert (e.mean(dim=-1).abs() < 5.5 * e.std(dim=-1) / math.sqrt(20000)).all()
     # Independent noise across channels and recordings.
     flat = (e / e.std(dim=-1, keepdim=True)).reshape(6, -1)
     corr = flat @ flat.T / flat.shape[-1]

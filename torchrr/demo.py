@@ -33,7 +33,7 @@ from pathlib import Path
 
 import torch
 
-from torchrr.experiments.files import atomic_write
+from torchrr._files import atomic_write
 from torchrr.rig import QuarterCar, QuarterCarParams
 from torchrr.scoring import evaluate
 from torchrr.selection import grid_search

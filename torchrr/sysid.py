@@ -113,7 +113,7 @@ def plot_frf(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from torchrr.experiments.files import atomic_write
+    from torchrr._files import atomic_write
 
     _, o, q = frf.H.shape
     drives = list(drives or [f"u{j}" for j in range(q)])

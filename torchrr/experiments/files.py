@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from torchrr._files import atomic_write, file_mode
 
 __all__ = [
     "atomic_write",
@@ -20,34 +20,6 @@ __all__ = [
     "write_json",
     "write_text",
 ]
-
-
-def file_mode() -> int:
-    """The mode a new file gets from ``open``: ``0o666`` less the process's umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
-    """Write through ``write(tmp)`` into a temporary file beside ``path``, then rename it.
-
-    A reader never sees a half-written file: ``os.replace`` is atomic on one file system.
-    The temporary file keeps ``path``'s suffix so that writers that infer a format from it
-    (matplotlib) work.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        # mkstemp creates the file 0600; results follow the umask as ``open`` would.
-        os.chmod(tmp, file_mode())
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_text(path: Path, text: str) -> Path:

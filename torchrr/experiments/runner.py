@@ -263,10 +263,10 @@ def score_sets(
     for name, s in sets.items():
         res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"])
         scores[name] = {**res["input"], **res["output"]}
-        out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"]).mean(0)
+        out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"], undefined="nan").nanmean(0)
         clean[name] = {**res["input"], **dict(zip(systems.sensors, map(float, out_clean)))}
         if noise["percent"] and name in noise["sets"]:
-            gap = mffe(s["z_clean"], s["z"], s["mask"]).mean(0)
+            gap = mffe(s["z_clean"], s["z"], s["mask"], undefined="nan").nanmean(0)
             floor[name] = dict(zip(systems.sensors, map(float, gap)))
         if name == "test":
             test_signals = {

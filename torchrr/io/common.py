@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from torchrr.experiments.files import atomic_write
+from torchrr._files import atomic_write
 from torchrr.recording import Recording
 
 __all__ = ["FileFormatError", "atomic_write", "make_recording", "text"]
