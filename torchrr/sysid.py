@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 import torchrr._checks as _checks
+from torchrr.params import Params
 from torchrr.recording import Recording, signal_data
 from torchrr.rig.protocol import check_drive, check_sensor_names
 
@@ -140,7 +141,7 @@ def plot_frf(
     return path
 
 
-class FIRRig(nn.Module):
+class FIRRig(Params, nn.Module):
     """A MIMO FIR model of a rig: ``z[t] = sum_k taps[:, :, k] u[t - k + delay]``.
 
     ``delay`` taps look ahead, which a sampled, anti-aliased rig response may need; the

@@ -1,0 +1,122 @@
+"""docs/tutorial_lab.md: its commands run, in order, in a fresh folder; and a selection on an
+identified rig agrees with one on the true rig."""
+
+from __future__ import annotations
+
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrr import io
+from torchrr.cli import main
+from torchrr.functional import mffe
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def commands() -> list[list[str]]:
+    text = (ROOT / "docs" / "tutorial_lab.md").read_text()
+    lines = []
+    for block in re.findall(r"```bash\n(.*?)```", text, re.S):
+        lines += [line for line in block.splitlines() if line.strip()]
+    return [shlex.split(line) for line in lines]
+
+
+def test_tutorial_commands_run_and_the_played_drive_reproduces_the_road(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cmds = commands()
+    assert [c[0] for c in cmds] == ["python", "torchrr", "torchrr", "torchrr", "python"]
+    for cmd in cmds:
+        if cmd[0] == "torchrr":
+            assert main(cmd[1:]) == 0, cmd
+        else:
+            script = str(ROOT / cmd[1])
+            subprocess.run([sys.executable, script, *cmd[2:]], cwd=tmp_path, check=True)
+    target = io.load(tmp_path / "lab" / "road.rsp")
+    played = io.load(tmp_path / "lab" / "road_played.rsp")
+    mask = torch.zeros(target.n_samples, dtype=torch.bool)
+    mask[100:-100] = True  # 1 s of dead time at each end
+    err = mffe(target.data, played.data, mask)[0]
+    assert float(err[0]) < 3.0 and float(err[1]) < 10.0  # the page states ~1.4 % and ~6 %
+
+
+def test_cli_refuses_bad_input_with_one_line(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "reconstruct",
+                "--model",
+                str(tmp_path / "none.pt"),
+                "--target",
+                "x.rsp",
+                "--out",
+                str(tmp_path / "d.drv"),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no such model file" in err[0]
+    assert (
+        main(
+            [
+                "fit",
+                "--train-drive",
+                "a.drv",
+                "--train-response",
+                "a.rsp",
+                "--val-drive",
+                "b.drv",
+                "--val-response",
+                "b.rsp",
+                "--rig",
+                "nonsense",
+                "--window-sizes",
+                "[10]",
+                "--out",
+                str(tmp_path / "m.pt"),
+            ]
+        )
+        == 2
+    )
+    assert "--rig must be a .pt rig file" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["fit", "--window-sizes", "[10]"])  # missing required options: jsonargparse
+
+
+def test_selection_on_the_identified_rig_agrees_with_the_true_rig():
+    import torchrr
+    from torchrr.rig import QuarterCar, QuarterCarParams
+    from torchrr.signals import add_noise, aprbs, pad
+    from torchrr.sysid import identify
+
+    fs = 50.0
+    rig = QuarterCar(QuarterCarParams().linear(), sensors=("sprung_acc", "spring_defl"), fs=fs)
+    g = torch.Generator().manual_seed(5)
+    u_id = torch.randn(1, 1, 4000, dtype=torch.float64, generator=g) * 0.01
+    fir = identify(u_id, add_noise(rig(u_id), 1.0, seed=1), n_taps=150, delay=2, fs=fs)
+    (u_tr, _), (u_val, m_val) = (
+        pad(aprbs(d, fs, seed=s), 1.0, fs) for d, s in ((26.3, 0), (15.9, 1))
+    )
+    z_tr, z_val = add_noise(rig(u_tr), 1.0, seed=2), add_noise(rig(u_val), 1.0, seed=3)
+    sizes = [25, 50, 75, 100, 125, 150]
+    chosen = {}
+    for name, scorer in (("true", rig), ("identified", fir)):
+        found = torchrr.grid_search(
+            scorer,
+            train=(u_tr, z_tr),
+            val=(u_val, z_val),
+            val_mask=m_val,
+            window_sizes=sizes,
+            regressors=["ridge"],
+            refit=False,
+            verbose=False,
+        )
+        chosen[name] = found.best["window_size"]
+    step = sizes[1] - sizes[0]
+    assert abs(chosen["true"] - chosen["identified"]) <= step, chosen
