@@ -135,5 +135,9 @@ def load_model(
     if not isinstance(payload, dict) or payload.get("format") != "torchrr-model-1":
         raise ValueError(f"{path}: not a torchrr model file (no 'torchrr-model-1' format).")
     model = build(payload["model"], trust=trust)
-    model.load_state_dict(payload["state_dict"])
+    state = payload["state_dict"]
+    dtypes = {t.dtype for t in state.values() if torch.is_tensor(t) and t.is_floating_point()}
+    if len(dtypes) == 1:  # parameters are built in the default dtype: follow the file's
+        model.to(dtypes.pop())
+    model.load_state_dict(state)
     return model.eval(), dict(payload["metadata"])
