@@ -15,6 +15,7 @@ from torch import Tensor, nn
 
 import torchrr._checks as _checks
 from torchrr.functional import mffe
+from torchrr.limits import DriveLimits
 from torchrr.reconstruct import check_pairs
 
 __all__ = ["channel_names", "evaluate", "score_drives", "simulate"]
@@ -57,11 +58,14 @@ def score_drives(
     *,
     mask: Tensor | None = None,
     batch_size: int = 16,
+    limits: DriveLimits | None = None,
 ) -> tuple[Tensor, Tensor, Tensor]:
     """Run candidate drives through the rig and score drives and responses (eq. 4.2).
 
     Simulate, then MFFE against the targets on the masked samples, averaged over the
-    recordings. Candidates whose simulation diverged score ``inf``.
+    recordings. Candidates whose simulation diverged score ``inf``. With ``limits``, every
+    drive is limited by its policy before it is played (and scored as played); a refused
+    drive is not played and scores ``inf``.
 
     Args:
         rig: any rig of the protocol.
@@ -70,6 +74,7 @@ def score_drives(
         z: target responses.
         mask: bool ``(m,)``, True on the scored samples.
         batch_size: drives simulated per rig call.
+        limits: drive limits (:class:`~torchrr.limits.DriveLimits`), or ``None``.
 
     Returns:
         ``(input_mffe, output_mffe, z_hat)``.
@@ -80,7 +85,11 @@ def score_drives(
     """
     lead, (b, q, m), o = u_hat.shape[:-3], u_hat.shape[-3:], z.shape[1]
     flat = u_hat.reshape(-1, q, m)
-    z_hat = simulate(rig, flat, batch_size=batch_size)
+    if limits is None:
+        z_hat = simulate(rig, flat, batch_size=batch_size)
+    else:
+        flat, _ = limits.enforce_each(flat, rig.fs)
+        z_hat = _simulate_played(rig, flat, batch_size)
     reps = flat.shape[0] // b
     # A drive that made the rig diverge scores inf instead of failing the whole grid.
     ok = torch.isfinite(z_hat).flatten(1).all(1) & torch.isfinite(flat).flatten(1).all(1)
@@ -96,13 +105,30 @@ def score_drives(
     )
 
 
+def _simulate_played(rig: Any, flat: Tensor, batch_size: int) -> Tensor:
+    """Simulate the finite drives only; refused (NaN) drives get NaN responses."""
+    played = torch.isfinite(flat).flatten(1).all(1)
+    z_hat = torch.full(
+        (flat.shape[0], len(rig.sensors), flat.shape[-1]), math.nan, dtype=flat.dtype
+    )
+    if bool(played.any()):
+        z_hat[played] = simulate(rig, flat[played], batch_size=batch_size).to(flat.dtype)
+    return z_hat
+
+
 def channel_names(q: int) -> list[str]:
     """Names of the drive channels in result tables: ``u``, or ``u0, u1, ...``."""
     return ["u"] if q == 1 else [f"u{j}" for j in range(q)]
 
 
 def evaluate(
-    rig: Any, model: nn.Module, u: Tensor, z: Tensor, *, mask: Tensor | None = None
+    rig: Any,
+    model: nn.Module,
+    u: Tensor,
+    z: Tensor,
+    *,
+    mask: Tensor | None = None,
+    limits: DriveLimits | None = None,
 ) -> dict[str, Any]:
     """Reconstruct ``u`` from ``z``, run it through ``rig`` and score both with MFFE.
 
@@ -112,6 +138,9 @@ def evaluate(
         u: target drives.
         z: target responses.
         mask: bool, True on the scored samples.
+        limits: drive limits checked (and enforced by their policy) before the drive is
+            played; the result then has ``"limits"``, a
+            :class:`~torchrr.limits.LimitAction` per recording.
 
     Returns:
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
@@ -132,10 +161,13 @@ def evaluate(
             f"The model reconstructed drives of shape {tuple(u_hat.shape)} but u has shape "
             f"{tuple(u.shape)}; the model must map (B, o, m) responses to (B, q, m) drives."
         )
-    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask)
-    return {
+    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask, limits=limits)
+    out = {
         "input": dict(zip(channel_names(in_err.numel()), map(float, in_err))),
         "output": {s: float(v) for s, v in zip(rig.sensors, out_err)},
         "u_hat": u_hat,
         "z_hat": z_hat,
     }
+    if limits is not None:
+        out["limits"] = limits.enforce_each(u_hat, rig.fs)[1]
+    return out

@@ -356,8 +356,13 @@ def score_candidate(
     *,
     rig_batch: int = 16,
     timings: dict[str, float] | None = None,
+    limits: Any = None,
 ) -> list[dict[str, Any]]:
     """Fit one candidate, reconstruct the validation drives along its grid, score them.
+
+    With ``limits`` (:class:`~torchrr.limits.DriveLimits`), drives are limited before they
+    are played and each row has ``"limits"``: the worst status of its drives (``"ok"``,
+    ``"scaled"``, ``"clipped"`` or ``"refused"``).
 
     Returns:
         One table row per grid value (empty when every explicit value was skipped).
@@ -372,7 +377,13 @@ def score_candidate(
     t1 = time.perf_counter()
     _add(timings, "reconstruct", t1 - t0)
     in_err, out_err, _ = score_drives(
-        rig, u_hat, data.u_val, data.z_val, mask=data.val_mask, batch_size=rig_batch
+        rig,
+        u_hat,
+        data.u_val,
+        data.z_val,
+        mask=data.val_mask,
+        batch_size=rig_batch,
+        limits=limits,
     )
     _add(timings, "rig_and_score", time.perf_counter() - t1)
     sensors = tuple(rig.sensors)
@@ -396,7 +407,20 @@ def score_candidate(
                 "cost": c if math.isfinite(c) else math.inf,
             }
         )
+    if limits is not None:
+        for row, status in zip(rows, limit_status(limits, u_hat, data.fs_rig)):
+            row["limits"] = status
     return rows
+
+
+def limit_status(limits: Any, u_hat: Tensor, fs: float) -> list[str]:
+    """The worst limit status of each grid value's drives ``(G, B, q, m)``."""
+    order = ("ok", "scaled", "clipped", "refused")
+    out = []
+    for drives in u_hat:
+        _, actions = limits.enforce_each(drives, fs)
+        out.append(max((a.status for a in actions), key=order.index))
+    return out
 
 
 def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -464,6 +488,7 @@ def grid_search(
     refit: bool = True,
     verbose: bool = True,
     decomposition: str | None = None,
+    limits: Any = None,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -493,6 +518,9 @@ def grid_search(
         verbose: show a progress bar.
         decomposition: ``"svd"`` or ``"gram"`` for the regressors that take a
             ``decomposition`` (PCR and Ridge); ``None``: their own setting.
+        limits: drive limits (:class:`~torchrr.limits.DriveLimits`): every validation drive
+            is limited by its policy before it is played, and the table's ``"limits"``
+            column flags the cells whose drives broke them.
 
     Returns:
         A :class:`GridSearchResult`.
@@ -520,7 +548,14 @@ def grid_search(
     table: list[dict[str, Any]] = []
     for cand in tqdm(candidates, disable=not verbose, desc="grid_search"):
         table += score_candidate(
-            rig, cand, data, grids, cost_sensors, rig_batch=rig_batch, timings=timings
+            rig,
+            cand,
+            data,
+            grids,
+            cost_sensors,
+            rig_batch=rig_batch,
+            timings=timings,
+            limits=limits,
         )
     best = choose(table)
     model = None

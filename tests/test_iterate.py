@@ -1,0 +1,207 @@
+"""Iterative drive correction and refinement on small linear rigs."""
+
+import math
+
+import pytest
+import torch
+
+from tests.conftest import smooth_noise
+from torchrr import ResponseReconstructor
+from torchrr.functional import mffe
+from torchrr.iterate import correction_window, iterate
+from torchrr.limits import DriveLimitError, DriveLimits, drive_levels
+from torchrr.nn import Ridge
+from torchrr.refine import refine
+from torchrr.rig import FunctionRig, QuarterCar, QuarterCarParams
+from torchrr.signals import aprbs, pad
+
+
+class RecordingRig(torch.nn.Module):
+    """Wraps a rig, records every drive it receives, asserts each is within the limits."""
+
+    def __init__(self, rig, limits=None):
+        super().__init__()
+        self.rig, self.limits, self.drives = rig, limits, []
+        self.fs, self.n_inputs, self.sensors = rig.fs, rig.n_inputs, rig.sensors
+        self.differentiable = getattr(rig, "differentiable", False)
+
+    def forward(self, u):
+        if self.limits is not None:
+            levels = drive_levels(u.detach(), self.fs)
+            for name in ("displacement", "velocity", "acceleration", "rms"):
+                bound = getattr(self.limits, name)
+                if bound is not None:
+                    assert bool((levels[name] <= torch.tensor(bound, dtype=u.dtype)).all()), name
+        self.drives.append(u.detach().clone())
+        return self.rig(u)
+
+
+@pytest.fixture(scope="module")
+def car():
+    """A linear quarter car at 50 Hz, a reconstructor and a road-like target with dead time."""
+    rig = QuarterCar(QuarterCarParams().linear(), fs=50.0)
+    u_tr, _ = pad(aprbs(30.0, 50.0, seed=0), 1.0, 50.0)
+    rec = ResponseReconstructor(100, Ridge(alpha=1e-6)).fit(u_tr, rig(u_tr))
+    u = torch.zeros(1, 1, 400, dtype=torch.float64)
+    u[..., 50:350] = 0.04 * smooth_noise(1, 1, 300, seed=5, cutoff=25)
+    u[..., 50:350] *= torch.hann_window(300, dtype=torch.float64)
+    mask = torch.zeros(400, dtype=torch.bool)
+    mask[50:350] = True
+    return rig, rec, rig(u), u, mask
+
+
+def test_first_step_is_the_difference_of_reconstructions(mimo_rig):
+    u = smooth_noise(2, 2, 400, seed=1)
+    rec = ResponseReconstructor(12, Ridge(alpha=1e-2)).fit(u, mimo_rig(u))
+    target = mimo_rig(smooth_noise(1, 2, 300, seed=7))
+    res = iterate(mimo_rig, rec, target, gain=[0.8, 0.5], max_iter=1, target_mffe=0.0)
+    with torch.no_grad():
+        u0 = rec(target)
+        expected = u0 + torch.tensor([0.8, 0.5], dtype=torch.float64)[None, :, None] * (
+            rec(target) - rec(mimo_rig(u0))
+        )
+    torch.testing.assert_close(res.history[1].drive, expected)
+    assert res.history[1].gain == (0.8, 0.5)
+
+
+def test_second_inverse_is_used_for_the_correction(mimo_rig):
+    u = smooth_noise(2, 2, 400, seed=1)
+    z = mimo_rig(u)
+    rec = ResponseReconstructor(12, Ridge(alpha=1e-2)).fit(u, z)
+    other = ResponseReconstructor(20, Ridge(alpha=1e-4)).fit(u, z)
+    target = mimo_rig(smooth_noise(1, 2, 300, seed=7))
+    res = iterate(mimo_rig, rec, target, inverse=other, max_iter=1, target_mffe=0.0)
+    with torch.no_grad():
+        u0 = rec(target)
+        expected = u0 + other(target) - other(mimo_rig(u0))
+    torch.testing.assert_close(res.history[1].drive, expected)
+
+
+def test_converges_on_the_car_and_scores_independently(car):
+    rig, rec, z, _, mask = car
+    res = iterate(rig, rec, z, mask=mask, target_mffe=0.6, max_iter=8)
+    scores = [r.score for r in res.history.records]
+    assert res.reason == "target" and res.score <= 0.6 < scores[0]
+    assert scores == sorted(scores, reverse=True)
+    # The reported errors are the MFFE of the returned drive's response, recomputed.
+    err = mffe(z, rig(res.drive), mask)[0]
+    assert res.mffe["spring_defl"] == pytest.approx(float(err[1]))
+    assert res.history.errors().shape == (len(res.history), 2)
+
+
+def test_too_high_gain_is_detected_and_reduced(car):
+    rig, rec, z, _, mask = car
+    res = iterate(rig, rec, z, mask=mask, gain=3.0, target_mffe=0.0, max_iter=6)
+    events = [r.event for r in res.history.records]
+    assert "rise" in events
+    k = events.index("rise")
+    assert res.history[k + 1].gain[0] == pytest.approx(1.5)
+    assert res.score <= res.history[0].score
+
+
+def test_limits_are_never_exceeded_and_recorded(car):
+    rig, rec, z, u, mask = car
+    peak = float(u.abs().max())
+    limits = DriveLimits(displacement=0.8 * peak, velocity=5.0, policy="clip")
+    guarded = RecordingRig(rig, limits)
+    res = iterate(guarded, rec, z, mask=mask, limits=limits, target_mffe=0.0, max_iter=5)
+    assert len(guarded.drives) == res.n_played >= 2
+    assert res.history.limited_iterations()
+    assert res.history[res.history.limited_iterations()[0]].limits.status in ("clipped", "scaled")
+    assert float(res.drive.abs().max()) <= 0.8 * peak
+
+
+def test_refused_start_raises(car):
+    rig, rec, z, u, mask = car
+    limits = DriveLimits(displacement=0.5 * float(u.abs().max()), policy="refuse")
+    guarded = RecordingRig(rig, limits)
+    with pytest.raises(DriveLimitError, match="starting drive cannot be played"):
+        iterate(guarded, rec, z, mask=mask, limits=limits)
+    assert guarded.drives == []
+
+
+def test_callback_sees_each_drive_first_and_can_stop(car):
+    rig, rec, z, _, mask = car
+    guarded = RecordingRig(rig)
+    seen = []
+
+    def callback(step):
+        seen.append((step.iteration, len(guarded.drives)))
+        return False if step.iteration == 3 else None
+
+    res = iterate(guarded, rec, z, mask=mask, target_mffe=0.0, callback=callback)
+    assert res.reason == "callback" and seen == [(1, 1), (2, 2), (3, 3)]
+    replaced = iterate(
+        rig,
+        rec,
+        z,
+        mask=mask,
+        max_iter=1,
+        target_mffe=0.0,
+        callback=lambda step: torch.zeros_like(step.drive),
+    )
+    assert float(replaced.history[1].drive.abs().max()) == 0.0
+
+
+def test_function_rig_without_gradients(car):
+    rig, rec, z, _, mask = car
+    lab = FunctionRig(
+        lambda u: rig(torch.as_tensor(u)).numpy(),
+        fs=rig.fs,
+        n_inputs=1,
+        sensors=rig.sensors,
+        numpy=True,
+    )
+    res = iterate(lab, rec, z, mask=mask, max_iter=2, target_mffe=0.0)
+    assert res.score < res.history[0].score
+    with pytest.raises(TypeError, match="not differentiable"):
+        refine(lab, z, res.drive, mask=mask)
+
+
+def test_refine_reaches_the_iteration_within_limits(car):
+    rig, rec, z, u, mask = car
+    it = iterate(rig, rec, z, mask=mask, max_iter=2, target_mffe=0.0)
+    limits = DriveLimits(displacement=1.2 * float(u.abs().max()))
+    guarded = RecordingRig(rig, limits)
+    res = refine(guarded, z, it.drive, mask=mask, limits=limits, max_iter=5)
+    assert res.score <= it.score
+    assert res.evaluations == len(guarded.drives) and res.history[-1]["evaluations"] > 1
+    pre = refine(rig, z, rec(z).detach(), mask=mask, precondition=rec, max_iter=3)
+    assert pre.score < it.history[0].score
+
+
+def test_correction_window_against_a_direct_formula():
+    mask = torch.zeros(30, dtype=torch.bool)
+    mask[10:20] = True
+    w = correction_window(mask, 30, 4)
+    assert torch.equal(w[10:20], torch.ones(10, dtype=torch.float64))
+    for d in range(1, 8):
+        expected = 0.5 + 0.5 * math.cos(math.pi * d / 5) if d <= 4 else 0.0
+        assert float(w[10 - d]) == pytest.approx(expected)
+        assert float(w[19 + d]) == pytest.approx(expected)
+
+
+def test_history_plot_and_table(car, tmp_path):
+    rig, rec, z, _, mask = car
+    res = iterate(rig, rec, z, mask=mask, max_iter=2, target_mffe=0.0)
+    assert "| 0 | start |" in res.history.to_markdown()
+    pytest.importorskip("matplotlib")
+    assert res.history.plot(tmp_path / "h.png").stat().st_size > 0
+
+
+def test_bad_inputs(car):
+    rig, rec, z, u, mask = car
+    with pytest.raises(ValueError, match="one per drive channel"):
+        iterate(rig, rec, z, gain=[1.0, 1.0])
+    with pytest.raises(ValueError, match="gain must be > 0"):
+        iterate(rig, rec, z, gain=0.0)
+    with pytest.raises(ValueError, match="gain_factor must be in"):
+        iterate(rig, rec, z, gain_factor=1.5)
+    with pytest.raises(ValueError, match="mask must be a bool tensor"):
+        iterate(rig, rec, z, mask=mask[:10])
+    with pytest.raises(ValueError, match="u0 has shape"):
+        iterate(rig, rec, z, u0=u[..., :100])
+    with pytest.raises(TypeError, match="limits must be DriveLimits"):
+        iterate(rig, rec, z, limits={"displacement": 1.0})
+    with pytest.raises(ValueError, match="The inverse must map"):
+        iterate(rig, rec, z, inverse=lambda r: r)
