@@ -10,7 +10,11 @@ The main job on its embedded default (dissertation ch. 4 and 7.1):
 3. cross-validate ADA + Ridge (stride 1) and, as the baseline, non-overlapping SBTR, scoring
    every candidate by validation output MFFE through the rig (section 4.4);
 4. print the MFFE table (drive and each sensor; training, validation and test) and save a
-   PNG of the reconstructed test response.
+   PNG of the reconstructed test response;
+5. beyond the dissertation: correct the ADA-Ridge test drive iteratively on the rig
+   (:func:`torchrr.iterate.iterate`, at most ``--iterations`` corrections to 0.5 %) and
+   compare one-shot and iterated responses by durability measures (pseudo-damage ratios
+   from rainflow counting, :func:`torchrr.metrics.compare`).
 
 Reduced from the dissertation so that the job takes a few minutes on two cores: 100 Hz
 instead of 1 kHz (the car's modes are at about 0.8 and 13 Hz, and section 6.1 shows the rate
@@ -34,6 +38,9 @@ from pathlib import Path
 import torch
 
 from torchrr.experiments.files import atomic_write
+from torchrr.functional import mffe
+from torchrr.iterate import iterate
+from torchrr.metrics import compare
 from torchrr.rig import QuarterCar, QuarterCarParams
 from torchrr.scoring import evaluate
 from torchrr.selection import grid_search
@@ -75,12 +82,15 @@ def build_sets(
     return sets
 
 
-def format_table(rows: list[tuple[str, str, dict[str, float]]], columns: list[str]) -> str:
+def format_table(
+    rows: list[tuple[str, str, dict[str, float]]], columns: list[str], digits: int = 2
+) -> str:
     """A Markdown table of MFFE [%] rows ``(method, set, {column: value})``."""
     head = "| method | set | " + " | ".join(columns) + " |"
     rule = "|" + "---|" * (len(columns) + 2)
     body = [
-        f"| {m} | {s} | " + " | ".join(f"{v[c]:.2f}" for c in columns) + " |" for m, s, v in rows
+        f"| {m} | {s} | " + " | ".join(f"{v[c]:.{digits}f}" for c in columns) + " |"
+        for m, s, v in rows
     ]
     return "\n".join([head, rule, *body])
 
@@ -113,6 +123,21 @@ def plot_test(path: Path, fs: float, sets: dict, results: dict, mask: torch.Tens
     plt.close(fig)
 
 
+def iterate_test(rig: QuarterCar, sets: dict, one_shot: dict, iterations: int) -> tuple:
+    """Iterate the one-shot test drive on the rig; MFFE rows and damage ratios of both."""
+    u, z, mask = sets["test"]
+    res = iterate(rig, one_shot["model"], z, u0=one_shot["u_hat"], mask=mask, max_iter=iterations)
+    u_err = float(mffe(u, res.drive, mask).mean())
+    row = (f"ADA-Ridge + {res.iteration} iteration(s)", "test", {"u": u_err, **res.mffe})
+    damage = {}
+    for name, z_hat in (("ADA-Ridge", one_shot["z_hat"]), (row[0], res.response)):
+        table = compare(z, z_hat, rig.fs, mask=mask, sensors=SENSORS)
+        damage[name] = {
+            f"{r['channel']} b={b}": r[f"damage_b{b}"] for r in table.rows for b in (3, 5, 8)
+        }
+    return row, damage, {"u_hat": res.drive, "z_hat": res.response}, res
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fs", type=float, default=100.0, help="rig and model rate [Hz]")
@@ -122,6 +147,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--road-class", default=ROAD_CLASS, help="ISO 8608 class of the test")
     parser.add_argument("--road-speed", type=float, default=ROAD_SPEED, help="[m/s]")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument(
+        "--iterations", type=int, default=3, help="drive corrections after the one-shot drive"
+    )
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -164,18 +192,27 @@ def main(argv: list[str] | None = None) -> dict:
             scored = evaluate(rig, found.model, u, z, mask=mask)
             rows.append((name, set_name, {**scored["input"], **scored["output"]}))
             if set_name == "test":
-                results[name] = scored
+                results[name] = {**scored, "model": found.model}
 
     print("\nChosen by validation output MFFE (cost: spring_defl):")
     for name, text in chosen.items():
         print(f"  {name}: {text}")
     print("\nMFFE [%] (dead time excluded)\n")
+    damage = {}
+    if args.iterations > 0:
+        row, damage, signals, res = iterate_test(rig, sets, results["ADA-Ridge"], args.iterations)
+        rows.append(row)
+        results[row[0]] = signals
     print(format_table(rows, ["u", *SENSORS]))
+    if damage:
+        print(f"\nIteration stopped: {res.reason}. Pseudo-damage ratios (achieved / target):\n")
+        columns = list(next(iter(damage.values())))
+        print(format_table([(m, "test", d) for m, d in damage.items()], columns, digits=3))
     args.out.mkdir(parents=True, exist_ok=True)
     figure = args.out / "demo_test_reconstruction.png"
     plot_test(figure, fs, sets, results, sets["test"][2])
     print(f"\nSaved {figure}  (total {time.perf_counter() - t0:.1f} s)")
-    return {"rows": rows, "chosen": chosen}
+    return {"rows": rows, "chosen": chosen, "damage": damage}
 
 
 if __name__ == "__main__":
