@@ -132,3 +132,12 @@ def test_bad_inputs():
         compare(z, z_hat, 100.0, sensors=("a",))
     with pytest.raises(ValueError, match="3-D"):
         D.trac(z[0], z_hat[0])
+
+
+@pytest.mark.parametrize("module", ["torchrr.metrics", "torchrr.limits"])
+def test_docstring_examples(module):
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(module), extraglobs={"torch": torch})
+    assert result.attempted > 0 and result.failed == 0

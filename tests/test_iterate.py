@@ -205,3 +205,18 @@ def test_bad_inputs(car):
         iterate(rig, rec, z, limits={"displacement": 1.0})
     with pytest.raises(ValueError, match="The inverse must map"):
         iterate(rig, rec, z, inverse=lambda r: r)
+
+
+def test_a_diverged_response_is_not_taken(car):
+    rig, rec, z, _, mask = car
+    calls = []
+
+    def fragile(u):
+        calls.append(1)
+        out = rig(u)
+        return out if len(calls) != 2 else torch.full_like(out, float("nan"))
+
+    lab = FunctionRig(fragile, fs=rig.fs, n_inputs=1, sensors=rig.sensors)
+    res = iterate(lab, rec, z, mask=mask, max_iter=3, target_mffe=0.0)
+    assert res.history[1].event == "diverged" and res.history[1].response is None
+    assert res.history[2].gain == (0.5,) and math.isfinite(res.score)

@@ -248,7 +248,14 @@ class _Player:
                 z = self.rig(u)
         except RuntimeError:
             return self._unplayed(k, u, gain, action, "diverged")
-        _checks.check_signal(z, "rig response", channels=len(self.sensors))
+        if not isinstance(z, Tensor) or tuple(z.shape) != tuple(self.z_target.shape):
+            got = tuple(z.shape) if isinstance(z, Tensor) else type(z).__name__
+            raise ValueError(
+                f"The rig returned {got} for a drive of shape {tuple(u.shape)}; expected "
+                f"responses of the target's shape {tuple(self.z_target.shape)}."
+            )
+        if not bool(torch.isfinite(z).all()):
+            return self._unplayed(k, u, gain, action, "diverged")
         err = mffe(self.z_target, z.to(self.z_target.dtype), self.mask).mean(0)
         errors = {s: float(e) for s, e in zip(self.sensors, err)}
         return IterationRecord(

@@ -53,7 +53,7 @@ class Comparison:
         """One measure for every channel, e.g. ``column("damage_b5")``."""
         return {r["channel"]: r[name] for r in self.rows}
 
-    def to_markdown(self, digits: int = 3) -> str:
+    def to_markdown(self, digits: int = 4) -> str:
         """The rows as a Markdown table."""
         keys = [k for k in self.rows[0] if k != "channel"]
         head = "| channel | " + " | ".join(keys) + " |"

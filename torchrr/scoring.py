@@ -109,7 +109,10 @@ def _simulate_played(rig: Any, flat: Tensor, batch_size: int) -> Tensor:
     """Simulate the finite drives only; refused (NaN) drives get NaN responses."""
     played = torch.isfinite(flat).flatten(1).all(1)
     z_hat = torch.full(
-        (flat.shape[0], len(rig.sensors), flat.shape[-1]), math.nan, dtype=flat.dtype
+        (flat.shape[0], len(rig.sensors), flat.shape[-1]),
+        math.nan,
+        dtype=flat.dtype,
+        device=flat.device,
     )
     if bool(played.any()):
         z_hat[played] = simulate(rig, flat[played], batch_size=batch_size).to(flat.dtype)

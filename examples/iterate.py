@@ -1,0 +1,146 @@
+"""Beyond the one-shot inverse: iterative drive correction, limits, refinement, durability.
+
+Measures what docs/results.md reports in "Beyond the dissertation":
+
+1. the demo's test road on the nonlinear car (Table 2.1) at 100 Hz: the ADA-Ridge drive
+   chosen by ``make demo`` (T_w = 3 s, alpha = 1.864e-6, refit on training + validation),
+   corrected by ``iterate`` and scored by ``compare`` (pseudo-damage for b = 3, 5, 8);
+2. a too-high gain (3.0): the rise is detected, the gain reduced, the start never lost;
+3. a displacement limit at 80 % of the target drive's peak, policy "clip": no drive the rig
+   receives exceeds it (checked by a recording wrapper);
+4. ``refine`` (L-BFGS through the car's adjoint) from the one-shot drive (plain and
+   preconditioned by the reconstructor) and from the iterated drive, with wall times;
+5. the illustrative case of section 7.5.4 (configs/illustrative_case.yaml: 50 Hz, 10 %
+   mismatch, 5 % noise): the lab-fitted ADA-RR drive iterated on the "real" system, with
+   noisy measurements, and the experiments that isolate why it stalls.
+
+Run: ``python examples/iterate.py [--quick] [--out DIR]`` (about 3 minutes on 2 cores;
+``--quick`` skips parts 4 and 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import torchrr.experiments.config as cfg
+from torchrr.demo import SENSORS, build_sets
+from torchrr.experiments.runner import build_systems, simulate_sets
+from torchrr.functional import mffe
+from torchrr.iterate import iterate
+from torchrr.limits import DriveLimits, drive_levels
+from torchrr.metrics import compare
+from torchrr.refine import refine
+from torchrr.rig import FunctionRig, QuarterCar, QuarterCarParams
+from torchrr.selection import refit_best
+from torchrr.signals import add_noise, iso8608, pad
+
+#: The cell that ``make demo``'s search chooses (printed by the demo).
+DEMO_CELL = dict(window_size=300, stride=1, merge="ada", regularisation="alpha", value=1.864e-06)
+
+
+def scores(res) -> str:
+    return " -> ".join(
+        "/".join(f"{v:.2f}" for v in r.mffe.values()) + ("" if r.event != "rise" else " (rise)")
+        for r in res.history.records
+    )
+
+
+def demo_case(out: Path, quick: bool) -> None:
+    rig = QuarterCar(QuarterCarParams(), sensors=SENSORS, fs=100.0)
+    sets = build_sets(rig, dead_time=1.0, seed=0)
+    (u_tr, z_tr, _), (u_val, z_val, _) = sets["train"], sets["val"]
+    model = refit_best(DEMO_CELL, "ridge", [u_tr, u_val], [z_tr, z_val], fs_rig=rig.fs)
+    u, z, mask = sets["test"]
+    t0 = time.perf_counter()
+    res = iterate(rig, model, z, mask=mask, max_iter=3, target_mffe=0.0)
+    t_it = time.perf_counter() - t0
+    print(f"\n## 1. Demo road, nonlinear car, 100 Hz: 3 corrections ({t_it:.1f} s)")
+    print(res.history.to_markdown())
+    for name, z_hat in (("one-shot", res.history[0].response), ("iterated", res.response)):
+        table = compare(z, z_hat, rig.fs, mask=mask, sensors=SENSORS, band=(0.5, 20.0))
+        print(f"\n{name}:\n{table.to_markdown()}")
+    table.plot(out / "iterate_compare.png", title="Demo road after 3 corrections")
+    res.history.plot(out / "iterate_history.png")
+
+    high = iterate(rig, model, z, mask=mask, gain=3.0, max_iter=6, target_mffe=0.0)
+    print(f"\n## 2. Gain 3.0: {scores(high)}; stop: {high.reason}; final gain {high.gain}")
+
+    peak = float(u.abs().max())
+    limits = DriveLimits(displacement=0.8 * peak, policy="clip")
+    received = []
+
+    def recording(d):
+        received.append(float(drive_levels(d, rig.fs)["displacement"].max()))
+        return rig(d)
+
+    lab = FunctionRig(recording, fs=rig.fs, n_inputs=1, sensors=SENSORS)
+    lim = iterate(lab, model, z, mask=mask, limits=limits, max_iter=5, target_mffe=0.0)
+    print(
+        f"\n## 3. Limit {0.8 * peak:.4f} m (target drive peak {peak:.4f} m): largest drive "
+        f"received {max(received):.4f} m in {len(received)} plays; limited iterations "
+        f"{lim.history.limited_iterations()}; stop: {lim.reason}; best {lim.mffe}"
+    )
+    if quick:
+        return
+    print("\n## 4. refine (L-BFGS through the adjoint), 10 iterations each")
+    print(f"iterate, 3 corrections: {res.mffe} in {t_it:.1f} s")
+    starts = {
+        "one-shot, plain": (res.history[0].drive, None),
+        "one-shot, preconditioned by R": (res.history[0].drive, model),
+        "iterated, plain": (res.drive, None),
+        "iterated, preconditioned by R": (res.drive, model),
+    }
+    for name, (u0, pre) in starts.items():
+        ref = refine(rig, z, u0, mask=mask, max_iter=10, precondition=pre)
+        print(f"{name}: {ref.mffe} in {ref.seconds:.1f} s ({ref.evaluations} rig evaluations)")
+
+
+def illustrative_case() -> None:
+    run = cfg.load_config("configs/illustrative_case.yaml")["runs"]["ADA-RR"]
+    systems, fs = build_systems(run), float(run["rig"]["fs"])
+    dead = 12.0 + 2.0 / fs  # dead_time "auto": the longest window plus two samples
+    sets = simulate_sets(run, systems, dead, 0, 0)
+    cell = dict(window_size=100, stride=1, merge="ada", regularisation="alpha", value=1.86)
+    model = refit_best(cell, "ridge", [sets["train"]["u"]], [sets["train"]["z"]], fs_rig=fs)
+    te = sets["test"]
+    plays = [0]
+
+    def measured(u):  # the real system, each measurement with fresh 5 % noise
+        plays[0] += 1
+        return add_noise(systems.field(u), 5.0, seed=100 + plays[0])
+
+    real = FunctionRig(measured, fs=fs, n_inputs=1, sensors=systems.sensors)
+    print("\n## 5. Illustrative case (section 7.5.4), 50 Hz, ADA-RR T_w = 2 s, alpha = 1.86")
+    floor = mffe(te["z_clean"], te["z"], te["mask"])[0].tolist()
+    print(f"noise floor of the target: {floor}")
+    res = iterate(real, model, te["z"], mask=te["mask"], max_iter=10, target_mffe=0.0)
+    clean = mffe(te["z_clean"], systems.field(res.drive), te["mask"])[0].tolist()
+    print(f"real rig, noisy target: {scores(res)}; stop {res.reason}; clean {clean}")
+    z_lab = systems.lab(te["u"])
+    own = iterate(systems.lab, model, z_lab, mask=te["mask"], max_iter=10, target_mffe=0.0)
+    print(f"isolation, lab rig and its own noise-free target: {scores(own)}")
+    u_d, m_d = pad(
+        iso8608(10.0, fs, road_class="D", speed=20.0, band=(0.01, 1.25), seed=2), dead, fs
+    )
+    z_c = systems.field(u_d)
+    road = iterate(real, model, add_noise(z_c, 5.0, seed=7), mask=m_d, max_iter=10, target_mffe=0.0)
+    clean = mffe(z_c, systems.field(road.drive), m_d)[0].tolist()
+    print(f"isolation, demo road (class D, 20 m/s) on the real rig: {scores(road)}; clean {clean}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="parts 1-3 only")
+    parser.add_argument("--out", type=Path, default=Path("runs/iterate"))
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    demo_case(args.out, args.quick)
+    if not args.quick:
+        illustrative_case()
+    print(f"\ntotal {time.perf_counter() - t0:.1f} s; figures in {args.out}")
+
+
+if __name__ == "__main__":
+    main()
