@@ -10,17 +10,19 @@ Measures what docs/results.md reports in "Beyond the dissertation":
    receives exceeds it (checked by a recording wrapper);
 4. ``refine`` (L-BFGS through the car's adjoint) from the one-shot drive (plain and
    preconditioned by the reconstructor) and from the iterated drive, with wall times;
-5. the illustrative case of section 7.5.4 (configs/illustrative_case.yaml: 50 Hz, 10 %
-   mismatch, 5 % noise): the lab-fitted ADA-RR drive iterated on the "real" system, with
-   noisy measurements, and the experiments that isolate why it stalls.
+5. the illustrative case of section 7.5.4 (configs/illustrative_case.yaml: 10 % mismatch,
+   5 % noise) at the config's 50 Hz and at 100 Hz: the lab-fitted ADA-RR drive iterated on
+   the "real" system with noisy measurements, and the runs that isolate what limits it
+   (noise-free measurements and target; the lab rig with its own response).
 
-Run: ``python examples/iterate.py [--quick] [--out DIR]`` (about 3 minutes on 2 cores;
+Run: ``python examples/iterate.py [--quick] [--out DIR]`` (about 4 minutes on 2 cores;
 ``--quick`` skips parts 4 and 5).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 from pathlib import Path
 
@@ -34,7 +36,7 @@ from torchrr.metrics import compare
 from torchrr.refine import refine
 from torchrr.rig import FunctionRig, QuarterCar, QuarterCarParams
 from torchrr.selection import refit_best
-from torchrr.signals import add_noise, iso8608, pad
+from torchrr.signals import add_noise
 
 #: The cell that ``make demo``'s search chooses (printed by the demo).
 DEMO_CELL = dict(window_size=300, stride=1, merge="ada", regularisation="alpha", value=1.864e-06)
@@ -97,14 +99,19 @@ def demo_case(out: Path, quick: bool) -> None:
         print(f"{name}: {ref.mffe} in {ref.seconds:.1f} s ({ref.evaluations} rig evaluations)")
 
 
-def illustrative_case() -> None:
-    run = cfg.load_config("configs/illustrative_case.yaml")["runs"]["ADA-RR"]
-    systems, fs = build_systems(run), float(run["rig"]["fs"])
+def illustrative_case(fs: float) -> None:
+    """Section 7.5.4's case at ``fs``, and the runs that isolate what limits the iteration."""
+    run = copy.deepcopy(cfg.load_config("configs/illustrative_case.yaml")["runs"]["ADA-RR"])
+    run["rig"]["fs"] = fs
+    systems = build_systems(run)
     dead = 12.0 + 2.0 / fs  # dead_time "auto": the longest window plus two samples
     sets = simulate_sets(run, systems, dead, 0, 0)
-    cell = dict(window_size=100, stride=1, merge="ada", regularisation="alpha", value=1.86)
-    model = refit_best(cell, "ridge", [sets["train"]["u"]], [sets["train"]["z"]], fs_rig=fs)
+    cell = dict(window_size=round(2.0 * fs), stride=1, merge="ada", regularisation="alpha")
+    model = refit_best(
+        {**cell, "value": 1.86}, "ridge", [sets["train"]["u"]], [sets["train"]["z"]], fs_rig=fs
+    )
     te = sets["test"]
+    mask, z_clean = te["mask"], te["z_clean"]
     plays = [0]
 
     def measured(u):  # the real system, each measurement with fresh 5 % noise
@@ -112,22 +119,23 @@ def illustrative_case() -> None:
         return add_noise(systems.field(u), 5.0, seed=100 + plays[0])
 
     real = FunctionRig(measured, fs=fs, n_inputs=1, sensors=systems.sensors)
-    print("\n## 5. Illustrative case (section 7.5.4), 50 Hz, ADA-RR T_w = 2 s, alpha = 1.86")
-    floor = mffe(te["z_clean"], te["z"], te["mask"])[0].tolist()
-    print(f"noise floor of the target: {floor}")
-    res = iterate(real, model, te["z"], mask=te["mask"], max_iter=10, target_mffe=0.0)
-    clean = mffe(te["z_clean"], systems.field(res.drive), te["mask"])[0].tolist()
-    print(f"real rig, noisy target: {scores(res)}; stop {res.reason}; clean {clean}")
+    floor = ", ".join(f"{v:.2f}" for v in mffe(z_clean, te["z"], mask)[0].tolist())
+    print(f"\n## 5. Illustrative case (section 7.5.4) at {fs:g} Hz, ADA-RR T_w = 2 s, alpha 1.86")
+    print(f"noise floor of the recorded target against the clean one: {floor} %")
     z_lab = systems.lab(te["u"])
-    own = iterate(systems.lab, model, z_lab, mask=te["mask"], max_iter=10, target_mffe=0.0)
-    print(f"isolation, lab rig and its own noise-free target: {scores(own)}")
-    u_d, m_d = pad(
-        iso8608(10.0, fs, road_class="D", speed=20.0, band=(0.01, 1.25), seed=2), dead, fs
-    )
-    z_c = systems.field(u_d)
-    road = iterate(real, model, add_noise(z_c, 5.0, seed=7), mask=m_d, max_iter=10, target_mffe=0.0)
-    clean = mffe(z_c, systems.field(road.drive), m_d)[0].tolist()
-    print(f"isolation, demo road (class D, 20 m/s) on the real rig: {scores(road)}; clean {clean}")
+    runs = {  # name: (rig, target, correction band, max_iter, target MFFE)
+        "real rig, noisy measurements, recorded (noisy) target": (real, te["z"], None, 10, 0.0),
+        "same, correction band 0-20 Hz": (real, te["z"], (0.0, 20.0), 10, 0.0),
+        "real rig, clean measurements, recorded target": (systems.field, te["z"], None, 10, 0.0),
+        "real rig, clean measurements, clean target": (systems.field, z_clean, None, 10, 0.0),
+        "same, up to 25 corrections, to 3 %": (systems.field, z_clean, None, 25, 3.0),
+        "lab rig, its own clean response as target": (systems.lab, z_lab, None, 10, 0.0),
+    }
+    for name, (rig, target, band, n, goal) in runs.items():
+        res = iterate(rig, model, target, mask=mask, band=band, max_iter=n, target_mffe=goal)
+        truth, reference = (systems.lab, z_lab) if rig is systems.lab else (systems.field, z_clean)
+        clean = "/".join(f"{v:.2f}" for v in mffe(reference, truth(res.drive), mask)[0])
+        print(f"{name}: {scores(res)}; stop {res.reason}; best against the clean target {clean}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -138,7 +146,8 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     demo_case(args.out, args.quick)
     if not args.quick:
-        illustrative_case()
+        for fs in (50.0, 100.0):
+            illustrative_case(fs)
     print(f"\ntotal {time.perf_counter() - t0:.1f} s; figures in {args.out}")
 
 

@@ -220,3 +220,29 @@ def test_a_diverged_response_is_not_taken(car):
     res = iterate(lab, rec, z, mask=mask, max_iter=3, target_mffe=0.0)
     assert res.history[1].event == "diverged" and res.history[1].response is None
     assert res.history[2].gain == (0.5,) and math.isfinite(res.score)
+
+
+def test_band_limit_keeps_the_band_and_removes_the_rest():
+    from torchrr.iterate import band_limit
+
+    t = torch.arange(500, dtype=torch.float64) / 50.0  # 10 s: whole periods of both
+    low, high = torch.sin(2 * torch.pi * 2.0 * t), torch.sin(2 * torch.pi * 20.0 * t)
+    x = (low + high).expand(1, 2, -1)
+    torch.testing.assert_close(band_limit(x, 50.0, (0.0, 8.0)), low.expand(1, 2, -1))
+    torch.testing.assert_close(band_limit(x, 50.0, (10.0, 24.0)), high.expand(1, 2, -1))
+
+
+def test_band_limited_step_against_the_formula(mimo_rig):
+    from torchrr.iterate import band_limit
+
+    u = smooth_noise(2, 2, 400, seed=1)
+    rec = ResponseReconstructor(12, Ridge(alpha=1e-2)).fit(u, mimo_rig(u))
+    target = mimo_rig(smooth_noise(1, 2, 300, seed=7))
+    res = iterate(mimo_rig, rec, target, band=(0.0, 5.0), max_iter=1, target_mffe=0.0)
+    with torch.no_grad():
+        u0 = rec(target)
+        z0 = mimo_rig(u0)
+        expected = u0 + rec(z0 + band_limit(target - z0, mimo_rig.fs, (0.0, 5.0))) - rec(z0)
+    torch.testing.assert_close(res.history[1].drive, expected)
+    with pytest.raises(ValueError, match="low < high"):
+        iterate(mimo_rig, rec, target, band=(5.0, 1.0))

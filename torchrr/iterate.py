@@ -48,6 +48,7 @@ __all__ = [
     "IterationRecord",
     "IterationResult",
     "IterationStep",
+    "band_limit",
     "correction_window",
     "iterate",
 ]
@@ -219,6 +220,40 @@ def correction_window(mask: Tensor | None, m: int, taper: int, *, dtype: Any = N
     return torch.from_numpy(np.where(dist == 0, 1.0, w)).to(dtype)
 
 
+def band_limit(x: Tensor, fs: float, band: tuple[float, float]) -> Tensor:
+    """Zero-phase band limitation by FFT, with raised-cosine edges a quarter of a band wide.
+
+    Weights are one on ``[low, high]`` Hz, fall to zero over ``high / 4`` above ``high`` and
+    over ``low / 4`` below ``low`` (no lower edge when ``low == 0``; the mean is kept then).
+
+    Shape:
+        ``(B, C, m) -> (B, C, m)``.
+    """
+    low, high = band
+    f = torch.fft.rfftfreq(x.shape[-1], 1.0 / fs, dtype=torch.float64)
+
+    def edge(d: Tensor, width: float) -> Tensor:
+        return torch.where(d <= 0, 1.0, 0.5 + 0.5 * torch.cos(torch.pi * (d / width).clamp(max=1)))
+
+    w = edge(f - high, high / 4)
+    if low > 0:
+        w = w * edge(low - f, low / 4)
+    spec = torch.fft.rfft(x, dim=-1) * w.to(x.device)
+    return torch.fft.irfft(spec, n=x.shape[-1], dim=-1).to(x.dtype)
+
+
+def _check_band(band: Any, fs: float) -> tuple[float, float] | None:
+    if band is None:
+        return None
+    if not isinstance(band, (tuple, list)) or len(band) != 2:
+        raise ValueError(f"band must be (low, high) in Hz or None, got {band!r}.")
+    low = _checks.check_positive(band[0], "band low", allow_zero=True)
+    high = _checks.check_positive(band[1], "band high")
+    if not low < high:
+        raise ValueError(f"band must have low < high, got {band}.")
+    return low, high
+
+
 def _gains(gain: float | Sequence[float] | Tensor, q: int) -> Tensor:
     values = gain.tolist() if isinstance(gain, Tensor) else gain
     values = [values] if isinstance(values, (int, float)) else list(values)
@@ -314,6 +349,7 @@ def iterate(
     limits: DriveLimits | None = None,
     mask: Tensor | None = None,
     taper: float = 0.25,
+    band: tuple[float, float] | None = None,
     target_mffe: float = 0.5,
     max_iter: int = 10,
     stall: float = 0.02,
@@ -338,6 +374,9 @@ def iterate(
         mask: bool ``(m,)``, the scored samples (dead time excluded); the correction is
             confined to them (see :func:`correction_window`).
         taper: seconds over which the correction fades out beyond the mask.
+        band: ``(low, high)`` Hz: correct only the error in this band (see
+            :func:`band_limit`), e.g. to leave broadband measurement noise in the target
+            alone; default the whole error.
         target_mffe: stop when every sensor's output MFFE [%] is at most this.
         max_iter: the most corrections played after the start.
         stall: a drive that lowers the best score by less than this fraction counts as a
@@ -373,6 +412,7 @@ def iterate(
     if u0 is None:
         u0 = _reconstruct(reconstructor, z_target, q)
     window = correction_window(mask, m, taper_n, dtype=z_target.dtype).to(z_target.device)
+    band = _check_band(band, float(rig.fs))
     loop = _Loop(
         _Player(rig, z_target, mask, limits),
         inverse,
@@ -380,6 +420,7 @@ def iterate(
         window,
         dict(target=target_mffe, stall=stall, factor=gain_factor, min_gain=min_gain),
         callback,
+        band,
     )
     show = max_iter >= 20 if progress is None else bool(progress)
     return loop.run(u0.to(z_target.dtype), g.to(z_target.dtype), max_iter, show)
@@ -388,9 +429,9 @@ def iterate(
 class _Loop:
     """The state of one iteration: the best and current drives, the gain, the history."""
 
-    def __init__(self, player, inverse, r_target, window, rules, callback) -> None:
+    def __init__(self, player, inverse, r_target, window, rules, callback, band) -> None:
         self.player, self.inverse, self.r_target = player, inverse, r_target
-        self.window, self.rules, self.callback = window, rules, callback
+        self.window, self.rules, self.callback, self.band = window, rules, callback, band
         self.history = IterationHistory(player.sensors)
         self.saturated = 0
 
@@ -407,8 +448,14 @@ class _Loop:
         return rec
 
     def propose(self, k: int, current: IterationRecord, gain: Tensor) -> Tensor | None:
-        r_k = _reconstruct(self.inverse, current.response, current.drive.shape[1])
-        step = gain[None, :, None] * self.window * (self.r_target - r_k)
+        q, z_k = current.drive.shape[1], current.response.to(self.r_target.dtype)
+        r_k = _reconstruct(self.inverse, z_k, q)
+        if self.band is None:
+            diff = self.r_target - r_k
+        else:  # R is affine: R(z_k + F e) - R(z_k) is its linear part applied to F e
+            error = band_limit(self.player.z_target - z_k, self.player.rig.fs, self.band)
+            diff = _reconstruct(self.inverse, z_k + error, q) - r_k
+        step = gain[None, :, None] * self.window * diff
         proposal = current.drive + step
         if self.callback is None:
             return proposal
