@@ -4,6 +4,8 @@ import math
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tests.conftest import smooth_noise
 from torchrr import ResponseReconstructor
@@ -246,3 +248,12 @@ def test_band_limited_step_against_the_formula(mimo_rig):
     torch.testing.assert_close(res.history[1].drive, expected)
     with pytest.raises(ValueError, match="low < high"):
         iterate(mimo_rig, rec, target, band=(5.0, 1.0))
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.floats(0.1, 6.0), st.integers(0, 4))
+def test_never_worse_than_the_start(car, gain, max_iter):
+    rig, rec, z, _, mask = car
+    res = iterate(rig, rec, z, mask=mask, gain=gain, max_iter=max_iter, target_mffe=0.0)
+    assert res.score <= res.history[0].score
+    assert res.history[res.iteration].best and res.mffe == res.history[res.iteration].mffe
