@@ -17,6 +17,7 @@ from torch import Tensor, nn
 
 import torchrr._checks as _checks
 from torchrr.functional import constant_channels, mffe
+from torchrr.limits import DriveLimits
 from torchrr.reconstruct import check_pairs
 from torchrr.rig import RigDivergedError
 
@@ -118,6 +119,7 @@ def score_drives(
     mask: Tensor | None = None,
     batch_size: int = 16,
     faults: list[RigFault] | None = None,
+    limits: DriveLimits | None = None,
 ) -> tuple[Tensor, Tensor, Tensor]:
     """Run candidate drives through the rig and score drives and responses (eq. 4.2).
 
@@ -141,6 +143,9 @@ def score_drives(
         batch_size: drives simulated per rig call.
         faults: a list that collects the rig's faults (indices into the flattened
             ``(prod(G) * B)`` drives) instead of raising them.
+        limits: drive limits (:class:`~torchrr.limits.DriveLimits`): every drive is limited
+            by their policy before it is played, and scored as played; a refused drive is
+            not played and scores ``inf``. ``None``: no limits.
 
     Returns:
         ``(input_mffe, output_mffe, z_hat)``.
@@ -153,6 +158,8 @@ def score_drives(
     batch_size = _checks.check_int(batch_size, "batch_size", minimum=1)
     lead, (b, q, m), o = u_hat.shape[:-3], u_hat.shape[-3:], z.shape[1]
     flat = u_hat.reshape(-1, q, m)
+    if limits is not None:
+        flat, _ = limits.enforce_each(flat, rig.fs)  # refused drives come back as NaN
     finite = torch.isfinite(flat).flatten(1).all(1)
     z_hat = simulate(rig, flat, batch_size=batch_size, faults=faults)
     reps = flat.shape[0] // b
@@ -210,6 +217,7 @@ def evaluate(
     *,
     mask: Tensor | None = None,
     batch_size: int = 16,
+    limits: DriveLimits | None = None,
 ) -> dict[str, Any]:
     """Reconstruct ``u`` from ``z``, run it through ``rig`` and score both with MFFE.
 
@@ -224,6 +232,9 @@ def evaluate(
         z: target responses.
         mask: bool, True on the scored samples.
         batch_size: drives simulated per rig call.
+        limits: drive limits checked (and enforced by their policy) before the drive is
+            played; the result then has ``"limits"``, a
+            :class:`~torchrr.limits.LimitAction` per recording.
 
     Returns:
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
@@ -247,10 +258,15 @@ def evaluate(
             f"The model reconstructed drives of shape {tuple(u_hat.shape)} but u has shape "
             f"{tuple(u.shape)}; the model must map (B, o, m) responses to (B, q, m) drives."
         )
-    in_err, out_err, z_hat = score_drives(rig, u_hat, u, z, mask=mask, batch_size=batch_size)
-    return {
+    in_err, out_err, z_hat = score_drives(
+        rig, u_hat, u, z, mask=mask, batch_size=batch_size, limits=limits
+    )
+    out = {
         "input": dict(zip(channel_names(in_err.numel()), map(float, in_err))),
         "output": {s: float(v) for s, v in zip(rig.sensors, out_err)},
         "u_hat": u_hat,
         "z_hat": z_hat,
     }
+    if limits is not None:
+        out["limits"] = limits.enforce_each(u_hat, rig.fs)[1]
+    return out

@@ -26,7 +26,8 @@ from torch import Tensor, nn
 from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
-from torchrr.functional import WindowSpec, n_windows
+from torchrr.functional import WindowSpec
+from torchrr.limits import DriveLimits, n_windows
 from torchrr.maps import has_path, map_regularisation, map_target
 from torchrr.nn.regressors import LatentRankError
 from torchrr.nn.regressors.base import LatentRegressor
@@ -498,6 +499,7 @@ def score_candidate(
     timings: dict[str, float] | None = None,
     error_score: float | str = math.inf,
     faults: list[RigFault] | None = None,
+    limits: DriveLimits | None = None,
 ) -> list[dict[str, Any]]:
     """Fit one candidate, reconstruct the validation drives along its grid, score them.
 
@@ -512,6 +514,9 @@ def score_candidate(
             re-raise the exception. Diverged drives always score ``inf``.
         faults: a list that collects the rig's faults (indices into the ``G * B_v``
             validation drives of this candidate).
+        limits: drive limits (:class:`~torchrr.limits.DriveLimits`): drives are limited
+            before they are played, and each row has ``"limits"``, the worst status of its
+            drives (``"ok"``, ``"scaled"``, ``"clipped"`` or ``"refused"``).
 
     Returns:
         One table row per grid value (empty when every explicit value was skipped).
@@ -528,7 +533,14 @@ def score_candidate(
     _add(timings, "reconstruct", t1 - t0)
     found: list[RigFault] | None = None if error_score == "raise" else []
     in_err, out_err, _ = score_drives(
-        rig, u_hat, data.u_val, data.z_val, mask=data.val_mask, batch_size=rig_batch, faults=found
+        rig,
+        u_hat,
+        data.u_val,
+        data.z_val,
+        mask=data.val_mask,
+        batch_size=rig_batch,
+        faults=found,
+        limits=limits,
     )
     _add(timings, "rig_and_score", time.perf_counter() - t1)
     sensors = tuple(rig.sensors)
@@ -554,9 +566,22 @@ def score_candidate(
         if g in by_cell:
             _score_fault(row, by_cell[g], data.u_val.shape[0], float(error_score))
         rows.append(row)
+    if limits is not None:
+        for row, status in zip(rows, limit_status(limits, u_hat, data.fs_rig)):
+            row["limits"] = status
     if faults is not None:
         faults.extend(found or [])
     return rows
+
+
+def limit_status(limits: DriveLimits, u_hat: Tensor, fs: float) -> list[str]:
+    """The worst limit status of each grid value's drives ``(G, B, q, m)``."""
+    order = ("ok", "scaled", "clipped", "refused")
+    out = []
+    for drives in u_hat:
+        _, actions = limits.enforce_each(drives, fs)
+        out.append(max((a.status for a in actions), key=order.index))
+    return out
 
 
 def _faults_by_cell(faults: Sequence[RigFault], b: int) -> dict[int, list[RigFault]]:
@@ -695,6 +720,7 @@ def score_search(
     timings: dict[str, float],
     error_score: float | str,
     verbose: bool,
+    limits: DriveLimits | None = None,
 ) -> list[dict[str, Any]]:
     """Score every checked candidate (:func:`check_search`) into one table.
 
@@ -724,6 +750,7 @@ def score_search(
                 timings=timings,
                 error_score=error_score,
                 faults=faults,
+                limits=limits,
             )
         stop = not answered and bool(faults) and len(faults) == len(rows) * b
         for w in caught:
@@ -801,6 +828,7 @@ def grid_search(
     verbose: bool = True,
     decomposition: str | None = None,
     error_score: float | str = math.inf,
+    limits: DriveLimits | None = None,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -838,6 +866,9 @@ def grid_search(
             raises on every drive of the first candidate, before it ever returned a
             response, stops the search with its exception. Diverged drives always score
             ``inf``.
+        limits: drive limits (:class:`~torchrr.limits.DriveLimits`): every validation drive
+            is limited by its policy before it is played, and the table's ``"limits"``
+            column flags the cells whose drives broke them.
 
     Returns:
         A :class:`GridSearchResult`; the ``rig_error`` of a row names the exception the rig
@@ -881,6 +912,7 @@ def grid_search(
         timings=timings,
         error_score=error_score,
         verbose=verbose,
+        limits=limits,
     )
     best = choose(table)
     model = None
