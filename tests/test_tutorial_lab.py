@@ -3,6 +3,7 @@ identified rig agrees with one on the true rig."""
 
 from __future__ import annotations
 
+import json
 import re
 import shlex
 import subprocess
@@ -20,17 +21,33 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def commands() -> list[list[str]]:
+    """The page's commands; the controller command runs this interpreter and this checkout's
+    examples/lab.py, wherever the test runs."""
     text = (ROOT / "docs" / "tutorial_lab.md").read_text()
     lines = []
     for block in re.findall(r"```bash\n(.*?)```", text, re.S):
         lines += [line for line in block.splitlines() if line.strip()]
+    lab = json.dumps(str(ROOT / "examples" / "lab.py"))
+    lines = [
+        line.replace('"python"', json.dumps(sys.executable)).replace('"examples/lab.py"', lab)
+        for line in lines
+    ]
     return [shlex.split(line) for line in lines]
 
 
 def test_tutorial_commands_run_and_the_played_drive_reproduces_the_road(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     cmds = commands()
-    assert [c[0] for c in cmds] == ["python", "torchrr", "torchrr", "torchrr", "python"]
+    assert [c[0] for c in cmds] == [
+        "python",
+        "torchrr",
+        "torchrr",
+        "torchrr",
+        "python",
+        "torchrr",
+        "python",
+        "torchrr",
+    ]
     for cmd in cmds:
         if cmd[0] == "torchrr":
             assert main(cmd[1:]) == 0, cmd
@@ -43,6 +60,12 @@ def test_tutorial_commands_run_and_the_played_drive_reproduces_the_road(tmp_path
     mask[100:-100] = True  # 1 s of dead time at each end
     err = mffe(target.data, played.data, mask)[0]
     assert float(err[0]) < 3.0 and float(err[1]) < 10.0  # the page states ~1.4 % and ~6 %
+    iterated = io.load(tmp_path / "lab" / "road_iterated.rsp")
+    after = mffe(target.data, iterated.data, mask)[0]
+    assert bool((after < err).all()) and float(after.max()) < 3.0  # the page: 0.68 / 1.84 %
+    report = (tmp_path / "lab" / "report" / "metrics.md").read_text()
+    assert "damage_b5" in report and "spring_defl" in report
+    assert "| 3 | improved" in (tmp_path / "lab" / "history.md").read_text()
 
 
 def test_cli_refuses_bad_input_with_one_line(tmp_path, capsys):

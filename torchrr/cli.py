@@ -6,20 +6,28 @@ Subcommands (``torchrr <command> --help`` lists each one's options)::
     torchrr fit          --train-drive ... --train-response ... --val-drive ... \\
                          --val-response ... --rig rig.pt --window-sizes 50 100 --out model.pt
     torchrr reconstruct  --model model.pt --target road.rsp --out road.drv
+    torchrr iterate      --model model.pt --target road.rsp --workdir exchange \
+                         --command '[controller, play, "{drive}", "{response}"]' --out road.drv
+    torchrr report       --target road.rsp --achieved played.rsp --out report
     torchrr study        configs/merge_methods.yaml [--quick] [--out DIR] [--resume]
 
 ``identify`` fits a stand-in rig to a system-identification run (:mod:`torchrr.sysid`);
 ``fit`` selects and fits a reconstructor by output MFFE through a rig (a rig file written by
 ``identify`` or a ``{class_path, init_args}`` mapping such as
 ``'{class_path: torchrr.rig.QuarterCar, init_args: {fs: 100.0}}'``) and writes the model and
-a report; ``reconstruct`` turns a measured target into a drive file; ``study`` runs the
-dissertation's studies (:mod:`torchrr.experiments`). Options are parsed by jsonargparse
-(``--config`` takes a YAML file of them). Bad input ends with a one-line message and exit
-status 2; a progress bar shows the search.
+a report; ``reconstruct`` turns a measured target into a drive file; ``iterate`` corrects
+that drive on the rig through files (:func:`torchrr.iterate.iterate` around
+:class:`torchrr.hil.FileExchangeRig`, with drive limits checked before every play);
+``report`` writes the durability comparison (:func:`torchrr.metrics.compare`) of what the
+rig achieved; ``study`` runs the dissertation's studies (:mod:`torchrr.experiments`).
+Options are parsed by jsonargparse (``--config`` takes a YAML file of them). Bad input
+ends with a one-line message and exit status 2; a controller command that fails or times
+out ends with exit status 1.
 """
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -81,6 +89,38 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="drive file to write")
     p.add_argument("--overwrite", type=bool, default=False)
     sub.add_subcommand("reconstruct", p)
+
+    p = _subparser("Correct a drive iteratively on a rig behind a file exchange.")
+    p.add_argument("--model", type=Path, required=True)
+    p.add_argument("--target", type=Path, required=True, help="measured responses")
+    p.add_argument(
+        "--command",
+        type=list[str],
+        required=True,
+        help="argument list that plays {drive} and records {response} (no shell)",
+    )
+    p.add_argument("--workdir", type=Path, required=True, help="folder of exchanged files")
+    p.add_argument("--drive", type=Path, default=None, help="start drive (default: reconstructed)")
+    p.add_argument("--dead-time", type=float, default=0.0, help="seconds left out at each end")
+    p.add_argument("--gain", type=float, default=1.0)
+    p.add_argument("--max-iter", type=int, default=5)
+    p.add_argument("--target-mffe", type=float, default=0.5, help="stop below this MFFE [%%]")
+    p.add_argument("--limit-displacement", type=float | None, default=None, help="peak |u|")
+    p.add_argument("--limit-velocity", type=float | None, default=None, help="peak |du/dt|")
+    p.add_argument("--limit-policy", type=str, default="refuse", help="refuse, scale or clip")
+    p.add_argument("--timeout", type=float, default=600.0, help="seconds per played drive")
+    p.add_argument("--out", type=Path, required=True, help="best drive file to write")
+    p.add_argument("--history", type=Path, default=None, help="Markdown history to write")
+    p.add_argument("--overwrite", type=bool, default=False)
+    sub.add_subcommand("iterate", p)
+
+    p = _subparser("Compare achieved responses with their target by durability measures.")
+    p.add_argument("--target", type=Path, required=True)
+    p.add_argument("--achieved", type=Path, required=True)
+    p.add_argument("--dead-time", type=float, default=0.0, help="seconds left out at each end")
+    p.add_argument("--out", type=Path, required=True, help="report folder")
+    p.add_argument("--overwrite", type=bool, default=False)
+    sub.add_subcommand("report", p)
 
     # Listed for --help; main() hands "study" and what follows to torchrr.experiments.
     p = _subparser("Run dissertation studies: torchrr study CONFIG... [--quick] [--out DIR].")
@@ -173,7 +213,105 @@ def reconstruct(args: Any) -> None:
     print(f"drive {drive.channels} of {drive.duration:g} s -> {args.out}")
 
 
-_COMMANDS = {"identify": identify, "fit": fit, "reconstruct": reconstruct}
+def _scored(m: int, fs: float, dead_time: float) -> Any:
+    """Mask of the samples left after ``dead_time`` seconds at each end."""
+    import torch
+
+    k = round(dead_time * fs)
+    if 2 * k >= m:
+        raise ValueError(f"--dead-time {dead_time:g} s leaves nothing of {m / fs:g} s.")
+    mask = torch.zeros(m, dtype=torch.bool)
+    mask[k : m - k] = True
+    return mask
+
+
+def _fresh(path: Path, overwrite: bool) -> Path:
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass --overwrite true.")
+    return path
+
+
+def iterate(args: Any) -> None:
+    """``torchrr iterate``: play, measure, correct, on a controller behind files."""
+    from torchrr.hil import FileExchangeRig
+    from torchrr.iterate import iterate as correct
+    from torchrr.limits import DriveLimits
+
+    model, meta = load_model(args.model)
+    target = io.load(args.target).check_rate(meta["fs"], "the model").select(meta["sensors"])
+    limits = None
+    if args.limit_displacement is not None or args.limit_velocity is not None:
+        limits = DriveLimits(
+            displacement=args.limit_displacement,
+            velocity=args.limit_velocity,
+            policy=args.limit_policy,
+        )
+    rig = FileExchangeRig(
+        args.workdir,
+        fs=meta["fs"],
+        n_inputs=len(meta["drives"]),
+        sensors=meta["sensors"],
+        drive_channels=meta["drives"],
+        command=args.command,
+        timeout=args.timeout,
+        poll=0.05,
+    )
+    u0 = None if args.drive is None else io.load(args.drive).check_drives(rig).data
+    _fresh(args.out, args.overwrite)
+    result = correct(
+        rig,
+        model,
+        target.data,
+        u0=u0,
+        gain=args.gain,
+        limits=limits,
+        mask=_scored(target.n_samples, meta["fs"], args.dead_time),
+        target_mffe=args.target_mffe,
+        max_iter=args.max_iter,
+    )
+    drive = Recording(result.drive, meta["fs"], tuple(meta["drives"]), tuple(meta["drive_units"]))
+    io.save(args.out, drive, overwrite=args.overwrite)
+    if args.history is not None:
+        text = result.history.to_markdown()
+        atomic_write(_fresh(args.history, args.overwrite), lambda tmp: tmp.write_text(text))
+    print(
+        f"best drive of iteration {result.iteration} ({result.reason}): "
+        + ", ".join(f"{s} {v:.3g} %" for s, v in result.mffe.items())
+        + f" -> {args.out}"
+    )
+
+
+def report(args: Any) -> None:
+    """``torchrr report``: durability measures of achieved against target, as files."""
+    from torchrr.metrics import compare
+
+    target, achieved = io.load(args.target), io.load(args.achieved)
+    achieved = achieved.check_rate(target.fs, "the target").select(target.channels)
+    if achieved.n_samples != target.n_samples:
+        raise ValueError(
+            f"{args.achieved} has {achieved.n_samples} samples, the target {target.n_samples}."
+        )
+    mask = _scored(target.n_samples, target.fs, args.dead_time)
+    result = compare(target.data, achieved.data, target.fs, mask=mask, sensors=target.channels)
+    args.out.mkdir(parents=True, exist_ok=True)
+    table = _fresh(args.out / "metrics.md", args.overwrite)
+    atomic_write(table, lambda tmp: tmp.write_text(result.to_markdown() + "\n"))
+    written = [table]
+    try:
+        written.append(result.plot(_fresh(args.out / "comparison.png", args.overwrite)))
+    except ImportError:
+        print("matplotlib is not installed: no figure (pip install 'torchrr[plot]').")
+    print(result.to_markdown())
+    print("wrote " + ", ".join(map(str, written)))
+
+
+_COMMANDS = {
+    "identify": identify,
+    "fit": fit,
+    "reconstruct": reconstruct,
+    "iterate": iterate,
+    "report": report,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -189,6 +327,9 @@ def main(argv: list[str] | None = None) -> int:
     except _BAD_INPUT as err:
         print(f"torchrr {args.command}: {err}", file=sys.stderr)
         return 2
+    except (subprocess.CalledProcessError, TimeoutError) as err:  # the controller failed
+        print(f"torchrr {args.command}: the rig failed: {err}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -26,8 +26,8 @@ from torch import Tensor, nn
 from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
-from torchrr.functional import WindowSpec
-from torchrr.limits import DriveLimits, n_windows
+from torchrr.functional import WindowSpec, n_windows
+from torchrr.limits import DriveLimits
 from torchrr.maps import has_path, map_regularisation, map_target
 from torchrr.nn.regressors import LatentRankError
 from torchrr.nn.regressors.base import LatentRegressor

@@ -11,7 +11,7 @@ from typing import Any
 
 import torch
 
-from torchrr._files import atomic_write, slug
+from torchrr.experiments.files import atomic_write, slug
 
 
 def _pyplot() -> Any:
