@@ -84,7 +84,7 @@ def test_reconstructor_fits_on_recordings():
 # -- round trips ----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("suffix", [".csv", ".npz", ".mat", ".h5", ".hdf5"])
+@pytest.mark.parametrize("suffix", [".csv", ".npz", ".mat", ".h5", ".hdf5", ".tdms"])
 def test_round_trip_is_exact(tmp_path, suffix):
     rec = recording()
     assert_same(io.load(io.save(tmp_path / f"r{suffix}", rec)), rec)
@@ -254,3 +254,23 @@ def test_save_never_overwrites_unless_asked(tmp_path):
     io.save(path, rec.with_data(rec.data * 2), overwrite=True)
     assert_same(io.load(path), rec.with_data(rec.data * 2))
     assert [p.name for p in tmp_path.iterdir()] == ["r.npz"]  # no temporary files left
+
+
+def test_bad_tdms_files(tmp_path):
+    nptdms = pytest.importorskip("nptdms")
+    path = tmp_path / "bad.tdms"
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment(
+            [
+                nptdms.ChannelObject("g", "a", np.zeros(10), properties={"wf_increment": 0.01}),
+                nptdms.ChannelObject("g", "b", np.zeros(12), properties={"wf_increment": 0.01}),
+            ]
+        )
+    with pytest.raises(FileFormatError, match="differ in rate .* or length \\[10, 12\\]"):
+        io.load(path)
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment([nptdms.ChannelObject("g", "a", np.zeros(10))])
+    with pytest.raises(FileFormatError, match="no wf_increment and no fs"):
+        io.load(path)
+    with pytest.raises(FileFormatError, match="no group 'h'; groups: g"):
+        io.load(path, group="h")

@@ -8,9 +8,11 @@ suffix                    format                                                
 ``.mat``                  MATLAB (scipy.io); v7.3 files are read through h5py    h5py (v7.3)
 ``.h5``, ``.hdf5``        HDF5 dataset ``data`` with ``fs``/``channels`` attrs   h5py
 ``.rsp .drv .tim .rpc``   RPC III time histories, int16 with scale or float32    --
+``.tdms``                 NI TDMS, one group of channels                         npTDMS
 ========================  =====================================================  ===========
 
-``h5py`` comes with the ``hdf5`` extra (``pip install torchrr[hdf5]``). Every reader returns
+``h5py`` comes with the ``hdf5`` extra (``pip install torchrr[hdf5]``) and npTDMS (LGPL)
+with the ``tdms`` extra. Every reader returns
 a :class:`torchrr.recording.Recording` (float64) and refuses bad files with a ``ValueError``
 that names the file and the problem: missing or duplicated channels, non-numeric cells, NaN,
 unequal lengths, inconsistent rates. Writers never overwrite an existing file unless
@@ -22,7 +24,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from torchrr.io import csv_format, hdf5_format, mat_format, npz_format, rpc3_format
+from torchrr.io import csv_format, hdf5_format, mat_format, npz_format, rpc3_format, tdms_format
 from torchrr.io.common import FileFormatError
 from torchrr.recording import Recording
 
@@ -36,6 +38,7 @@ FORMATS = {
     ".h5": hdf5_format,
     ".hdf5": hdf5_format,
     **dict.fromkeys((".rsp", ".drv", ".tim", ".rpc"), rpc3_format),
+    ".tdms": tdms_format,
 }
 
 
