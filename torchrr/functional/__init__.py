@@ -4,6 +4,7 @@ All state (a :class:`WindowSpec`, fitted means) is passed in explicitly; the mod
 :mod:`torchrr.nn` hold it and delegate here.
 """
 
+from torchrr.functional.gram import WindowMoments, window_moments
 from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
 from torchrr.functional.metrics import constant_channels, mffe
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
@@ -21,6 +22,7 @@ from torchrr.functional.windows import (
 __all__ = [
     "MERGE_METHODS",
     "TARGETS",
+    "WindowMoments",
     "WindowSpec",
     "ada_lowrank",
     "ada_path",
@@ -31,6 +33,7 @@ __all__ = [
     "n_windows",
     "unfold",
     "unfold_centre",
+    "window_moments",
     "window_pairs",
     "window_scores",
     "zscore",
