@@ -136,7 +136,10 @@ def test_shipped_configs_validate() -> None:
         ({"repeats": 0}, r"repeats must be an integer >= 1"),
         ({"reseed": "signals"}, r"reseed must be one of noise, all"),
         ({"refit": "val"}, r"refit must be one of train\+val, train, got 'val'"),
-        ({"grid": {"decomposition": "qr"}}, r"decomposition must be one of svd, gram or null"),
+        (
+            {"grid": {"decomposition": "qr"}},
+            r"decomposition must be one of svd, gram, structured or null",
+        ),
     ],
 )
 def test_bad_config_errors(patch: dict, match: str) -> None:

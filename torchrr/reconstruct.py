@@ -24,7 +24,15 @@ import torch
 from torch import Tensor, nn
 
 import torchrr._checks as _checks
-from torchrr.functional import WindowSpec, ada_path, merge, unfold, window_pairs, window_scores
+from torchrr.functional import (
+    WindowSpec,
+    ada_path,
+    merge,
+    unfold,
+    window_moments,
+    window_pairs,
+    window_scores,
+)
 from torchrr.maps import check_map, is_closed_form, map_target, path_max_components
 from torchrr.nn import Standardize
 from torchrr.nn.regressors import REGRESSORS, RegularisationPath
@@ -214,6 +222,31 @@ class _WindowedPipeline(Params, nn.Module):
         """The dtype the pipeline runs in: the map's parameters', else the data's."""
         return data_dtype
 
+    def _fit_structured(self, model: Any, u: Recordings, z: Recordings) -> bool:
+        """Fit the scalers and ``model`` from window moments, if its decomposition is
+        ``"structured"``; returns whether it was.
+
+        The column statistics and the products ``X_s'X_s``, ``X_s'Y_s`` come from the signals
+        (:func:`~torchrr.functional.window_moments`), so no window matrix is formed: memory
+        is ``O(p^2)``. ``model.fit_gram`` gets the windows only as a fallback (see
+        :func:`~torchrr.nn.regressors.base.gram_route`).
+        """
+        structured = getattr(model, "decomposition", None) == "structured"
+        if not structured or self.spec.predicts_centre or not hasattr(model, "fit_gram"):
+            return False
+        us, zs = recording_pairs(u, z)
+        mom = window_moments(zs, us, self.spec.size, self.spec.stride, eps=self.x_scaler.eps)
+        dtype = _checks.check_dtype(self._work_dtype(zs[0].dtype), "The map's parameter dtype")
+        self.x_scaler.mean_, self.x_scaler.std_ = mom.x_mean.to(dtype), mom.x_std.to(dtype)
+        self.y_scaler.mean_, self.y_scaler.std_ = mom.y_mean.to(dtype), mom.y_std.to(dtype)
+
+        def windows() -> tuple[Tensor, Tensor]:
+            Xs, Ys = self._scaled_training_windows(u, z)
+            return Xs.detach(), Ys.detach()
+
+        model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows)
+        return True
+
     def _fit_layout(self, X: Tensor) -> Tensor:
         """Centre-target maps see the lag axis apart, ``(n, o, s)`` (see torchrr.maps)."""
         if self.spec.predicts_centre:
@@ -312,6 +345,8 @@ class ResponseReconstructor(_WindowedPipeline):
                 ".fit_scalers(u, z) and train the map, e.g. with "
                 "torchrr.lightning.ReconstructionModule(reconstructor)."
             )
+        if self._fit_structured(self.map, u, z):
+            return self
         Xs, Ys = self._scaled_training_windows(u, z)
         # A fitted map is a constant of the data: no autograd graph goes into its buffers.
         self.map.fit(self._fit_layout(Xs.detach()), Ys.detach())
@@ -384,7 +419,13 @@ class ReconstructionPath(_WindowedPipeline):
         return path_max_components(self.path)
 
     def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
-        """Window, scale and decompose the training recordings once."""
+        """Window, scale and decompose the training recordings once.
+
+        With ``decomposition="structured"`` (PCR, Ridge) the path is fitted by ``fit_gram``
+        from products computed on the signals, and no window matrix is formed.
+        """
+        if self._fit_structured(self.path, u, z):
+            return self
         Xs, Ys = self._scaled_training_windows(u, z)
         self.path.fit(self._fit_layout(Xs.detach()), Ys.detach())
         return self

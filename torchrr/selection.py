@@ -828,8 +828,9 @@ def grid_search(
         rig_batch: drives simulated per rig call.
         refit: refit the best cell on training + validation (section 4.4.3).
         verbose: show a progress bar.
-        decomposition: ``"svd"`` or ``"gram"`` for the regressors that take a
-            ``decomposition`` (PCR and Ridge); ``None``: their own setting.
+        decomposition: ``"svd"``, ``"gram"`` or ``"structured"`` (products from the
+            signals, no window matrix) for the regressors that take a ``decomposition``
+            (PCR and Ridge); ``None``: their own setting.
         error_score: what a cell scores when the rig raises anything but
             :class:`~torchrr.rig.RigDivergedError` on one of its validation drives
             (scikit-learn's convention): a number, by default ``inf``, with a

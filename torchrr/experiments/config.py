@@ -224,10 +224,13 @@ class GridConfig:
         latent_grid: ``eq5.1`` or explicit latent-variable counts.
         alpha_grid: ``dissertation`` or explicit ridge constants.
         rig_batch: candidate drives simulated per rig call.
-        decomposition: PCR and Ridge paths only: ``svd``, ``gram`` or ``None`` (the
-            regressor's default). ``gram`` eigendecomposes ``X'X``: faster when windows far
-            outnumber columns, but it squares the condition number, so singular values below
-            about ``1e-8 s_max`` lose their accuracy.
+        decomposition: PCR and Ridge paths only: ``svd``, ``gram``, ``structured`` or
+            ``None`` (the regressor's default). ``gram`` eigendecomposes ``X'X``: faster when
+            windows far outnumber columns, but it squares the condition number, so singular
+            values below about ``1e-8 s_max`` lose their accuracy. ``structured`` does the
+            same from ``X'X`` and ``X'Y`` computed on the signals, without forming windows
+            (memory ``O(p^2)``), and falls back to the SVD where the Gram is too
+            ill-conditioned for its dtype (see ``torchrr.nn.regressors.base.gram_route``).
     """
 
     window_lengths: list[Positive] | WindowRange = _listed(1.0)

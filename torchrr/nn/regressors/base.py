@@ -27,12 +27,16 @@ from torchrr.params import Params
 __all__ = [
     "DECOMPOSITIONS",
     "FittedModule",
+    "GRAM_RESOLUTION",
     "LatentRankError",
     "LatentRegressor",
     "LinearRegressor",
+    "StructuredRouteWarning",
     "check_n_components",
     "check_decomposition",
     "check_xy",
+    "gram_eigh_flipped",
+    "gram_route",
     "gram_svd_flipped",
     "matrix_rank_tol",
     "ridge_filters",
@@ -40,8 +44,13 @@ __all__ = [
     "thin_svd",
 ]
 
-#: Ways of computing the thin SVD of X accepted by ``decomposition=`` (see :func:`thin_svd`).
-DECOMPOSITIONS: tuple[str, ...] = ("svd", "gram")
+#: Ways of computing the thin SVD of X accepted by ``decomposition=`` (see :func:`thin_svd`);
+#: ``"structured"`` decomposes ``X_s'X_s`` built from the signals (see :func:`gram_route`).
+DECOMPOSITIONS: tuple[str, ...] = ("svd", "gram", "structured")
+
+#: Largest relative resolution ``sqrt(min(n, p) eps)`` of the Gram route that
+#: :func:`gram_route` accepts for a numerically rank-deficient X (see there).
+GRAM_RESOLUTION: float = 1e-5
 
 
 class FittedModule(nn.Module):
@@ -169,6 +178,70 @@ def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
     return u * signs, s, v * signs, rank
 
 
+def gram_eigh_flipped(gram: Tensor, n: int) -> tuple[Tensor, Tensor, int, str]:
+    """Singular values and right singular vectors of X from ``gram = X'X`` alone.
+
+    ``X'X = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)`` in descending
+    order, truncated to the rank that :func:`gram_rank_tol` resolves. Signs make the entry of
+    largest magnitude of every column of ``V`` positive (``U`` is never formed, so this is not
+    :func:`svd_flipped`'s U-based rule; products ``V f(s) U'Y`` do not depend on signs).
+
+    Args:
+        gram: the Gram matrix of an ``n x p`` matrix X.
+        n: the number of rows of X (it enters the rank cutoff).
+
+    Returns:
+        ``s (k,)``, ``V (p, k)``, ``k`` and the route :func:`gram_route` chose for this
+        spectrum (``"eigh"`` or ``"svd"``).
+
+    Shape:
+        - gram: ``(p, p)``.
+    """
+    p = gram.shape[0]
+    evals, vecs = torch.linalg.eigh(gram)
+    evals, vecs = evals.flip(0), vecs.flip(1)
+    s = evals.clamp_min(0).sqrt()
+    if p == 0 or float(s[0]) == 0.0:
+        return s[:0], vecs[:, :0], 0, "eigh"
+    rank = int((s > gram_rank_tol(float(s[0]), (n, p), gram.dtype)).sum())
+    v = vecs[:, :rank]
+    return s[:rank], v * _flip_signs(v), rank, gram_route(rank, (n, p), gram.dtype)
+
+
+def gram_route(rank: int, shape: tuple[int, int], dtype: torch.dtype) -> str:
+    """Whether the eigendecomposition of ``X'X`` is accurate enough (``"eigh"``), or not
+    (``"svd"``: decompose X itself).
+
+    The test, on the spectrum that ``eigh`` measured:
+
+    1. **Every component resolved** (``rank == min(n, p)``, i.e. the measured condition number
+       ``s_max / s_min`` is below ``1 / sqrt(min(n, p) eps)``): the Gram route keeps what the
+       SVD keeps, each component to a relative accuracy ``eps (s_max / s_i)^2 < 1 / min(n,
+       p)`` (:func:`gram_svd_flipped`): ``"eigh"``.
+    2. **Rank-deficient X** (components below ``s_max sqrt(min(n, p) eps)`` are dropped, see
+       :func:`gram_rank_tol`): ``"eigh"`` only if that resolution is at most
+       :data:`GRAM_RESOLUTION` (``1e-5``). The dropped components then lie below
+       ``1e-5 s_max``; a ridge constant ``alpha`` sees them with weight at most
+       ``(s_i / alpha)^2``, so the path is unchanged (to rounding) wherever ``alpha`` is well
+       above the resolution and PCR keeps every latent variable above it. In float64 the
+       resolution is ``1.5e-8 sqrt(min(n, p))``, below ``1e-5`` for ``min(n, p) < 4.5e5``:
+       band-limited responses, whose rank is about half of p, take the Gram route. In
+       float32 it is ``3.5e-4 sqrt(min(n, p))``, far above: eigenvectors then carry errors
+       of order one on the dropped scale and ridge predictions were measured 42 % off at
+       ``s = 2000``, so ill-conditioned float32 windows are decomposed by the SVD of X.
+
+    Args:
+        rank: the components :func:`gram_eigh_flipped` resolved.
+        shape: ``(n, p)`` of X.
+        dtype: the dtype of the Gram matrix.
+    """
+    full = min(shape)
+    if rank >= full:
+        return "eigh"
+    resolution = (full * torch.finfo(dtype).eps) ** 0.5
+    return "eigh" if resolution <= GRAM_RESOLUTION else "svd"
+
+
 def ridge_filters(s: Tensor, alpha: Any) -> Tensor:
     """Ridge filter factors ``s / (s^2 + alpha^2)`` (eq. 3.23) without overflow.
 
@@ -206,7 +279,8 @@ def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Ten
         decomposition: ``"svd"`` (LAPACK SVD, accurate to ``eps * s_max / s_i``) or ``"gram"``
             (eigendecomposition of the Gram matrix: faster for ``n >> p``, accurate to
             ``eps * (s_max / s_i)^2``, and drops components below ``s_max * sqrt(min(n, p) *
-            eps)``).
+            eps)``). ``"structured"`` needs the Gram matrix, not X: the paths take it by
+            ``fit_gram`` (here it falls back to ``"svd"``, as an explicit X is at hand).
 
     Shape:
         - a: ``(n, p)``.
@@ -234,6 +308,11 @@ def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:
     if x.shape[0] < 1 or x.shape[1] < 1 or y.shape[1] < 1:
         raise ValueError(f"X and Y must be non-empty, got {tuple(x.shape)}, {tuple(y.shape)}.")
     return x.detach(), y.detach()
+
+
+class StructuredRouteWarning(UserWarning):
+    """The Gram matrix was too ill-conditioned for its dtype (:func:`gram_route`): the
+    ``"structured"`` decomposition fell back to the SVD of the window matrix."""
 
 
 class LatentRankError(ValueError):

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
 import torch
@@ -43,9 +44,12 @@ from torchrr._checks import (
 from torchrr.nn.regressors.base import (
     FittedModule,
     LinearRegressor,
+    StructuredRouteWarning,
     check_decomposition,
     check_xy,
+    gram_eigh_flipped,
     ridge_filters,
+    svd_flipped,
     thin_svd,
 )
 from torchrr.params import Params
@@ -208,8 +212,14 @@ class AlphaPath(RegularisationPath):
 class DecompositionOption:
     """Mixin of the paths whose one decomposition is a thin SVD of X (PCR and Ridge).
 
+    Besides ``fit(X, Y)``, these paths take the products of the z-scored windows alone:
+    :meth:`fit_gram` (``X_s'X_s``, ``X_s'Y_s``), which ``ReconstructionPath`` computes from the
+    signals (:func:`torchrr.functional.window_moments`) for ``decomposition="structured"``.
+
     Args:
-        decomposition: ``"svd"`` (default) or ``"gram"`` (see :func:`~.base.thin_svd`).
+        decomposition: ``"svd"`` (default), ``"gram"`` (see :func:`~.base.thin_svd`) or
+            ``"structured"`` (the eigendecomposition of ``X'X``, by :meth:`fit_gram`; ``fit``
+            forms ``X'X`` and ``X'Y`` from the given windows).
     """
 
     def __init__(self, decomposition: str = "svd") -> None:
@@ -220,10 +230,83 @@ class DecompositionOption:
         return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
+        if self.decomposition == "structured":
+            self._decompose_gram(X.mT @ X, X.mT @ Y, X.shape[0], lambda: (X, Y))
+            return
         u, s, v, _ = thin_svd(X, self.decomposition)
+        self._store(s, v, u.mT @ Y)
+
+    def fit_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        *,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+    ) -> DecompositionOption:
+        """Decompose from ``gram = X'X`` and ``cross = X'Y`` of ``n`` windows, never forming X.
+
+        ``X'X = V S^2 V'`` by ``eigh`` (:func:`~.base.gram_eigh_flipped`) and
+        ``U'Y = S^-1 V' (X'Y)``: the same factors as ``fit(X, Y)`` with the SVD, for every
+        component that the Gram matrix resolves. When :func:`~.base.gram_route` finds the
+        spectrum too ill-conditioned for the dtype, the path warns
+        (:class:`~.base.StructuredRouteWarning`) and decomposes ``windows()`` by the SVD; it
+        raises ``ValueError`` if no ``windows`` are given then.
+
+        Args:
+            gram: ``X'X`` of the (z-scored) windows.
+            cross: ``X'Y``.
+            n: the number of windows (rows of X).
+            windows: a function returning ``(X, Y)`` for the fallback.
+
+        Shape:
+            - gram: ``(p, p)``; cross: ``(p, r)``.
+        """
+        check_tensor(gram, "gram", ndim=2)
+        check_tensor(cross, "cross", ndim=2)
+        check_same_dtype_device(("gram", gram), ("cross", cross))
+        p = gram.shape[0]
+        if gram.shape[1] != p or cross.shape[0] != p or p < 1 or cross.shape[1] < 1:
+            raise ValueError(
+                "gram must be (p, p) and cross (p, r) with p, r >= 1, got "
+                f"{tuple(gram.shape)} and {tuple(cross.shape)}."
+            )
+        n = check_int(n, "n", minimum=1)
+        self._decompose_gram(gram.detach(), cross.detach(), n, windows)
+        return self
+
+    def _decompose_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None,
+    ) -> None:
+        s, v, rank, route = gram_eigh_flipped(gram, n)
+        if route == "eigh":
+            self._store(s, v, (v.mT @ cross) / s[:, None])
+            return
+        p = gram.shape[0]
+        message = (
+            f"The Gram matrix of the {n} x {p} windows resolves {rank} of {min(n, p)} "
+            f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
+            "GRAM_RESOLUTION (see torchrr.nn.regressors.base.gram_route)"
+        )
+        if windows is None:
+            raise ValueError(message + "; pass windows= for the SVD of X, or use float64.")
+        warnings.warn(
+            message + ": decomposing the window matrix by its SVD instead.",
+            StructuredRouteWarning,
+            stacklevel=3,
+        )
+        X, Y = windows()
+        u, s, v, _ = svd_flipped(X)
+        self._store(s, v, u.mT @ Y)
+
+    def _store(self, s: Tensor, v: Tensor, loadings: Tensor) -> None:
         self.singular_values_ = s
         self.weights_ = self._weights(v, s)
-        self.loadings_ = u.mT @ Y
+        self.loadings_ = loadings
 
     def _weights(self, v: Tensor, s: Tensor) -> Tensor:
         """Per-component column weights from the right singular vectors and values."""

@@ -29,9 +29,13 @@ class PCR(LatentRegressor):
             the eigendecomposition of ``X'X``, faster when ``n >> p`` but accurate only for
             components with ``s_i`` well above ``s_max * sqrt(eps)`` (see
             :func:`~.base.gram_svd_flipped`, which also drops the smaller ones).
+            ``"structured"``: the same eigendecomposition from ``X'X`` and ``X'Y`` alone
+            (:meth:`fit_gram`, which the pipelines feed from the signals without forming
+            windows), with the SVD of X where :func:`~.base.gram_route` finds it inaccurate.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
+        - fit_gram: gram ``(p, p)``, cross ``(p, r)``.
         - forward: ``(..., p) -> (..., r)``.
 
     Example:
@@ -51,10 +55,22 @@ class PCR(LatentRegressor):
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         X, Y = check_xy(X, Y)
+        if self.decomposition == "structured":
+            return self._from_path(self.path().fit(X, Y))
         u, s, v, rank = thin_svd(X, self.decomposition)
         check_n_components(self.n_components, rank, "the numerical rank of X")
         L = self.n_components
         self.coef_ = (v[:, :L] / s[:L]) @ (u[:, :L].mT @ Y)
+        return self
+
+    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None) -> PCR:
+        """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
+        :meth:`~.paths.DecompositionOption.fit_gram`)."""
+        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows))
+
+    def _from_path(self, path: PCRPath) -> PCR:
+        check_n_components(self.n_components, path.max_components_, "the numerical rank of X")
+        self.coef_ = path.regressor(self.n_components).coef_
         return self
 
     @classmethod
@@ -70,10 +86,12 @@ class PCRPath(DecompositionOption, LatentPath):
     retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
 
     Args:
-        decomposition: ``"svd"`` (default) or ``"gram"``, as for :class:`PCR`.
+        decomposition: ``"svd"`` (default), ``"gram"`` or ``"structured"``, as for
+            :class:`PCR`.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
+        - fit_gram: gram ``(p, p)``, cross ``(p, r)``.
     """
 
     estimator = PCR

@@ -35,9 +35,13 @@ class Ridge(LinearRegressor):
             the eigendecomposition of ``X'X``, faster when ``n >> p`` but accurate only for
             components with ``s_i`` well above ``s_max * sqrt(eps)`` (see
             :func:`~.base.gram_svd_flipped`, which also drops the smaller ones).
+            ``"structured"``: the same eigendecomposition from ``X'X`` and ``X'Y`` alone
+            (:meth:`fit_gram`, which the pipelines feed from the signals without forming
+            windows), with the SVD of X where :func:`~.base.gram_route` finds it inaccurate.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
+        - fit_gram: gram ``(p, p)``, cross ``(p, r)``.
         - forward: ``(..., p) -> (..., r)``.
     """
 
@@ -56,9 +60,20 @@ class Ridge(LinearRegressor):
     def fit(self, X: Tensor, Y: Tensor) -> Ridge:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         X, Y = check_xy(X, Y)
+        if self.decomposition == "structured":
+            return self._from_path(self.path().fit(X, Y))
         u, s, v, _ = thin_svd(X, self.decomposition)
         d = ridge_filters(s, self.alpha)
         self.coef_ = (v * d) @ (u.mT @ Y)
+        return self
+
+    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None) -> Ridge:
+        """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
+        :meth:`~.paths.DecompositionOption.fit_gram`)."""
+        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows))
+
+    def _from_path(self, path: RidgePath) -> Ridge:
+        self.coef_ = path.regressor(self.alpha).coef_
         return self
 
     @classmethod
@@ -74,10 +89,12 @@ class RidgePath(DecompositionOption, AlphaPath):
     retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
 
     Args:
-        decomposition: ``"svd"`` (default) or ``"gram"``, as for :class:`Ridge`.
+        decomposition: ``"svd"`` (default), ``"gram"`` or ``"structured"``, as for
+            :class:`Ridge`.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
+        - fit_gram: gram ``(p, p)``, cross ``(p, r)``.
     """
 
     estimator = Ridge

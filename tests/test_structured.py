@@ -1,0 +1,213 @@
+"""The structured route: window moments from the signals, and paths fitted from the Gram."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+import torch
+from conftest import smooth_noise
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from torchrr import ReconstructionPath, ResponseReconstructor
+from torchrr.functional import WindowSpec, window_moments, window_pairs, zscore_stats
+from torchrr.nn.regressors import PCR, Ridge
+from torchrr.nn.regressors.base import (
+    GRAM_RESOLUTION,
+    StructuredRouteWarning,
+    gram_route,
+)
+from torchrr.selection import grid_search
+
+F64 = torch.float64
+
+
+def rel(a: torch.Tensor, b: torch.Tensor) -> float:
+    return float((a - b).abs().max() / b.abs().max().clamp_min(1e-300))
+
+
+def reference_moments(z, u, size, stride):
+    """unfold + zscore_stats + matmul, the definition."""
+    X, Y = window_pairs(z, u, WindowSpec(size, stride))
+    mx, sx = zscore_stats(X)
+    my, sy = zscore_stats(Y)
+    Xs, Ys = (X - mx) / sx, (Y - my) / sy
+    return X.shape[0], mx, sx, Xs.mT @ Xs, my, sy, Xs.mT @ Ys
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    size=st.integers(1, 12),
+    stride=st.integers(1, 15),
+    o=st.integers(1, 3),
+    q=st.integers(1, 2),
+    extra=st.lists(st.integers(0, 40), min_size=1, max_size=3),
+    offset=st.floats(-1e3, 1e3),
+    method=st.sampled_from(["correlation", "direct", "auto"]),
+    seed=st.integers(0, 2**16),
+)
+def test_window_moments_equal_unfold(size, stride, o, q, extra, offset, method, seed):
+    # Several recordings of different lengths (windows never straddle two), large offsets
+    # (the products are centred after an exact shift): agreement to ~1e-13 in float64,
+    # relative to the largest entry (to 1 where all vanish: a single window is constant).
+    g = torch.Generator().manual_seed(seed)
+    lengths = [size + e for e in extra]
+    z = [torch.randn(o, m, generator=g, dtype=F64) * 3 + offset for m in lengths]
+    u = [torch.randn(q, m, generator=g, dtype=F64) - offset / 7 for m in lengths]
+    try:
+        ref = reference_moments(z, u, size, stride)
+    except ValueError as err:  # a stride past the end of a recording is refused alike
+        with pytest.raises(ValueError, match=str(err)[:20]):
+            window_moments(z, u, size, stride, method=method)
+        return
+    mom = window_moments(z, u, size, stride, method=method)
+    assert mom.n == ref[0]
+    # The products are centred by the channel means, then by the column means: rounding
+    # grows as (channel spread / column std)^2, about 1 for long recordings, large for a
+    # few windows whose columns happen to be nearly constant.
+    X, Y = window_pairs(z, u, WindowSpec(size, stride))
+    spread = [
+        float(((W - W.mean()).pow(2).mean(0).sqrt() / sd).amax())
+        for W, sd in ((X, ref[2]), (Y, ref[5]))
+    ]
+    tol = 1e-13 * max(1.0, spread[0] ** 2, spread[0] * spread[1])
+    for got, want in zip(mom[1:], ref[1:]):
+        assert float((got - want).abs().max()) <= tol * max(1.0, float(want.abs().max()))
+
+
+def test_window_moments_without_drives_and_constant_columns():
+    z = [torch.randn(2, 80, dtype=F64), torch.randn(2, 50, dtype=F64)]
+    z[0][1] = 5.0  # a constant channel: std 1, as zscore_stats sets it
+    z[1][1] = 5.0
+    X, _ = window_pairs(z, None, WindowSpec(9, 2))
+    mx, sx = zscore_stats(X)
+    ref = (X.shape[0], mx, sx, ((X - mx) / sx).mT @ ((X - mx) / sx))
+    mom = window_moments(z, None, 9, 2)
+    assert mom.cross is None and mom.y_mean is None
+    assert bool((mom.x_std[9:] == 1).all())
+    assert mom.n == ref[0]
+    for got, want in zip(mom[1:4], ref[1:4]):
+        assert rel(got, want) <= 1e-12
+
+
+def test_window_moments_errors():
+    z = [torch.randn(2, 30, dtype=F64)]
+    with pytest.raises(ValueError, match="fewer than the window size"):
+        window_moments(z, None, 40)
+    with pytest.raises(ValueError, match="same number of recordings"):
+        window_moments(z, [torch.randn(1, 31, dtype=F64)], 5)
+    with pytest.raises(ValueError, match="method"):
+        window_moments(z, None, 5, method="qr")
+
+
+def band_limited(m: int, seed: int, noise: float = 0.0):
+    """A smooth drive and two filtered responses: windows of rank well below p."""
+    g = torch.Generator().manual_seed(seed)
+    spec = torch.zeros(1, 1, m // 2 + 1, dtype=torch.complex128)
+    spec[..., 1 : m // 12] = torch.randn(1, 1, m // 12 - 1, generator=g, dtype=torch.complex128)
+    u = torch.fft.irfft(spec, n=m) * m**0.5
+    kernel = torch.exp(-torch.arange(30, dtype=F64) / 6.0)
+    z1 = torch.nn.functional.conv1d(u, kernel.flip(0).reshape(1, 1, -1), padding=29)[..., :m]
+    z = torch.cat([z1, u.cumsum(-1) / 40], 1)
+    return u, z + noise * torch.randn(z.shape, generator=g, dtype=F64)
+
+
+@pytest.mark.parametrize("stride", [1, 4])
+@pytest.mark.parametrize("noise", [1e-3, 0.0])
+def test_structured_path_matches_svd(stride, noise):
+    # noise 1e-3: full rank, every component resolved: within 1e-8 over the whole path
+    # (measured 4e-15 ... 6e-10). noise 0: exact band-limited windows of numerical rank well
+    # below p (s_min / s_max = 4e-13 by the SVD), where the Gram drops what lies under
+    # s_max * 1.3e-7 and the components it keeps near there carry eps (s_max / s_i)^2
+    # errors. Measured: ridge 5e-3 for alpha < 1e-7 s_max, 1e-4 at 2e-7 s_max, below 1e-8 for
+    # alpha >= 1e-4 s_max; PCR 1e-7 at the largest L (28 and 44 latent variables kept of the
+    # SVD's 37 and 51).
+    u, z = band_limited(700, seed=0, noise=noise)
+    uv, zv = band_limited(400, seed=1, noise=noise)
+    for reg in ("ridge", "pcr"):
+        svd = ReconstructionPath(40, reg, stride=stride).fit(u, z)
+        structured = ReconstructionPath(
+            40, {"class_path": reg, "init_args": {"decomposition": "structured"}}, stride=stride
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", StructuredRouteWarning)
+            structured.fit(u, z)
+        for scaler in ("x_scaler", "y_scaler"):
+            for key in ("mean_", "std_"):
+                a = getattr(getattr(structured, scaler), key)
+                assert rel(a, getattr(getattr(svd, scaler), key)) <= 1e-12
+        if reg == "ridge":
+            grid = svd.default_grid()
+            s_max = float(svd.path.singular_values_[0])
+            tight = [bool(noise) or a >= 1e-4 * s_max for a in grid]
+            loose = 1e-2
+        else:
+            grid = [g for g in svd.default_grid() if g <= structured.max_components]
+            tight = [bool(noise)] * len(grid)
+            loose = 1e-6
+            assert structured.max_components <= svd.max_components
+            if noise:
+                assert structured.max_components == svd.max_components
+        ref = svd.reconstruct_path(zv, grid)
+        got = structured.reconstruct_path(zv, grid)
+        for r, g_, t in zip(ref, got, tight):
+            assert rel(g_, r) <= (1e-8 if t else loose)
+
+
+def test_structured_regressors_and_reconstructor_match_the_path():
+    u, z = band_limited(500, seed=2, noise=1e-3)
+    for est, ref in ((Ridge(1e-2, "structured"), Ridge(1e-2)), (PCR(12, "structured"), PCR(12))):
+        a = ResponseReconstructor(30, est, stride=2).fit(u, z)
+        b = ResponseReconstructor(30, ref, stride=2).fit(u, z)
+        assert rel(a(z), b(z)) <= 1e-9
+        X, Y = b.training_windows(u, z)
+        Xs, Ys = b.x_scaler(X), b.y_scaler(Y)
+        direct = type(est)(**est.get_params()).fit(Xs, Ys)
+        assert rel(direct.coef_, a.map.coef_) <= 1e-7  # measured 1.3e-9
+    with pytest.raises(ValueError, match="n_components"):
+        PCR(10**4, "structured").fit(Xs, Ys)
+    with pytest.raises(ValueError, match="gram must be"):
+        Ridge(decomposition="structured").path().fit_gram(Xs, Xs.mT @ Ys, Xs.shape[0])
+
+
+def test_gram_route_test_and_fallback():
+    assert gram_route(10, (100, 10), F64) == "eigh"  # every component resolved
+    assert gram_route(5, (100, 10), F64) == "eigh"  # resolution 4.7e-8 <= 1e-5
+    assert gram_route(5, (100, 10), torch.float32) == "svd"  # resolution 1.1e-3
+    assert (10 * torch.finfo(torch.float32).eps) ** 0.5 > GRAM_RESOLUTION
+    # float32 windows of rank-deficient data: warned, then decomposed by the SVD of X.
+    u, z = band_limited(400, seed=3)
+    u, z = u.float(), z.float()
+    path = ReconstructionPath(30, Ridge(decomposition="structured"))
+    with pytest.warns(StructuredRouteWarning, match="SVD"):
+        path.fit(u, z)
+    ref = ReconstructionPath(30, "ridge").fit(u, z)
+    grid = ref.default_grid()[-10:]
+    assert rel(path.reconstruct_path(z, grid), ref.reconstruct_path(z, grid)) <= 1e-4
+    gram = torch.eye(3, dtype=torch.float32)
+    gram[2, 2] = 1e-12
+    with pytest.raises(ValueError, match="windows="):
+        Ridge(decomposition="structured").path().fit_gram(gram, gram[:, :1], 50)
+
+
+def test_structured_grid_search_picks_the_svd_cell(mimo_rig):
+    u_tr, u_val = smooth_noise(1, 2, 700, seed=3, cutoff=30), smooth_noise(1, 2, 300, seed=4)
+    kw = dict(
+        train=(u_tr, mimo_rig(u_tr)),
+        val=(u_val, mimo_rig(u_val)),
+        window_sizes=[8, 12],
+        strides=[1, 2],
+        regressors=("ridge", "pcr"),
+        alpha_grid=[1e-3, 0.1, 0.3, 1.0, 3.0],
+        latent_grid=[2, 6, 10],
+        verbose=False,
+    )
+    svd = grid_search(mimo_rig, **kw)
+    structured = grid_search(mimo_rig, decomposition="structured", **kw)
+    cell = ("window_size", "stride", "regressor", "value")
+    assert {k: svd.best[k] for k in cell} == {k: structured.best[k] for k in cell}
+    for a, b in zip(svd.table, structured.table, strict=True):
+        assert (a["regressor"], a["value"]) == (b["regressor"], b["value"])
+        assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
+    assert structured.model.map.decomposition == "structured"  # the refit takes it too
