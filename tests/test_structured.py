@@ -133,6 +133,18 @@ def test_structured_path_matches_svd(stride, noise):
         with warnings.catch_warnings():
             warnings.simplefilter("error", StructuredRouteWarning)
             structured.fit(u, z)
+        cutoff = float(structured.path.gram_cutoff_)
+        assert svd.path.gram_cutoff_ is None
+        assert (cutoff == 0.0) == (structured.max_components == min(len(z[0, 0]), 80))
+        fresh = ReconstructionPath(
+            40,
+            Ridge(decomposition="structured")
+            if reg == "ridge"
+            else PCR(decomposition="structured"),
+            stride=stride,
+        )
+        fresh.load_state_dict(structured.state_dict())
+        assert float(fresh.path.gram_cutoff_) == cutoff
         for scaler in ("x_scaler", "y_scaler"):
             for key in ("mean_", "std_"):
                 a = getattr(getattr(structured, scaler), key)
@@ -182,6 +194,7 @@ def test_gram_route_test_and_fallback():
     path = ReconstructionPath(30, Ridge(decomposition="structured"))
     with pytest.warns(StructuredRouteWarning, match="SVD"):
         path.fit(u, z)
+    assert path.path.gram_cutoff_ is None
     ref = ReconstructionPath(30, "ridge").fit(u, z)
     grid = ref.default_grid()[-10:]
     assert rel(path.reconstruct_path(z, grid), ref.reconstruct_path(z, grid)) <= 1e-4

@@ -138,6 +138,7 @@ def window_moments(
     p = zc[0].shape[0] * size
     gram = _standardize(prod[:, :p], n, zmean, zstd, zmean, zstd)
     cross = _standardize(prod[:, p:], n, zmean, zstd, umean, ustd)
+    del prod
     return WindowMoments(n, zmean[1], zstd, gram, umean[1], ustd, cross)
 
 
@@ -210,8 +211,9 @@ def _standardize(
     prod: Tensor, n: int, mean_a: Tensor, std_a: Tensor, mean_b: Tensor, std_b: Tensor
 ) -> Tensor:
     """``D_a^-1 (A'B - n mean_a mean_b') D_b^-1`` with the shifted means (row 0 of mean_*)."""
-    centred = prod - n * torch.outer(mean_a[0], mean_b[0])
-    return centred / std_a[:, None] / std_b[None, :]
+    out = prod.clone(memory_format=torch.contiguous_format)
+    out.addr_(mean_a[0], mean_b[0], alpha=-n)
+    return out.div_(std_a[:, None]).div_(std_b[None, :])
 
 
 def _products(
@@ -260,7 +262,8 @@ def _correlation_products(
     pa, pb = a[0].shape[0] * phases, b[0].shape[0] * phases
     first_row = a[0].new_zeros(pa, pb, sub)  # sum_w a[w] b[w + j]
     first_col = a[0].new_zeros(pa, pb, sub)  # sum_w a[w + i] b[w]
-    steps = a[0].new_zeros(pa, pb, max(sub - 1, 0), max(sub - 1, 0))
+    # Layout (a, i, b, j): the recursion's rank-one terms are in-place outer products.
+    steps = a[0].new_zeros(pa * max(sub - 1, 0), pb * max(sub - 1, 0))
     for xa, xb, n in zip(a, b, counts):
         length = n + sub - 1
         ya = _polyphase(xa, stride, phases, length)
@@ -269,15 +272,16 @@ def _correlation_products(
         first_row += row
         first_col += col
         if sub > 1:
-            head_a, head_b = ya[:, : sub - 1], yb[:, : sub - 1]
             tail_a, tail_b = ya[:, n : n + sub - 1], yb[:, n : n + sub - 1]
-            steps += torch.einsum("ai,bj->abij", tail_a, tail_b)
-            steps -= torch.einsum("ai,bj->abij", head_a, head_b)
-    blocks = a[0].new_empty(pa, pb, sub, sub)
-    blocks[:, :, 0, :] = first_row
-    blocks[:, :, :, 0] = first_col
+            steps.addr_(tail_a.reshape(-1), tail_b.reshape(-1))
+            steps.addr_(ya[:, : sub - 1].reshape(-1), yb[:, : sub - 1].reshape(-1), alpha=-1)
+    steps = steps.reshape(pa, max(sub - 1, 0), pb, max(sub - 1, 0))
+    blocks = a[0].new_empty(pa, sub, pb, sub)
+    blocks[:, 0, :, :] = first_row
+    blocks[:, :, :, 0] = first_col.transpose(1, 2)
     for i in range(sub - 1):  # G[i + 1, j + 1] = G[i, j] + a[n + i] b[n + j] - a[i] b[j]
-        blocks[:, :, i + 1, 1:] = blocks[:, :, i, :-1] + steps[:, :, i]
+        blocks[:, i + 1, :, 1:] = blocks[:, i, :, :-1] + steps[:, i]
+    del steps
     return _from_polyphase(blocks, a[0].shape[0], b[0].shape[0], phases, sub, size)
 
 
@@ -299,10 +303,10 @@ def _lag_correlations(ya: Tensor, yb: Tensor, n: int, lags: int) -> tuple[Tensor
 
 
 def _from_polyphase(blocks: Tensor, ca: int, cb: int, phases: int, sub: int, size: int) -> Tensor:
-    """Channel-major ``(ca*s, cb*s)`` from polyphase blocks ``(ca*P, cb*P, S, S)``.
+    """Channel-major ``(ca*s, cb*s)`` from polyphase blocks ``(ca*P, S, cb*P, S)``.
 
     Column ``j = beta * P + sigma`` (``P`` = stride when it is below ``s``, else ``S = 1``).
     """
-    g = blocks.reshape(ca, phases, cb, phases, sub, sub)
-    g = g.permute(0, 4, 1, 2, 5, 3).reshape(ca, sub * phases, cb, sub * phases)
+    g = blocks.reshape(ca, phases, sub, cb, phases, sub)
+    g = g.permute(0, 2, 1, 3, 5, 4).reshape(ca, sub * phases, cb, sub * phases)
     return g[:, :size, :, :size].reshape(ca * size, cb * size)

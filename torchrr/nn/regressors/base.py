@@ -221,9 +221,14 @@ def gram_route(rank: int, shape: tuple[int, int], dtype: torch.dtype) -> str:
     2. **Rank-deficient X** (components below ``s_max sqrt(min(n, p) eps)`` are dropped, see
        :func:`gram_rank_tol`): ``"eigh"`` only if that resolution is at most
        :data:`GRAM_RESOLUTION` (``1e-5``). The dropped components then lie below
-       ``1e-5 s_max``; a ridge constant ``alpha`` sees them with weight at most
-       ``(s_i / alpha)^2``, so the path is unchanged (to rounding) wherever ``alpha`` is well
-       above the resolution and PCR keeps every latent variable above it. In float64 the
+       ``c = 1e-5 s_max``, and those kept near ``c`` carry errors of order one; a ridge
+       constant ``alpha`` sees both with weight about ``(c / alpha)^2``, so the path agrees
+       with the SVD's wherever ``alpha >> c``, and PCR agrees for the latent variables
+       well above ``c`` (``benchmarks/scale.py``, noise-free nonlinear quarter car, p = 1000,
+       ``c = 4.7e-7 s_max``: 1e-11 for ``alpha >= 1e-2 s_max``, 3e-7 for ``>= 1e-4 s_max``,
+       1e-3 for ``>= 1e-6 s_max`` and 4e-2 at the grid's smallest constant, ``s_min *
+       1e-5``; about ``1e-2 (c / alpha)^2``). With 1 % sensor noise every component is
+       resolved (case 1) and the whole path agrees. In float64 the
        resolution is ``1.5e-8 sqrt(min(n, p))``, below ``1e-5`` for ``min(n, p) < 4.5e5``:
        band-limited responses, whose rank is about half of p, take the Gram route. In
        float32 it is ``3.5e-4 sqrt(min(n, p))``, far above: eigenvectors then carry errors

@@ -48,6 +48,7 @@ from torchrr.nn.regressors.base import (
     check_decomposition,
     check_xy,
     gram_eigh_flipped,
+    gram_rank_tol,
     ridge_filters,
     svd_flipped,
     thin_svd,
@@ -216,11 +217,25 @@ class DecompositionOption:
     :meth:`fit_gram` (``X_s'X_s``, ``X_s'Y_s``), which ``ReconstructionPath`` computes from the
     signals (:func:`torchrr.functional.window_moments`) for ``decomposition="structured"``.
 
+    Which route a structured fit took is recorded in the buffer ``gram_cutoff_`` (0-d): the
+    singular value ``s_max sqrt(min(n, p) eps)`` below which the Gram resolved nothing when
+    it dropped components, ``0`` when it kept all of them, and ``None`` after an SVD (the
+    fallback, which also warns, or the other decompositions). Ridge constants well above
+    ``gram_cutoff_`` see the same path as the SVD's (see :func:`~.base.gram_route`).
+
     Args:
         decomposition: ``"svd"`` (default), ``"gram"`` (see :func:`~.base.thin_svd`) or
             ``"structured"`` (the eigendecomposition of ``X'X``, by :meth:`fit_gram`; ``fit``
             forms ``X'X`` and ``X'Y`` from the given windows).
     """
+
+    _fitted_buffers: ClassVar[tuple[str, ...]] = (
+        "singular_values_",
+        "weights_",
+        "loadings_",
+        "gram_cutoff_",
+    )
+    gram_cutoff_: Tensor | None
 
     def __init__(self, decomposition: str = "svd") -> None:
         super().__init__()
@@ -283,10 +298,13 @@ class DecompositionOption:
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
     ) -> None:
         s, v, rank, route = gram_eigh_flipped(gram, n)
+        p = gram.shape[0]
         if route == "eigh":
             self._store(s, v, (v.mT @ cross) / s[:, None])
+            dropped = rank < min(n, p) and rank > 0
+            cutoff = gram_rank_tol(float(s[0]), (n, p), gram.dtype) if dropped else 0.0
+            self.gram_cutoff_ = gram.new_tensor(cutoff)
             return
-        p = gram.shape[0]
         message = (
             f"The Gram matrix of the {n} x {p} windows resolves {rank} of {min(n, p)} "
             f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
@@ -304,6 +322,7 @@ class DecompositionOption:
         self._store(s, v, u.mT @ Y)
 
     def _store(self, s: Tensor, v: Tensor, loadings: Tensor) -> None:
+        self.gram_cutoff_ = None
         self.singular_values_ = s
         self.weights_ = self._weights(v, s)
         self.loadings_ = loadings
