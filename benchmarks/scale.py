@@ -22,7 +22,9 @@ the increase over the resident memory before the fit is printed as well. Accurac
 record by every route, and ``max|u - u_svd| / max|u_svd|`` is reported at the largest
 difference over the constants ``alpha >= 1e-6 s_max`` and at the smallest constant.
 
-Run: ``python benchmarks/scale.py [--large] [--sizes 500 2000]``.
+Run: ``python benchmarks/scale.py [--large] [--sizes 500 2000] [--noise 0.01] [--routes ...]``;
+without the svd route (e.g. ``--large --sizes 4000 --routes structured`` for the peak memory
+at p = 8000) there is no reference, and accuracy is not printed.
 """
 
 from __future__ import annotations
@@ -154,6 +156,7 @@ def main() -> None:
     parser.add_argument(
         "--noise", type=float, default=0.0, help="sensor noise, relative to each channel's std"
     )
+    parser.add_argument("--routes", nargs="*", choices=ROUTES, default=list(ROUTES))
     parser.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -189,12 +192,15 @@ def main() -> None:
         head += f"{'1e-6':>7} {'a_min':>7}"
         print(head)
         for size in sizes:
-            res = {r: run_child(r, size, tmp) for r in ROUTES}
-            ref = res["svd"]
+            routes = [r for r in ROUTES if r in args.routes]  # svd first: it fixes the grid
+            res = {r: run_child(r, size, tmp) for r in routes}
+            ref = res.get("svd", res[routes[0]])
             grid = json.loads((tmp / f"grid_{size}.json").read_text())
-            for r in ROUTES:
+            for r in routes:
                 info = res[r]
-                worst, low = accuracy(info["drives"], ref["drives"], grid, ref["s_max"])
+                worst, low = [float("nan")] * 3, float("nan")
+                if "svd" in res:
+                    worst, low = accuracy(info["drives"], ref["drives"], grid, ref["s_max"])
                 print(
                     f"{size:>5} {2 * size:>5} {m - size + 1:>6} {r:>10} {info['fit_s']:>8.2f} "
                     f"{ref['fit_s'] / info['fit_s']:>6.1f} {info['rank']:>5} "
@@ -203,11 +209,12 @@ def main() -> None:
                 )
                 for w in info["warnings"]:
                     print(f"{'':>12} warning: {w}")
-            st = res["structured"]
-            print(
-                f"{'':>12} structured: window moments {st['moments_s']:.2f} s, eigh "
-                f"{st['eigh_s']:.2f} s (timed again, apart)\n"
-            )
+            if "structured" in res:
+                st = res["structured"]
+                print(
+                    f"{'':>12} structured: window moments {st['moments_s']:.2f} s, eigh "
+                    f"{st['eigh_s']:.2f} s (timed again, apart)\n"
+                )
 
 
 if __name__ == "__main__":
