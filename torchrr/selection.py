@@ -7,7 +7,9 @@ regularisation path of one decomposition (Fig. 4.3). The search is built from sm
 first fit), :func:`score_candidate`, :func:`choose` and :func:`refit_best`, the one refit that
 :func:`grid_search` and the experiments share. A drive that makes the rig diverge scores
 ``inf``; any other exception from the rig follows ``error_score`` (scikit-learn's
-convention), so that one rig fault does not lose the table.
+convention), so that one rig fault does not lose the table. Given an executor,
+:func:`grid_search` runs one work unit per window configuration (:func:`score_unit`) on it
+and reassembles the table in the serial order.
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import time
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +30,7 @@ from torch import Tensor, nn
 from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
+from torchrr._parallel import check_picklable, portable_error, recorded_warnings
 from torchrr.functional import WindowSpec, n_windows
 from torchrr.maps import has_path, map_regularisation, map_target
 from torchrr.nn.regressors import LatentRankError
@@ -45,6 +50,7 @@ from torchrr.signals import resample, resample_to_length
 
 __all__ = [
     "Candidate",
+    "CandidateOutcome",
     "GridSearchResult",
     "RefitRankWarning",
     "RigErrorWarning",
@@ -60,6 +66,8 @@ __all__ = [
     "regressor_templates",
     "regularisation_grid",
     "score_candidate",
+    "score_search",
+    "score_unit",
     "template_for",
 ]
 
@@ -154,7 +162,7 @@ class GridSearchResult:
             (``max_components``) and ``rig_error``: ``None``, or the exception the rig raised
             on the cell's drives as ``"Type: message"`` (the cell scored ``error_score``).
         model: the final model refit on training + validation (section 4.4.3), or ``None``.
-        timings: wall seconds per stage.
+        timings: wall seconds per stage (summed over the workers, with an executor).
         sensors: the rig's sensor names.
         cost: the sensors whose mean MFFE is minimised.
     """
@@ -685,6 +693,102 @@ def _refit(
     return with_rate(rec, fs_rig, fs_model).fit(list(u), list(z))
 
 
+@dataclass
+class CandidateOutcome:
+    """What one work unit of a search returns (:func:`score_unit`); it pickles.
+
+    Attributes:
+        rows: the candidate's table rows.
+        faults: validation drives on which the rig raised (see ``error_score``).
+        drives: validation drives of the candidate (rows times recordings).
+        error: the exception of the last fault, or ``None``.
+        caught: the warnings issued, as ``(category, text, filename, lineno)``.
+        timings: wall seconds per stage.
+    """
+
+    rows: list[dict[str, Any]]
+    faults: int
+    drives: int
+    error: BaseException | None
+    caught: list[tuple[type[Warning], str, str, int]]
+    timings: dict[str, float]
+
+
+def score_unit(
+    rig: Any,
+    cand: Candidate,
+    data: SearchData,
+    grids: Mapping[str, Any],
+    cost: Sequence[str],
+    *,
+    rig_batch: int,
+    error_score: float | str,
+    parent: int | None = None,
+    worker_threads: int | None = None,
+) -> CandidateOutcome:
+    """The work unit of a search: :func:`score_candidate` with its warnings recorded.
+
+    Run in the caller's process, or in a worker of an executor. In a worker process (its
+    process id differs from ``parent``), torch first gets ``worker_threads`` threads.
+
+    Args:
+        rig, cand, data, grids, cost, rig_batch, error_score: as :func:`score_candidate`.
+        parent: the process id of the search's caller.
+        worker_threads: torch threads in a worker process; ``None`` leaves them alone.
+
+    Returns:
+        A :class:`CandidateOutcome`.
+    """
+    if worker_threads is not None and parent is not None and os.getpid() != parent:
+        if torch.get_num_threads() != worker_threads:
+            torch.set_num_threads(worker_threads)
+    faults: list[RigFault] = []
+    timings: dict[str, float] = {}
+    with recorded_warnings() as caught:
+        rows = score_candidate(
+            rig,
+            cand,
+            data,
+            grids,
+            cost,
+            rig_batch=rig_batch,
+            timings=timings,
+            error_score=error_score,
+            faults=faults,
+        )
+    error = faults[-1].error if faults else None
+    drives = len(rows) * data.u_val.shape[0]
+    return CandidateOutcome(rows, len(faults), drives, error, caught, timings)
+
+
+def _remote_unit(*args: Any, **kwargs: Any) -> CandidateOutcome:
+    """:func:`score_unit` whose rig exception survives the way back from a worker process."""
+    out = score_unit(*args, **kwargs)
+    out.error = portable_error(out.error)
+    return out
+
+
+def _take(out: CandidateOutcome, answered: bool, timings: dict[str, float]) -> bool:
+    """Re-issue a finished candidate's warnings and add its timings; stop for a broken rig.
+
+    A rig that raised on every drive of a candidate before it ever returned a response
+    (``answered``) is broken: its exception is raised, with a note, and the candidate's
+    :class:`RigErrorWarning` messages are dropped.
+
+    Returns:
+        Whether the rig has now returned a response.
+    """
+    stop = not answered and 0 < out.faults == out.drives
+    for category, text, filename, lineno in out.caught:
+        if not (stop and issubclass(category, RigErrorWarning)):
+            warnings.warn_explicit(text, category, filename, lineno)
+    if stop:
+        _stop_search(out.error, out.faults, out.rows[0])
+    for key, value in out.timings.items():
+        _add(timings, key, value)
+    return answered or out.faults < out.drives
+
+
 def score_search(
     rig: Any,
     plan: Sequence[tuple[Candidate, Mapping[str, Any]]],
@@ -695,45 +799,81 @@ def score_search(
     timings: dict[str, float],
     error_score: float | str,
     verbose: bool,
+    executor: Executor | None = None,
+    worker_threads: int | None = 1,
 ) -> list[dict[str, Any]]:
     """Score every checked candidate (:func:`check_search`) into one table.
 
-    A rig that raises on every drive of the first candidate it is given, before it ever
+    A rig that raises on every drive of the first candidate it finishes, before it ever
     returned a response, is broken rather than challenged by a candidate: the search stops
     with that exception (a note says why) instead of scoring every cell ``error_score``.
 
+    Args:
+        rig, plan, data, cost: the rig, the checked candidates, the recordings, the cost.
+        rig_batch, error_score, verbose: as :func:`grid_search`.
+        timings: wall seconds per stage, accumulated in place.
+        executor: ``None`` (one candidate after the other here) or an executor that runs
+            one :func:`score_unit` per candidate (see :func:`grid_search`).
+        worker_threads: torch threads in the executor's worker processes.
+
     Returns:
-        The table rows.
+        The table rows, in the order of ``plan``.
     """
+    kw = dict(rig_batch=rig_batch, error_score=error_score)
+    if executor is not None:
+        return _score_on(executor, rig, plan, data, cost, kw, timings, verbose, worker_threads)
     table: list[dict[str, Any]] = []
     answered = False  # has the rig returned a response (finite or diverged) yet
-    b = data.u_val.shape[0]
     for cand, grids in tqdm(plan, disable=not verbose, desc="grid_search"):
-        faults: list[RigFault] = []
-        with warnings.catch_warnings(record=True) as caught:
-            # Re-issued below (through the caller's filters), except when a broken rig
-            # stops the search: then its exception replaces one warning per cell.
-            warnings.simplefilter("always")
-            rows = score_candidate(
-                rig,
-                cand,
-                data,
-                grids,
-                cost,
-                rig_batch=rig_batch,
-                timings=timings,
-                error_score=error_score,
-                faults=faults,
-            )
-        stop = not answered and bool(faults) and len(faults) == len(rows) * b
-        for w in caught:
-            if not (stop and issubclass(w.category, RigErrorWarning)):
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        if stop:
-            _stop_search(faults[-1].error, len(faults), rows[0])
-        answered = answered or len(faults) < len(rows) * b
-        table += rows
+        out = score_unit(rig, cand, data, grids, cost, **kw)
+        answered = _take(out, answered, timings)
+        table += out.rows
     return table
+
+
+def _score_on(
+    executor: Executor,
+    rig: Any,
+    plan: Sequence[tuple[Candidate, Mapping[str, Any]]],
+    data: SearchData,
+    cost: Sequence[str],
+    kw: dict[str, Any],
+    timings: dict[str, float],
+    verbose: bool,
+    worker_threads: int | None,
+) -> list[dict[str, Any]]:
+    """:func:`score_search` on an executor: one work unit per candidate, taken as they finish.
+
+    Warnings are re-issued in the order of ``plan`` (each candidate once those before it have
+    finished), so the caller sees what a serial search shows. Work not yet started is
+    cancelled when the search stops early.
+    """
+    regressors = {f"regressor {c.name}": c.regressor for c, _ in plan}
+    check_picklable(executor, {"rig": rig, **regressors})
+    kw = dict(kw, parent=os.getpid(), worker_threads=worker_threads)
+    futures = {
+        executor.submit(_remote_unit, rig, cand, data, grids, list(cost), **kw): i
+        for i, (cand, grids) in enumerate(plan)
+    }
+    outcomes: list[CandidateOutcome | None] = [None] * len(plan)
+    done = 0  # candidates whose warnings are re-issued, in plan order
+    answered = False
+    try:
+        with tqdm(total=len(plan), disable=not verbose, desc="grid_search") as bar:
+            for future in as_completed(futures):
+                out = future.result()
+                bar.update(1)
+                if not answered and 0 < out.faults == out.drives:
+                    _take(out, False, timings)  # a broken rig: raises
+                answered = answered or out.faults < out.drives
+                outcomes[futures[future]] = out
+                while done < len(plan) and outcomes[done] is not None:
+                    _take(outcomes[done], True, timings)
+                    done += 1
+    finally:
+        for future in futures:
+            future.cancel()
+    return [row for out in outcomes for row in out.rows]
 
 
 def _stop_search(err: Exception, n: int, row: Mapping[str, Any]) -> None:
@@ -801,6 +941,8 @@ def grid_search(
     verbose: bool = True,
     decomposition: str | None = None,
     error_score: float | str = math.inf,
+    executor: Executor | None = None,
+    worker_threads: int | None = 1,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -838,6 +980,28 @@ def grid_search(
             raises on every drive of the first candidate, before it ever returned a
             response, stops the search with its exception. Diverged drives always score
             ``inf``.
+        executor: ``None`` to score the window configurations one after the other, or any
+            :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, a
+            ``ThreadPoolExecutor``, a Dask cluster's ``distributed.Client.get_executor()``)
+            that scores one configuration (candidate) per task: its path fitted on the
+            training data, the validation drives reconstructed along its grid and run
+            through the rig. The table, its order, the chosen cell and the refit model are
+            those of the serial search; the progress bar advances as candidates finish, and
+            the warnings of each candidate (:class:`RigErrorWarning` included) are re-issued
+            here in the serial order. Except for a thread pool, the rig and the regressors
+            must pickle (a :class:`~torchrr.rig.FunctionRig` around a module-level function
+            does, one around a lambda does not); the executor is not shut down. With an
+            executor, ``timings`` sum the workers' seconds.
+        worker_threads: torch threads (``torch.set_num_threads``) in each worker process,
+            set before its first candidate: 1 by default, so that a pool of one worker per
+            core does not oversubscribe the cores; ``None`` leaves the workers' setting
+            (e.g. made by the pool's initializer). Threads of the caller's own process (a
+            thread pool) are never changed. torch's CPU kernels round differently at
+            different thread counts (about 1e-10 relative in the costs), so a process pool
+            reproduces bit for bit a serial search run at ``worker_threads`` threads. More
+            than one thread needs a ``"spawn"`` or ``"forkserver"`` pool: the OpenMP
+            threads of a process that has used them do not survive ``fork``, and a forked
+            worker with several threads can hang.
 
     Returns:
         A :class:`GridSearchResult`; the ``rig_error`` of a row names the exception the rig
@@ -871,6 +1035,14 @@ def grid_search(
     check_scorable(data.z_val, rig.sensors, cost_sensors, data.val_mask)
     rig_batch = _checks.check_int(rig_batch, "rig_batch", minimum=1)
     error_score = _checks.check_error_score(error_score)
+    if executor is not None and not isinstance(executor, Executor):
+        raise TypeError(
+            "executor must be None or a concurrent.futures.Executor (e.g. a "
+            "ProcessPoolExecutor, or distributed.Client(...).get_executor()), got "
+            f"{type(executor).__name__}."
+        )
+    if worker_threads is not None:
+        worker_threads = _checks.check_int(worker_threads, "worker_threads", minimum=1)
     timings = {"fit_path": 0.0, "reconstruct": 0.0, "rig_and_score": 0.0, "refit": 0.0}
     table = score_search(
         rig,
@@ -881,6 +1053,8 @@ def grid_search(
         timings=timings,
         error_score=error_score,
         verbose=verbose,
+        executor=executor,
+        worker_threads=worker_threads,
     )
     best = choose(table)
     model = None
