@@ -12,7 +12,8 @@ import torch
 from conftest import smooth_noise
 
 import torchrr.selection as selection
-from torchrr._parallel import recorded_warnings
+from torchrr._parallel import portable_error, recorded_warnings
+from torchrr.nn import Ridge
 from torchrr.rig import FunctionRig
 from torchrr.selection import RigErrorWarning, grid_search
 
@@ -122,6 +123,13 @@ def test_unpicklable_rig_is_refused_with_advice(mimo_rig, sets):
         pytest.raises(TypeError, match=r"rig \(FunctionRig\) cannot be pickled.*ThreadPool"),
     ):
         grid_search(rig, executor=pool, **GRID, **sets)
+    ridge = Ridge()
+    ridge.hook = lambda: None
+    with (
+        ProcessPoolExecutor(1) as pool,
+        pytest.raises(TypeError, match=r"regressor Ridge \(Ridge\) cannot be pickled"),
+    ):
+        grid_search(mimo_rig, executor=pool, window_sizes=[8], regressors=[ridge], **sets)
     with ThreadPoolExecutor(1) as pool:  # threads share the rig: no pickling
         assert grid_search(rig, executor=pool, window_sizes=[8], refit=False, **sets).table
     with pytest.raises(TypeError, match="concurrent.futures.Executor"):
@@ -171,3 +179,12 @@ def test_each_thread_records_its_own_warnings():
             t.join()
     assert logs == {n: [f"{n} {i}" for i in range(50)] for n in ("a", "b")}
     assert outside == []
+
+
+def test_an_exception_that_does_not_pickle_travels_as_its_type_and_text():
+    err = OSError("controller connection lost")
+    assert portable_error(err) is err and portable_error(None) is None
+    bad = ConnectionError("drive refused")
+    bad.retry = lambda: None  # its state does not pickle
+    back = portable_error(bad)
+    assert type(back) is RuntimeError and str(back) == "ConnectionError: drive refused"
