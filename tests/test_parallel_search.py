@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import threading
 import warnings
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -82,7 +83,17 @@ def test_process_pool_equals_serial(mimo_rig, sets, one_thread):
     _same_search(parallel, serial)
 
 
-def test_dask_local_cluster_equals_serial(mimo_rig, sets, one_thread):
+@pytest.fixture
+def environ():
+    """The process environment restored afterwards: a Dask nanny leaves its variables in it
+    (``OMP_NUM_THREADS=1`` among them), which would reach later subprocesses."""
+    saved = dict(os.environ)
+    yield
+    os.environ.clear()
+    os.environ.update(saved)
+
+
+def test_dask_local_cluster_equals_serial(mimo_rig, sets, one_thread, environ):
     distributed = pytest.importorskip("distributed")
     serial = grid_search(mimo_rig, **GRID, **sets)
     with (
