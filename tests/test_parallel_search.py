@@ -12,7 +12,7 @@ import pytest
 import torch
 from conftest import smooth_noise
 
-import torchrr.selection as selection
+import torchrr.selection.cells as selection_cells
 from torchrr._parallel import portable_error, recorded_warnings
 from torchrr.nn import Ridge
 from torchrr.rig import FunctionRig
@@ -164,7 +164,7 @@ def test_progress_reaches_the_total(mimo_rig, sets, monkeypatch):
         def update(self, n=1):
             self.n += n
 
-    monkeypatch.setattr(selection, "tqdm", Bar)
+    monkeypatch.setattr(selection_cells, "tqdm", Bar)
     with ThreadPoolExecutor(2) as pool:
         grid_search(mimo_rig, executor=pool, refit=False, **{**GRID, **sets, "verbose": True})
     assert [(b.total, b.n) for b in bars] == [(4, 4)]
