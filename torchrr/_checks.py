@@ -92,6 +92,19 @@ def check_batch(x: Tensor, name: str) -> Tensor:
     return x
 
 
+def check_signal_pair(z: Any, z_hat: Any, names: tuple[str, str] = ("z", "z_hat")) -> None:
+    """Check two signals ``(B, C, m)`` of the same shape, dtype and device (a target and
+    what was achieved)."""
+    check_signal(z, names[0])
+    check_signal(z_hat, names[1])
+    if z.shape != z_hat.shape:
+        raise ValueError(
+            f"{names[0]} and {names[1]} must have the same shape (B, C, m), got "
+            f"{tuple(z.shape)} and {tuple(z_hat.shape)}."
+        )
+    check_same_dtype_device((names[0], z), (names[1], z_hat))
+
+
 def check_same_dtype_device(*named: tuple[str, Tensor]) -> None:
     """Fail clearly instead of silently mixing dtypes or devices."""
     first_name, first = named[0]

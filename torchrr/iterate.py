@@ -304,9 +304,11 @@ class _Player:
         return IterationRecord(k, u, None, errors, math.inf, tuple(gain.tolist()), action, event)
 
 
-def _check_iterate_inputs(
+def check_start(
     rig: Any, z_target: Tensor, u0: Tensor | None, mask: Tensor | None, limits: Any
 ) -> None:
+    """Check the inputs of a drive correction: the rig, the target, the start drive (if
+    any), the scored-sample mask and the limits (shared with :mod:`torchrr.refine`)."""
     check_rig(rig)
     _checks.check_signal(z_target, "z_target", channels=len(rig.sensors))
     if u0 is not None:
@@ -397,7 +399,7 @@ def iterate(
     Shape:
         - z_target: ``(B, o, m)``; u0 and the drives: ``(B, q, m)``; mask: ``(m,)``.
     """
-    _check_iterate_inputs(rig, z_target, u0, mask, limits)
+    check_start(rig, z_target, u0, mask, limits)
     q, m = int(rig.n_inputs), z_target.shape[-1]
     g = _gains(gain, q)
     target_mffe = _checks.check_positive(target_mffe, "target_mffe", allow_zero=True)

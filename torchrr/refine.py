@@ -28,7 +28,7 @@ from torch import Tensor
 
 import torchrr._checks as _checks
 from torchrr.functional import mffe
-from torchrr.iterate import correction_window
+from torchrr.iterate import check_start, correction_window
 from torchrr.limits import DriveLimits
 from torchrr.rig import check_rig
 
@@ -220,20 +220,9 @@ def _setup(rig, z_target, u0, mask, limits, taper, precondition) -> tuple[_Objec
             f"{type(rig).__name__} is not differentiable (differentiable=False); refine needs "
             "gradients through the rig. Use torchrr.iterate.iterate, which needs none."
         )
-    _checks.check_signal(z_target, "z_target", channels=len(rig.sensors))
     _checks.check_signal(u0, "u0", channels=rig.n_inputs)
-    if u0.shape[0] != z_target.shape[0] or u0.shape[-1] != z_target.shape[-1]:
-        raise ValueError(
-            f"u0 has shape {tuple(u0.shape)} but z_target {tuple(z_target.shape)}; give one "
-            "drive (B, q, m) per target recording."
-        )
+    check_start(rig, z_target, u0, mask, limits)
     m = z_target.shape[-1]
-    if mask is not None and (
-        not isinstance(mask, Tensor) or mask.dtype != torch.bool or mask.shape != (m,)
-    ):
-        raise ValueError(f"mask must be a bool tensor of shape ({m},).")
-    if limits is not None and not isinstance(limits, DriveLimits):
-        raise TypeError(f"limits must be DriveLimits or None, got {type(limits).__name__}.")
     taper_n = round(_checks.check_positive(taper, "taper", allow_zero=True) * float(rig.fs))
     window = correction_window(mask, m, taper_n, dtype=z_target.dtype).to(z_target.device)
     u0 = u0.detach().to(z_target.dtype)

@@ -23,7 +23,7 @@ import scipy.signal
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_positive, check_same_dtype_device, check_signal
+from torchrr._checks import check_positive, check_signal, check_signal_pair
 
 __all__ = [
     "damage_ratio",
@@ -50,14 +50,7 @@ def _select(x: Tensor, mask: Tensor | None) -> Tensor:
 
 
 def _pair(z: Tensor, z_hat: Tensor, mask: Tensor | None) -> tuple[Tensor, Tensor]:
-    check_signal(z, "z")
-    check_signal(z_hat, "z_hat")
-    if z.shape != z_hat.shape:
-        raise ValueError(
-            f"z and z_hat must have the same shape (B, C, m), got {tuple(z.shape)} and "
-            f"{tuple(z_hat.shape)}."
-        )
-    check_same_dtype_device(("z", z), ("z_hat", z_hat))
+    check_signal_pair(z, z_hat)
     return _select(z, mask), _select(z_hat, mask)
 
 

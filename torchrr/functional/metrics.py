@@ -7,7 +7,7 @@ import math
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_choice, check_same_dtype_device, check_signal
+from torchrr._checks import check_choice, check_signal, check_signal_pair
 
 __all__ = ["constant_channels", "mffe"]
 
@@ -55,14 +55,7 @@ def mffe(
         >>> mffe(z, 0.9 * z).shape
         torch.Size([2, 3])
     """
-    check_signal(z, "z")
-    check_signal(z_hat, "z_hat")
-    if z.shape != z_hat.shape:
-        raise ValueError(
-            f"z and z_hat must have the same shape (B, C, m), got {tuple(z.shape)} and "
-            f"{tuple(z_hat.shape)}."
-        )
-    check_same_dtype_device(("z", z), ("z_hat", z_hat))
+    check_signal_pair(z, z_hat)
     check_choice(undefined, "undefined", _UNDEFINED)
     w = _weights(mask, z)
     z0, den = _centred(z, w)
