@@ -151,6 +151,16 @@ def test_grid_search_flags_limited_cells(mimo_rig):
         refit=False,
     )
     assert found.table[0]["limits"] == "ok"
+    with pytest.raises(RuntimeError, match=r"limits refused the validation drives of 2 cell"):
+        grid_search(
+            mimo_rig,
+            train=(u, mimo_rig(u)),
+            val=(v, mimo_rig(v)),
+            window_sizes=[20],
+            alpha_grid=[1e-6, 1e-2],
+            verbose=False,
+            limits=DriveLimits(displacement=1.0, policy="refuse"),
+        )
 
 
 def test_bad_limits():

@@ -24,7 +24,7 @@ same ``limits=``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,16 +42,24 @@ __all__ = [
     "LimitAction",
     "LimitedRig",
     "drive_levels",
+    "worst_status",
 ]
 
 #: The limited quantities, in the order they are reported.
 QUANTITIES: tuple[str, ...] = ("displacement", "velocity", "acceleration", "rms")
 #: What to do with a drive that breaks a limit.
 POLICIES: tuple[str, ...] = ("refuse", "scale", "clip")
+#: What was done to a drive, from the least to the most severe.
+STATUSES: tuple[str, ...] = ("ok", "scaled", "clipped", "refused")
 #: Relative margin kept below each bound by the enforced drives (rounding).
 MARGIN = 1e-9
 
 Bound = float | Sequence[float] | None
+
+
+def worst_status(statuses: Iterable[str]) -> str:
+    """The most severe of some :attr:`LimitAction.status` values (``"ok"`` for none)."""
+    return max(statuses, key=STATUSES.index, default="ok")
 
 
 class DriveLimitError(ValueError):

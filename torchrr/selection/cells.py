@@ -18,7 +18,7 @@ from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
 from torchrr._parallel import check_picklable, portable_error, recorded_warnings
-from torchrr.limits import DriveLimits
+from torchrr.limits import DriveLimits, worst_status
 from torchrr.maps import has_path
 from torchrr.nn.regressors import LatentRankError
 from torchrr.params import clone
@@ -179,11 +179,10 @@ def score_candidate(
 
 def limit_status(limits: DriveLimits, u_hat: Tensor, fs: float) -> list[str]:
     """The worst limit status of each grid value's drives ``(G, B, q, m)``."""
-    order = ("ok", "scaled", "clipped", "refused")
     out = []
     for drives in u_hat:
         _, actions = limits.enforce_each(drives, fs)
-        out.append(max((a.status for a in actions), key=order.index))
+        out.append(worst_status(a.status for a in actions))
     return out
 
 

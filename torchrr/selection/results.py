@@ -81,8 +81,9 @@ def rows_to_csv(rows: Sequence[Mapping[str, Any]]) -> str:
 def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The row of lowest cost; refuses an empty table or one where every cell scored inf.
 
-    The error for an all-``inf`` table says whether the rig raised on some cells (their
-    ``rig_error``) or diverged on every one.
+    The error for an all-``inf`` table says which cells the drive limits refused (their
+    ``limits``), on which the rig raised (their ``rig_error``) and whether it diverged on
+    the rest.
     """
     if not table:
         raise ValueError(
@@ -92,13 +93,23 @@ def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     best = dict(min(table, key=lambda r: r["cost"]))
     if not math.isfinite(best["cost"]):
         faulted = [r["rig_error"] for r in table if r.get("rig_error")]
-        if faulted:
-            raise RuntimeError(
-                f"Every grid cell scored inf: the rig raised on {len(faulted)} cell(s) "
-                f"(last: {faulted[-1]}; see the RigErrorWarning messages) and the validation "
-                "drives of the others made it diverge."
+        refused = sum(r.get("limits") == "refused" for r in table)
+        causes = []
+        if refused:
+            causes.append(
+                f"the drive limits refused the validation drives of {refused} cell(s) (their "
+                "'limits' column; relax the limits or use policy 'scale' or 'clip')"
             )
-        raise RuntimeError("Every candidate's validation drive made the rig diverge.")
+        if faulted:
+            causes.append(
+                f"the rig raised on {len(faulted)} cell(s) (last: {faulted[-1]}; see the "
+                "RigErrorWarning messages)"
+            )
+        if not causes:
+            raise RuntimeError("Every candidate's validation drive made the rig diverge.")
+        rest = len(table) - refused - len(faulted)
+        tail = f", and the validation drives of the other {rest} made it diverge" if rest else ""
+        raise RuntimeError(f"Every grid cell scored inf: {'; '.join(causes)}{tail}.")
     return best
 
 
