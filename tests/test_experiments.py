@@ -407,3 +407,37 @@ def test_refit_model_matches_grid_search_refit() -> None:
         torch.testing.assert_close(mine(z), found.model(z))
         train_only = refit_model(rig, found.best, "pcr", sets, data="train")
         assert not torch.allclose(train_only(z), found.model(z))
+
+
+def test_limits_reach_search_and_final_drives(tmp_path: Path) -> None:
+    text = TINY + "limits: {displacement: 0.02, policy: scale}\n"
+    run = load_config(write_config(tmp_path, text))["runs"]["ADA"]
+    assert run["limits"]["displacement"] == 0.02
+    result = run_case(run)
+    assert {row["limits"] for row in result["table"]} == {"scaled"}
+    assert result["limits"]["train"] == result["limits"]["val"] == "scaled"
+    plain = run_case(load_config(write_config(tmp_path, TINY))["runs"]["ADA"])
+    assert plain["limits"] == {}
+    # The test drive is scaled exactly when the unlimited one breaks the bound, and the
+    # drive scored is within it.
+    broken = float(plain["signals"]["u_hat"].abs().max()) > 0.02
+    assert result["limits"]["test"] == ("scaled" if broken else "ok")
+    assert float(result["signals"]["u_hat"].abs().max()) <= 0.02 * (1 + 1e-6)
+    refused = load_config(write_config(tmp_path, text.replace("scale}", "refuse}")))
+    cells = len(result["table"])
+    with pytest.raises(RuntimeError, match=f"limits refused the validation drives of {cells} cell"):
+        run_case(refused["runs"]["ADA"])
+
+
+@pytest.mark.parametrize(
+    ("limits", "match"),
+    [
+        ({}, r"case 'a': limits: DriveLimits needs at least one bound"),
+        ({"displacement": -1.0}, r"limits.displacement"),
+        ({"velocity": 1.0, "policy": "cut"}, r"limits.policy must be one of refuse, scale, clip"),
+        ({"speed": 1.0}, r"Unknown key\(s\) 'speed' in limits; valid keys: displacement"),
+    ],
+)
+def test_bad_limits_config(limits: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate({"name": "bad", "cases": [{"name": "a"}], "limits": limits})

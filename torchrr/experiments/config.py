@@ -44,6 +44,8 @@ from jsonargparse.typing import NonNegativeInt, NotEmptyStr, PositiveInt, restri
 
 from torchrr.experiments.files import check_folder_name, slug
 from torchrr.functional import MERGE_METHODS
+from torchrr.limits import POLICIES as LIMIT_POLICIES
+from torchrr.limits import DriveLimits
 from torchrr.nn.regressors.base import DECOMPOSITIONS
 from torchrr.reconstruct import resolve_regressor
 from torchrr.rig import QuarterCarParams
@@ -247,6 +249,34 @@ class GridConfig:
     param_grid: dict[str, list[Any]] | None = None
 
 
+Level = Positive | list[Positive] | None
+
+
+@dataclass(kw_only=True)
+class LimitsConfig:
+    """Drive limits of the lab's actuators (:class:`~torchrr.limits.DriveLimits`).
+
+    Every validation drive of the search and every final drive is limited by ``policy``
+    before the rig plays it; the search table's ``limits`` column and the result's
+    ``limits`` (set -> status) say what was done.
+
+    Attributes:
+        displacement: peak ``|u|`` (m), one value or one per drive channel.
+        velocity: peak ``|du/dt|`` (m/s).
+        acceleration: peak ``|d2u/dt2|`` (m/s^2).
+        rms: RMS level of each channel (m).
+        policy: ``refuse`` (the cell scores inf), ``scale`` or ``clip`` (with a taper).
+        taper: half-length [s] of the gain envelope of ``clip``.
+    """
+
+    displacement: Level = None
+    velocity: Level = None
+    acceleration: Level = None
+    rms: Level = None
+    policy: Literal[LIMIT_POLICIES] = "scale"  # type: ignore[valid-type]
+    taper: Positive = 0.1
+
+
 @dataclass(kw_only=True)
 class RunConfig:
     """Everything that defines one run of the procedure: the keys a case may override.
@@ -264,6 +294,7 @@ class RunConfig:
         refit: what the final model (section 4.4.3) is refit on: ``train+val`` (the
             dissertation's procedure) or ``train`` alone, so that field validation pairs
             (``sources.val: field``) only choose the hyper-parameters.
+        limits: the actuators' drive limits; none by default.
     """
 
     rig: RigConfig = field(default_factory=RigConfig)
@@ -276,6 +307,7 @@ class RunConfig:
     grid: GridConfig = field(default_factory=GridConfig)
     cost: list[str] | None = field(default=None, metadata=_NON_EMPTY)
     refit: Literal["train+val", "train"] = "train+val"
+    limits: LimitsConfig | None = None
 
 
 @dataclass(kw_only=True)
@@ -720,6 +752,11 @@ def _check_run(run: Mapping[str, Any], where: str) -> None:
         raise ValueError(f"{where}: rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
     _check_grid(run, where)
     _check_signals(run, where)
+    if run.get("limits") is not None:
+        try:
+            DriveLimits(**run["limits"])
+        except ValueError as err:
+            raise ValueError(f"{where}: limits: {err}") from None
 
 
 def resolve_run(study: Mapping[str, Any], case: Mapping[str, Any]) -> dict[str, Any]:

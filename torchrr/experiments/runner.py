@@ -19,6 +19,7 @@ import torchrr.experiments.folder as folder
 import torchrr.experiments.outputs as outputs
 from torchrr.experiments.files import jsonable
 from torchrr.functional import mffe
+from torchrr.limits import DriveLimits, worst_status
 from torchrr.rig import FunctionRig, LinearRig, QuarterCar, QuarterCarParams, section_5_1_cost
 from torchrr.scoring import evaluate
 from torchrr.selection import (
@@ -223,6 +224,7 @@ def search_case(
         val_mask=sets["val"]["mask"],
         fs_model=run["fs_model"],
         rig_batch=int(grid["rig_batch"]),
+        limits=drive_limits(run),
         verbose=verbose,
     )
     groups = (
@@ -230,7 +232,8 @@ def search_case(
         if grid["overlaps"] is None
         else [([s], _strides_for(s, grid)) for s in sizes]
     )
-    checks = {k: v for k, v in common.items() if k not in ("cost", "rig_batch", "verbose")}
+    ignored = ("cost", "rig_batch", "limits", "verbose")
+    checks = {k: v for k, v in common.items() if k not in ignored}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SkippedCellsWarning)
         for window_sizes, strides in groups:  # every group is checked before the first fit
@@ -251,18 +254,30 @@ def search_case(
     return table, timings
 
 
+def drive_limits(run: Mapping[str, Any]) -> DriveLimits | None:
+    """The run's drive limits (its ``limits`` section), or ``None``."""
+    return None if run.get("limits") is None else DriveLimits(**run["limits"])
+
+
 def score_sets(
-    systems: Systems, model: Any, sets: Mapping[str, Mapping[str, Tensor]], noise: Mapping
-) -> tuple[dict, dict, dict, dict[str, Tensor]]:
+    systems: Systems,
+    model: Any,
+    sets: Mapping[str, Mapping[str, Tensor]],
+    noise: Mapping,
+    limits: DriveLimits | None = None,
+) -> tuple[dict, dict, dict, dict[str, Tensor], dict[str, str]]:
     """MFFE of the final model on every set: against the recorded and the noise-free targets,
-    the noise floor, and the test signals for figures."""
+    the noise floor, the test signals for figures, and each set's worst limit status."""
+    status: dict[str, str] = {}
     scores: dict[str, dict[str, float]] = {}
     clean: dict[str, dict[str, float]] = {}
     floor: dict[str, dict[str, float]] = {}
     test_signals: dict[str, Tensor] = {}
     for name, s in sets.items():
-        res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"])
+        res = evaluate(systems.lab, model, s["u"], s["z"], mask=s["mask"], limits=limits)
         scores[name] = {**res["input"], **res["output"]}
+        if limits is not None:
+            status[name] = worst_status(a.status for a in res["limits"])
         out_clean = mffe(s["z_clean"], res["z_hat"], s["mask"], undefined="nan").nanmean(0)
         clean[name] = {**res["input"], **dict(zip(systems.sensors, map(float, out_clean)))}
         if noise["percent"] and name in noise["sets"]:
@@ -276,7 +291,7 @@ def score_sets(
                 "z_hat": res["z_hat"][0],
                 "mask": s["mask"],
             }
-    return scores, clean, floor, test_signals
+    return scores, clean, floor, test_signals, status
 
 
 def run_case(
@@ -329,7 +344,9 @@ def run_case(
     timings["refit"] = timings.get("refit", 0.0) + time.perf_counter() - t_refit
 
     t_eval = time.perf_counter()
-    scores, clean, floor, test_signals = score_sets(systems, model, sets, run["noise"])
+    scores, clean, floor, test_signals, limited = score_sets(
+        systems, model, sets, run["noise"], drive_limits(run)
+    )
     timings["evaluate"] = time.perf_counter() - t_eval
     timings["case_total"] = time.perf_counter() - t0
     best = {k: _grid_value(v) if k == "value" else v for k, v in best.items()}
@@ -348,6 +365,7 @@ def run_case(
         "fs_model": fs_model,
         "dead_time": dead,
         "refit": run["refit"],
+        "limits": limited,
         "signals": test_signals,
     }
 
