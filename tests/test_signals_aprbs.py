@@ -175,3 +175,36 @@ def test_bad_input(kwargs, exc, match):
     args = {"duration": 2.0, "fs": 100.0, **kwargs}
     with pytest.raises(exc, match=match):
         aprbs(args.pop("duration"), args.pop("fs"), **args)
+
+
+def _rank_of_windows(u: torch.Tensor, size: int, stride: int) -> int:
+    windows = u[0, 0].unfold(0, size, stride)
+    return int(torch.linalg.matrix_rank(windows - windows.mean(0)))
+
+
+def test_antialias_removes_the_staircase_parity_at_even_strides():
+    # 50 Hz, hold 0.2 s: every jump of the plain staircase falls after a multiple of 10
+    # samples, so stride-2 windows of 6 s hold only half as many independent rows.
+    plain = aprbs(26.3, 50.0, seed=0)
+    smooth = aprbs(26.3, 50.0, seed=0, antialias=True)
+    size = 300
+    assert _rank_of_windows(plain, size, 1) == size
+    assert _rank_of_windows(plain, size, 2) <= size // 2 + 1
+    assert _rank_of_windows(smooth, size, 2) == size
+
+
+def test_antialias_is_one_continuous_signal_at_every_rate():
+    # Above 2 kHz nothing is filtered; below, the rates see the same levels and step times.
+    assert torch.equal(aprbs(3.0, 2000.0, seed=4, antialias=True), aprbs(3.0, 2000.0, seed=4))
+    fast = aprbs(26.3, 100.0, seed=3, antialias=True)
+    slow = aprbs(26.3, 50.0, seed=3, antialias=True)
+    import scipy.signal
+
+    decimated = scipy.signal.resample_poly(fast[0, 0].numpy(), 1, 2, padtype="edge")
+    interior = slice(10, -10)
+    gap = abs(decimated[interior] - slow[0, 0].numpy()[interior]).max()
+    assert gap < 0.005 * 0.2  # 0.5 % of the amplitude span, against steps of up to 100 %
+    # The held levels survive: mid-hold samples match the plain signal's.
+    plain = aprbs(26.3, 50.0, seed=3)
+    mid = torch.arange(5, plain.shape[-1], 10)
+    assert torch.allclose(slow[..., mid], plain[..., mid], atol=0.01 * 0.2)

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import torch
+from scipy.signal import resample_poly
 from scipy.stats import qmc
 from torch import Tensor
 
@@ -36,6 +37,7 @@ def aprbs(
     high: float = 0.1,
     start: float | None = 0.0,
     batch: int = 1,
+    antialias: bool = False,
     generator: torch.Generator | None = None,
     seed: int | None = None,
     dtype: torch.dtype = torch.float64,
@@ -63,6 +65,16 @@ def aprbs(
     Between samples the signal is piecewise linear, so consecutive samples never differ by
     more than ``max_rate / fs``.
 
+    Where a ramp is shorter than a sample (at 50 Hz every ramp of Table 5.1 is), the
+    samples of the piecewise linear signal are a staircase whose jumps all fall between
+    samples ``k * fs * hold`` and the next: at 50 Hz with ``hold = 0.2 s`` on multiples of
+    10, so windows at an even stride see jumps at one parity only, and their matrix loses
+    half its rank. ``antialias=True`` samples the continuous signal the way an
+    acquisition system would: built at ``r = ceil(2000 / fs)`` times the rate, low-passed
+    at the output's Nyquist frequency and decimated (``scipy.signal.resample_poly``,
+    zero phase), so the levels and step times are the same at every rate and only the
+    band changes. The filter may overshoot ``[low, high]`` by a few percent of a step.
+
     Args:
         duration: record length in seconds; ``round(duration * fs) >= 2``.
         fs: sampling rate in Hz, ``> 0``.
@@ -74,6 +86,7 @@ def aprbs(
         high: upper end of the amplitude range (m), ``> low``.
         start: initial value, or ``None`` to start on the first level.
         batch: number of independent signals.
+        antialias: sample the continuous signal through an anti-aliasing filter (above).
         generator: random source; it is advanced. See ``seed``.
         seed: seed for a fresh generator when ``generator`` is ``None``; with neither,
             torch's global generator is used. Passing both raises ``ValueError``.
@@ -119,7 +132,8 @@ def aprbs(
     rng = numpy_rng(gen)
     # Small tolerance so that a boundary landing on the last sample by rounding still counts.
     n_steps = math.floor((m - 1) / (fs * hold) + 1e-9) + 1
-    t = np.arange(m) / fs
+    factor = math.ceil(2000.0 / fs) if antialias else 1
+    t = np.arange(m * factor) / (fs * factor)
     begins = np.arange(n_steps) * hold
     out = np.empty((batch, m))
     for b in range(batch):
@@ -129,5 +143,6 @@ def aprbs(
         ends = np.minimum(begins + np.abs(levels - prev) / max_rate, begins + hold)
         knots_t = np.stack((begins, ends), axis=1).ravel()
         knots_u = np.stack((prev, levels), axis=1).ravel()
-        out[b] = np.interp(t, knots_t, knots_u)
+        fine = np.interp(t, knots_t, knots_u)
+        out[b] = fine if factor == 1 else resample_poly(fine, 1, factor, padtype="edge")
     return finish(out, dtype, device)
