@@ -11,14 +11,17 @@ reduced: >
   twenty times longer in time than in the dissertation and leaves twenty times fewer
   windows: stride 64 here is 1.28 s, stride 1280 at 1 kHz. Window lengths: 6 values in
   [0.1, 6] s instead of 25. Latent grid: eq. 5.1. Road: ISO 8608 class C at 10 m/s, band cut
-  at 2.5 cycles/m (25 Hz, the Nyquist rate).
+  at 2.5 cycles/m (25 Hz, the Nyquist rate). The APRBS drives are sampled through an
+  anti-aliasing filter (antialias: true): at 50 Hz every ramp of Table 5.1 is shorter than a
+  sample, and the plain samples form a staircase whose jumps all fall after multiples of 10
+  samples, which halves the rank of the target windows at every even stride.
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [sprung_acc, spring_defl]
 cost: [spring_defl]
 signals:
   dead_time: auto
-  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0}
-  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1}
+  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0, antialias: true}
+  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1, antialias: true}
   test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
 grid:
   window_lengths: {start: 0.1, stop: 6.0, num: 6}

@@ -8,14 +8,15 @@ Measures what docs/results.md reports in "Beyond the dissertation":
 2. a too-high gain (3.0): the rise is detected, the gain reduced, the start never lost;
 3. a displacement limit at 80 % of the target drive's peak, policy "clip": no drive the rig
    receives exceeds it (checked by a recording wrapper);
-4. ``refine`` (L-BFGS through the car's adjoint) from the one-shot drive (plain and
-   preconditioned by the reconstructor) and from the iterated drive, with wall times;
+4. ``refine`` (L-BFGS through the car's adjoint) from the one-shot drive (plain, and
+   preconditioned by the reconstructor for 40 iterations) and from the iterated drive,
+   against 3 and 10 corrections of ``iterate``, with wall times;
 5. the illustrative case of section 7.5.4 (configs/illustrative_case.yaml: 10 % mismatch,
    5 % noise) at the config's 50 Hz and at 100 Hz: the lab-fitted ADA-RR drive iterated on
    the "real" system with noisy measurements, and the runs that isolate what limits it
    (noise-free measurements and target; the lab rig with its own response).
 
-Run: ``python examples/iterate.py [--quick] [--out DIR]`` (about 4 minutes on 2 cores;
+Run: ``python examples/iterate.py [--quick] [--out DIR]`` (3-4 minutes on 2 cores;
 ``--quick`` skips parts 4 and 5).
 """
 
@@ -25,6 +26,11 @@ import argparse
 import copy
 import time
 from pathlib import Path
+
+import numpy as np
+import scipy.signal
+import torch
+from torch import Tensor
 
 import torchrr.experiments.config as cfg
 from torchrr.demo import SENSORS, build_sets
@@ -86,17 +92,39 @@ def demo_case(out: Path, quick: bool) -> None:
     )
     if quick:
         return
-    print("\n## 4. refine (L-BFGS through the adjoint), 10 iterations each")
+    print("\n## 4. refine (L-BFGS through the adjoint) against iterate")
     print(f"iterate, 3 corrections: {res.mffe} in {t_it:.1f} s")
-    starts = {
-        "one-shot, plain": (res.history[0].drive, None),
-        "one-shot, preconditioned by R": (res.history[0].drive, model),
-        "iterated, plain": (res.drive, None),
-        "iterated, preconditioned by R": (res.drive, model),
+    t0 = time.perf_counter()
+    longer = iterate(rig, model, z, mask=mask, max_iter=10, target_mffe=0.0)
+    print(f"iterate, 10 corrections: {longer.mffe} in {time.perf_counter() - t0:.1f} s")
+    starts = {  # name: (start drive, preconditioner, L-BFGS iterations)
+        "one-shot, plain": (res.history[0].drive, None, 10),
+        "one-shot, preconditioned by R": (res.history[0].drive, model, 40),
+        "iterated, preconditioned by R": (res.drive, model, 10),
     }
-    for name, (u0, pre) in starts.items():
-        ref = refine(rig, z, u0, mask=mask, max_iter=10, precondition=pre)
-        print(f"{name}: {ref.mffe} in {ref.seconds:.1f} s ({ref.evaluations} rig evaluations)")
+    for name, (u0, pre, n) in starts.items():
+        ref = refine(rig, z, u0, mask=mask, max_iter=n, precondition=pre)
+        print(
+            f"{name}, {n} iterations: {ref.mffe} in {ref.seconds:.1f} s "
+            f"({ref.evaluations} rig evaluations)"
+        )
+        # The first L-BFGS iteration whose drive is at least as good as 3 corrections.
+        reached = next((h for h in ref.history if all(h[s] <= res.mffe[s] for s in SENSORS)), None)
+        if reached is not None:
+            print(
+                f"  at least as good as 3 corrections on both sensors from iteration "
+                f"{reached['iteration']} ({reached['seconds']:.1f} s)"
+            )
+
+
+def wiener(z: Tensor, noise_std: Tensor, fs: float, nperseg: int = 256) -> Tensor:
+    """Zero-phase Wiener gain ``max(0, 1 - N / S)`` of white noise ``noise_std`` ``(B, o)``."""
+    f, psd = scipy.signal.welch(z.numpy(), fs=fs, nperseg=nperseg)
+    white = 2.0 * noise_std.numpy()[..., None] ** 2 / fs  # one-sided PSD of white noise
+    gain = np.clip(1.0 - white / psd, 0.0, 1.0)
+    grid = np.fft.rfftfreq(z.shape[-1], 1.0 / fs)
+    gain = np.apply_along_axis(lambda g: np.interp(grid, f, g), -1, gain)
+    return torch.fft.irfft(torch.fft.rfft(z) * torch.from_numpy(gain), n=z.shape[-1])
 
 
 def illustrative_case(fs: float) -> None:
@@ -122,10 +150,25 @@ def illustrative_case(fs: float) -> None:
     floor = ", ".join(f"{v:.2f}" for v in mffe(z_clean, te["z"], mask)[0].tolist())
     print(f"\n## 5. Illustrative case (section 7.5.4) at {fs:g} Hz, ADA-RR T_w = 2 s, alpha 1.86")
     print(f"noise floor of the recorded target against the clean one: {floor} %")
+    # What R alone makes of the target's noise n: the true drive plus R's reaction to n.
+    noise = te["z"] - z_clean
+    reaction = model(z_clean + noise) - model(z_clean)
+    shifted = mffe(z_clean, systems.field(te["u"] + reaction), mask)[0]
+    print(f"true drive + R(target noise), against the clean target: {shifted.tolist()} %")
+    # The lab's best denoising: the noise level from two plays of one drive, a Wiener gain.
+    one_shot = systems.field(model(te["z"]))
+    twice = add_noise(one_shot, 5.0, seed=90) - add_noise(one_shot, 5.0, seed=91)
+    denoised = wiener(te["z"], twice.std(-1) / 2**0.5, fs)
+    floor = ", ".join(f"{v:.2f}" for v in mffe(z_clean, denoised, mask)[0].tolist())
+    print(f"Wiener-denoised target against the clean one: {floor} %")
+    averaged = FunctionRig(
+        lambda u: sum(measured(u) for _ in range(4)) / 4, fs=fs, n_inputs=1, sensors=real.sensors
+    )
     z_lab = systems.lab(te["u"])
     runs = {  # name: (rig, target, correction band, max_iter, target MFFE)
         "real rig, noisy measurements, recorded (noisy) target": (real, te["z"], None, 10, 0.0),
         "same, correction band 0-20 Hz": (real, te["z"], (0.0, 20.0), 10, 0.0),
+        "Wiener-denoised target, 4 plays averaged": (averaged, denoised, None, 10, 0.0),
         "real rig, clean measurements, recorded target": (systems.field, te["z"], None, 10, 0.0),
         "real rig, clean measurements, clean target": (systems.field, z_clean, None, 10, 0.0),
         "same, up to 25 corrections, to 3 %": (systems.field, z_clean, None, 25, 3.0),

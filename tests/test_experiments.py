@@ -441,3 +441,24 @@ def test_limits_reach_search_and_final_drives(tmp_path: Path) -> None:
 def test_bad_limits_config(limits: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         validate({"name": "bad", "cases": [{"name": "a"}], "limits": limits})
+
+
+def test_unpadded_training_record_is_windowed_as_recorded(tmp_path: Path) -> None:
+    from torchrr.experiments.runner import build_systems, simulate_sets
+
+    text = TINY.replace("dead_time: 0.5", "dead_time: 0.5\n  padded: [val, test]")
+    run = load_config(write_config(tmp_path, text))["runs"]["ADA"]
+    sets = simulate_sets(run, build_systems(run), 0.5, 0, 0)
+    fs = run["rig"]["fs"]
+    assert sets["train"]["u"].shape[-1] == round(5.0 * fs)  # the record itself
+    assert bool(sets["train"]["mask"].all())
+    assert sets["val"]["u"].shape[-1] == round(3.0 * fs) + 2 * round(0.5 * fs)
+    assert int(sets["val"]["mask"].sum()) == round(3.0 * fs)
+    padded = simulate_sets(
+        load_config(write_config(tmp_path))["runs"]["ADA"], build_systems(run), 0.5, 0, 0
+    )
+    # The same drive, with rest around it.
+    core = padded["train"]["u"][..., padded["train"]["mask"]]
+    assert torch.equal(core, sets["train"]["u"])
+    scores = run_case(run)["mffe"]["train"]
+    assert scores and all(math.isfinite(v) for v in scores.values())

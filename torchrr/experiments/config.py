@@ -143,12 +143,18 @@ class SignalsConfig:
     Attributes:
         dead_time: padding [s] around every drive, or ``auto``: as long as the longest
             window, so that first, middle and last merges cover the scored samples.
+        padded: the sets that get the dead time. Table 5.12's window count (n = 26306 -
+            5754 + 1 at T_w = 5.754 s) shows that the dissertation windowed the training
+            record itself; ``padded: [val, test]`` does the same (the APRBS starts from
+            rest, so the rig still does). An unpadded set is scored on all its samples,
+            its ends included.
         train: training drive (Table 5.1 APRBS, 26.3 s).
         val: validation drive (Table 5.1 APRBS, 15.9 s).
         test: test drive (ISO 8608 class C road, 10 s).
     """
 
     dead_time: NonNegative | Literal["auto"] = 1.0
+    padded: list[SetName] = field(default_factory=lambda: list(SETS))
     train: dict[str, Any] = field(
         default_factory=lambda: {"kind": "aprbs", "duration": 26.3, "seed": 0}
     )

@@ -177,7 +177,8 @@ def refit_model(
 def simulate_sets(
     run: Mapping[str, Any], systems: Systems, dead: float, seed_offset: int, signal_offset: int
 ) -> dict[str, dict[str, Tensor]]:
-    """Drives padded with ``dead`` seconds of rest and the recorded (noisy) targets per set.
+    """Drives padded with ``dead`` seconds of rest (the sets in ``signals.padded``) and the
+    recorded (noisy) targets per set.
 
     Returns:
         ``{set: {"u", "z", "z_clean", "mask"}}``.
@@ -187,7 +188,7 @@ def simulate_sets(
     sets: dict[str, dict[str, Tensor]] = {}
     for i, name in enumerate(cfg.SETS):
         u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
-        u, mask = pad(u, dead, fs)
+        u, mask = pad(u, dead if name in run["signals"]["padded"] else 0.0, fs)
         source = "lab" if name == "train" else run["sources"][name]
         physical = systems.lab_physical if source == "lab" else systems.field_physical
         with torch.no_grad():
