@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
@@ -15,7 +16,7 @@ from torchrr.limits import DriveLimitError, DriveLimits, drive_levels
 from torchrr.nn import Ridge
 from torchrr.refine import refine
 from torchrr.rig import FunctionRig, QuarterCar, QuarterCarParams
-from torchrr.signals import aprbs, pad
+from torchrr.signals import add_noise, aprbs, pad
 
 
 class RecordingRig(torch.nn.Module):
@@ -257,3 +258,49 @@ def test_never_worse_than_the_start(car, gain, max_iter):
     res = iterate(rig, rec, z, mask=mask, gain=gain, max_iter=max_iter, target_mffe=0.0)
     assert res.score <= res.history[0].score
     assert res.history[res.iteration].best and res.mffe == res.history[res.iteration].mffe
+
+
+def test_model_based_correction_reaches_the_least_squares_drive(car):
+    """With the rig's own model, the correction converges to the drive of least squared
+    output error, computed here by numpy's lstsq on the rig's impulse responses."""
+    rig, rec, z, _, mask = car
+    noisy = add_noise(z, 5.0, seed=3)  # two sensors, one drive: not reachable exactly
+    plain = iterate(rig, rec, noisy, mask=mask, max_iter=8, target_mffe=0.0)
+    proposals = []  # the loop keeps the drive of the lowest largest MFFE; J is another cost
+    iterate(
+        rig,
+        rec,
+        noisy,
+        mask=mask,
+        model=rig,
+        model_steps=12,
+        max_iter=1,
+        target_mffe=0.0,
+        callback=lambda step: proposals.append(step.drive),
+    )
+    u0 = plain.history[0].drive
+    # The least-squares drive over the samples the correction may change.
+    support = torch.nonzero(correction_window(mask, z.shape[-1], round(0.25 * rig.fs))).flatten()
+    with torch.no_grad():
+        impulses = rig(torch.eye(z.shape[-1], dtype=z.dtype)[support][:, None, :])
+    centred = noisy - noisy[..., mask].mean(-1, keepdim=True)
+    scale = centred[..., mask].square().sum(-1)[0].sqrt()  # each sensor's target energy
+    a = torch.cat([impulses[:, c, mask].T / scale[c] for c in range(2)]).numpy()
+    residual = noisy - rig(u0)
+    b = torch.cat([residual[0, c, mask] / scale[c] for c in range(2)]).numpy()
+    u_ls = u0.clone()
+    u_ls[0, 0, support] += torch.from_numpy(np.linalg.lstsq(a, b, rcond=None)[0])
+
+    def cost(u):
+        e = (noisy - rig(u))[0][:, mask]
+        return float((e.square().sum(-1) / scale.square()).sum())
+
+    assert cost(proposals[0]) <= 1.01 * cost(u_ls)
+    assert cost(plain.drive) > 1.1 * cost(u_ls)  # R's fixed point is not the least squares
+    with pytest.raises(TypeError, match="not differentiable"):
+        iterate(
+            FunctionRig(rig, fs=rig.fs, n_inputs=1, sensors=rig.sensors),
+            rec,
+            noisy,
+            model=FunctionRig(rig, fs=rig.fs, n_inputs=1, sensors=rig.sensors),
+        )

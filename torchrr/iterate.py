@@ -22,6 +22,21 @@ returns the best drive it played, never a worse one than its start.
 
 The rig can be any rig of the protocol: a simulation, a :class:`~torchrr.rig.FunctionRig`
 around a lab's file exchange, with or without gradients.
+
+**Model-based correction.** Where a differentiable model of the rig exists (the simulated
+car the reconstructor was fitted on), ``model=`` replaces the correction above by
+
+    u_{k+1} = u_k + gain * (argmin_u J_k(u) - u_k),
+    J_k(u) = || z_target - (z_k + model(u) - model(u_k)) ||^2
+
+solved approximately by ``model_steps`` L-BFGS iterations of :func:`torchrr.refine.refine`
+(preconditioned by the inverse, from ``u_k``): the model's response, corrected by the
+discrepancy measured on the rig. Its fixed point is the drive of least squared output error
+(on the scored samples, each sensor normalised), so noise in the target enters the drive
+only through an orthogonal projection. The correction with ``R`` converges instead to
+``R(z_target) = R(z_k)``: with fewer drives than sensors that is an oblique projection,
+which scales the target's noise up where ``R`` inverts the rig poorly. The price is the
+model's gradients: ``model_steps`` forward and adjoint runs per correction.
 """
 
 from __future__ import annotations
@@ -32,14 +47,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from torch import Tensor
 from tqdm.auto import tqdm
 
 import torchrr._checks as _checks
+from torchrr._correction import band_limit, check_band, check_start, correction_window
 from torchrr.functional import mffe
 from torchrr.limits import DriveLimitError, DriveLimits, LimitAction
+from torchrr.refine import refine
 from torchrr.rig import check_rig
 
 __all__ = [
@@ -196,64 +212,6 @@ class IterationStep:
     history: IterationHistory
 
 
-def correction_window(mask: Tensor | None, m: int, taper: int, *, dtype: Any = None) -> Tensor:
-    """Weights of the correction: one on the scored samples, a raised cosine beyond them.
-
-    Args:
-        mask: bool ``(m,)``, the scored samples; ``None`` scores every sample (all ones).
-        m: signal length.
-        taper: samples over which the weight falls from one to zero outside the mask.
-        dtype: the weights' dtype (default float64).
-
-    Shape:
-        ``(m,)``.
-    """
-    dtype = torch.float64 if dtype is None else dtype
-    if mask is None:
-        return torch.ones(m, dtype=dtype)
-    keep = mask.detach().cpu().numpy().astype(bool)
-    t = np.arange(m, dtype=np.float64)
-    before = np.maximum.accumulate(np.where(keep, t, -np.inf))
-    after = np.minimum.accumulate(np.where(keep, t, np.inf)[::-1])[::-1]
-    dist = np.minimum(t - before, after - t)
-    w = np.where(dist <= taper, 0.5 + 0.5 * np.cos(np.pi * dist / (taper + 1)), 0.0)
-    return torch.from_numpy(np.where(dist == 0, 1.0, w)).to(dtype)
-
-
-def band_limit(x: Tensor, fs: float, band: tuple[float, float]) -> Tensor:
-    """Zero-phase band limitation by FFT, with raised-cosine edges a quarter of a band wide.
-
-    Weights are one on ``[low, high]`` Hz, fall to zero over ``high / 4`` above ``high`` and
-    over ``low / 4`` below ``low`` (no lower edge when ``low == 0``; the mean is kept then).
-
-    Shape:
-        ``(B, C, m) -> (B, C, m)``.
-    """
-    low, high = band
-    f = torch.fft.rfftfreq(x.shape[-1], 1.0 / fs, dtype=torch.float64)
-
-    def edge(d: Tensor, width: float) -> Tensor:
-        return torch.where(d <= 0, 1.0, 0.5 + 0.5 * torch.cos(torch.pi * (d / width).clamp(max=1)))
-
-    w = edge(f - high, high / 4)
-    if low > 0:
-        w = w * edge(low - f, low / 4)
-    spec = torch.fft.rfft(x, dim=-1) * w.to(x.device)
-    return torch.fft.irfft(spec, n=x.shape[-1], dim=-1).to(x.dtype)
-
-
-def _check_band(band: Any, fs: float) -> tuple[float, float] | None:
-    if band is None:
-        return None
-    if not isinstance(band, (tuple, list)) or len(band) != 2:
-        raise ValueError(f"band must be (low, high) in Hz or None, got {band!r}.")
-    low = _checks.check_positive(band[0], "band low", allow_zero=True)
-    high = _checks.check_positive(band[1], "band high")
-    if not low < high:
-        raise ValueError(f"band must have low < high, got {band}.")
-    return low, high
-
-
 def _gains(gain: float | Sequence[float] | Tensor, q: int) -> Tensor:
     values = gain.tolist() if isinstance(gain, Tensor) else gain
     values = [values] if isinstance(values, (int, float)) else list(values)
@@ -304,30 +262,6 @@ class _Player:
         return IterationRecord(k, u, None, errors, math.inf, tuple(gain.tolist()), action, event)
 
 
-def check_start(
-    rig: Any, z_target: Tensor, u0: Tensor | None, mask: Tensor | None, limits: Any
-) -> None:
-    """Check the inputs of a drive correction: the rig, the target, the start drive (if
-    any), the scored-sample mask and the limits (shared with :mod:`torchrr.refine`)."""
-    check_rig(rig)
-    _checks.check_signal(z_target, "z_target", channels=len(rig.sensors))
-    if u0 is not None:
-        _checks.check_signal(u0, "u0", channels=rig.n_inputs)
-        if u0.shape[0] != z_target.shape[0] or u0.shape[-1] != z_target.shape[-1]:
-            raise ValueError(
-                f"u0 has shape {tuple(u0.shape)} but z_target {tuple(z_target.shape)}; give "
-                "one drive (B, q, m) per target recording, sampled at the same instants."
-            )
-    m = z_target.shape[-1]
-    if mask is not None and (
-        not isinstance(mask, Tensor) or mask.dtype != torch.bool or mask.shape != (m,)
-    ):
-        got = f"{mask.dtype} {tuple(mask.shape)}" if isinstance(mask, Tensor) else type(mask)
-        raise ValueError(f"mask must be a bool tensor of shape ({m},), got {got}.")
-    if limits is not None and not isinstance(limits, DriveLimits):
-        raise TypeError(f"limits must be DriveLimits or None, got {type(limits).__name__}.")
-
-
 def _reconstruct(inverse: Callable[[Tensor], Tensor], z: Tensor, q: int) -> Tensor:
     with torch.no_grad():
         u = inverse(z)
@@ -348,6 +282,8 @@ def iterate(
     u0: Tensor | None = None,
     gain: float | Sequence[float] | Tensor = 1.0,
     inverse: Callable[[Tensor], Tensor] | None = None,
+    model: Any = None,
+    model_steps: int = 10,
     limits: DriveLimits | None = None,
     mask: Tensor | None = None,
     taper: float = 0.25,
@@ -372,6 +308,9 @@ def iterate(
         gain: correction gain, one number or one per drive channel, in ``(0, inf)``.
         inverse: a second inverse for the correction (e.g. a fitted FIR reconstructor);
             default ``reconstructor``.
+        model: a differentiable model of the rig for the model-based correction (see the
+            module docstring); default none, the correction by the inverse.
+        model_steps: L-BFGS iterations on the model per correction.
         limits: drive limits checked before every drive is played; none by default.
         mask: bool ``(m,)``, the scored samples (dead time excluded); the correction is
             confined to them (see :func:`correction_window`).
@@ -414,7 +353,7 @@ def iterate(
     if u0 is None:
         u0 = _reconstruct(reconstructor, z_target, q)
     window = correction_window(mask, m, taper_n, dtype=z_target.dtype).to(z_target.device)
-    band = _check_band(band, float(rig.fs))
+    band = check_band(band, float(rig.fs))
     loop = _Loop(
         _Player(rig, z_target, mask, limits),
         inverse,
@@ -424,6 +363,8 @@ def iterate(
         callback,
         band,
     )
+    if model is not None:
+        loop.model = _ModelCorrection(model, rig, mask, limits, inverse, taper, model_steps)
     show = max_iter >= 20 if progress is None else bool(progress)
     return loop.run(u0.to(z_target.dtype), g.to(z_target.dtype), max_iter, show)
 
@@ -436,6 +377,7 @@ class _Loop:
         self.window, self.rules, self.callback, self.band = window, rules, callback, band
         self.history = IterationHistory(player.sensors)
         self.saturated = 0
+        self.model: _ModelCorrection | None = None
 
     def start(self, u0: Tensor, gain: Tensor) -> IterationRecord:
         rec = self.player.play(0, u0, torch.zeros_like(gain), "start")
@@ -451,13 +393,19 @@ class _Loop:
 
     def propose(self, k: int, current: IterationRecord, gain: Tensor) -> Tensor | None:
         q, z_k = current.drive.shape[1], current.response.to(self.r_target.dtype)
-        r_k = _reconstruct(self.inverse, z_k, q)
-        if self.band is None:
-            diff = self.r_target - r_k
-        else:  # R is affine: R(z_k + F e) - R(z_k) is its linear part applied to F e
-            error = band_limit(self.player.z_target - z_k, self.player.rig.fs, self.band)
-            diff = _reconstruct(self.inverse, z_k + error, q) - r_k
-        step = gain[None, :, None] * self.window * diff
+        error = self.player.z_target - z_k
+        if self.band is not None:
+            error = band_limit(error, self.player.rig.fs, self.band)
+        if self.model is not None:
+            diff = self.model.step(current.drive, error)  # windowed by refine
+        else:
+            r_k = _reconstruct(self.inverse, z_k, q)
+            # R is affine: R(z_k + e) - R(z_k) is its linear part applied to e.
+            r_goal = (
+                self.r_target if self.band is None else _reconstruct(self.inverse, z_k + error, q)
+            )
+            diff = self.window * (r_goal - r_k)
+        step = gain[None, :, None] * diff
         proposal = current.drive + step
         if self.callback is None:
             return proposal
@@ -525,6 +473,42 @@ class _Loop:
             self.history,
             tuple(gain.tolist()),
         )
+
+
+class _ModelCorrection:
+    """The model-based correction: L-BFGS on the model, its response shifted by the
+    discrepancy measured on the rig (see the module docstring)."""
+
+    def __init__(self, model, rig, mask, limits, inverse, taper, steps) -> None:
+        check_rig(model)
+        if not getattr(model, "differentiable", False):
+            raise TypeError(
+                f"model={type(model).__name__} is not differentiable; the model-based "
+                "correction needs its gradients (or leave model=None)."
+            )
+        if tuple(model.sensors) != tuple(rig.sensors) or model.n_inputs != rig.n_inputs:
+            raise ValueError(
+                f"model has sensors {tuple(model.sensors)} and {model.n_inputs} drive(s); "
+                f"the rig {tuple(rig.sensors)} and {rig.n_inputs}."
+            )
+        self.model, self.mask, self.limits, self.inverse = model, mask, limits, inverse
+        self.taper = taper
+        self.steps = _checks.check_int(steps, "model_steps", minimum=1)
+
+    def step(self, u_k: Tensor, error: Tensor) -> Tensor:
+        with torch.no_grad():
+            shifted = self.model(u_k).to(error.dtype) + error
+        found = refine(
+            self.model,
+            shifted,
+            u_k,
+            mask=self.mask,
+            limits=self.limits,
+            precondition=self.inverse,
+            taper=self.taper,
+            max_iter=self.steps,
+        )
+        return found.drive - u_k
 
 
 def _plot_history(history: IterationHistory, path: Path, title: str | None) -> Path:

@@ -27,8 +27,8 @@ import torch
 from torch import Tensor
 
 import torchrr._checks as _checks
+from torchrr._correction import check_start, correction_window
 from torchrr.functional import mffe
-from torchrr.iterate import check_start, correction_window
 from torchrr.limits import DriveLimits
 from torchrr.rig import check_rig
 
