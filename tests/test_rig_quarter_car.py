@@ -249,3 +249,27 @@ def test_frequency_response_matches_scipy():
     for i in range(7):
         _, h = scipy.signal.freqresp((A, B, C[i : i + 1], D[i : i + 1]), w=2 * np.pi * f)
         np.testing.assert_allclose(H[i, 0], h, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("linear", [True, False])
+def test_variable_step_matches_solve_ivp_and_keeps_its_error(linear):
+    """method='rk45' integrates like scipy's RK45 at Simulink's default tolerance: its error
+    against a tight reference is that of solve_ivp on eqs. 2.1-2.2 (another state basis,
+    so another step sequence: equal in size, not sample by sample), and it vanishes at
+    tight tolerances."""
+    fs = 250.0
+    t, u = aprbs_like(3.0, fs, seed=1)
+    p = QuarterCarParams().linear() if linear else QuarterCarParams()
+    rig = QuarterCar(p, sensors=SENSORS, fs=fs, method="rk45")
+    assert not rig.differentiable and QuarterCar(p, fs=fs).differentiable
+    z = rig(torch.from_numpy(np.stack([u, 0.5 * u]))[:, None])
+    exact = reference(p, t, u)
+    ours = rel_l2(z[0].numpy(), exact)
+    theirs = rel_l2(reference(p, t, u, method="RK45", rtol=1e-3, atol=1e-6), exact)
+    assert (ours > 1e-4).all()
+    assert (ours < 3 * theirs).all() and (theirs < 3 * ours).all()
+    tight = QuarterCar(p, sensors=SENSORS, fs=fs, method="rk45", rtol=1e-10, atol=1e-13)
+    assert rel_l2(tight(torch.from_numpy(u)[None, None])[0].numpy(), exact).max() < 1e-6
+    # Batch items are integrated independently.
+    alone = rig(torch.from_numpy(0.5 * u)[None, None])
+    torch.testing.assert_close(z[1:], alone, rtol=0, atol=0)

@@ -114,6 +114,11 @@ class RigConfig:
         mismatch: percent perturbation of the lab rig (eqs. 7.1-7.5, quarter car only); the
             field system keeps ``params``.
         substeps: RK4 steps per sample (default: the rig's).
+        method: the quarter car's integration (:class:`~torchrr.rig.QuarterCar`):
+            ``auto``, ``rk4``, ``exact`` or ``rk45``, a variable-step solver interpolated at
+            the samples, as a block-diagram tool records (the hypothesis of Table 7.8).
+        rtol: relative tolerance of ``rk45`` (Simulink's default 1e-3).
+        atol: absolute tolerance of ``rk45``.
         A: state matrix of ``kind: linear`` as nested lists; likewise ``B``, ``C``, ``D``.
     """
 
@@ -123,6 +128,9 @@ class RigConfig:
     linear: bool = False
     mismatch: Percentage = 0.0
     substeps: PositiveInt | None = None
+    method: Literal["auto", "rk4", "exact", "rk45"] = "auto"
+    rtol: Positive = 1e-3
+    atol: Positive = 1e-6
     A: Matrix = None
     B: Matrix = None
     C: Matrix = None

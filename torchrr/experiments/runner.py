@@ -69,6 +69,8 @@ def _quarter_car(rig: Mapping[str, Any], sensors: tuple[str, ...], mismatch: flo
     if mismatch:
         params = params.mismatched(mismatch)  # eqs. 7.1-7.5
     kwargs = {} if rig["substeps"] is None else {"substeps": int(rig["substeps"])}
+    if rig.get("method", "auto") != "auto":
+        kwargs.update(method=rig["method"], rtol=float(rig["rtol"]), atol=float(rig["atol"]))
     return QuarterCar(params, sensors=sensors, fs=float(rig["fs"]), **kwargs)
 
 

@@ -9,8 +9,9 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from torchrr._checks import check_choice, check_fs, check_int
+from torchrr._checks import check_choice, check_fs, check_int, check_positive
 from torchrr.rig._rk4 import LureRK4, rk4_states
+from torchrr.rig._variable_step import variable_step_states
 from torchrr.rig.params import QuarterCarParams
 from torchrr.rig.protocol import RigDivergedError, check_drive, check_sensor_names
 from torchrr.rig.state_space import StateSpace, foh_simulate
@@ -58,7 +59,7 @@ MAX_STEP_RATE = 1_000_000.0
 #: ``ceil(STEP_RATE / fs)`` to rates ``fs >= 0.028`` Hz, far below the car's modes.
 MAX_SUBSTEPS = 100_000
 
-_METHODS = ("auto", "rk4", "exact")
+_METHODS = ("auto", "rk4", "exact", "rk45")
 
 
 #: Cost sensors of section 5.1, in order of preference.
@@ -149,8 +150,13 @@ class QuarterCar(nn.Module):
             ``ceil(2800 / fs)`` (see :data:`STEP_RATE`). At most :data:`MAX_SUBSTEPS` per
             sample and :data:`MAX_STEP_RATE` steps per second (``substeps * fs``); more
             raise ``ValueError`` (see :func:`check_substeps`).
-        method: ``"auto"`` (exact when linear, RK4 otherwise), ``"rk4"`` or ``"exact"``
-            (linear cars only).
+        method: ``"auto"`` (exact when linear, RK4 otherwise), ``"rk4"``, ``"exact"``
+            (linear cars only) or ``"rk45"``: a variable-step Dormand-Prince solver at
+            ``rtol`` / ``atol``, interpolated at the samples, as Simulink's default ode45
+            runs a model (see :mod:`torchrr.rig._variable_step`). ``rk45`` is for
+            reproducing such recordings; it is slow and not differentiable.
+        rtol: relative tolerance of ``rk45`` (Simulink's default 1e-3).
+        atol: absolute tolerance of ``rk45`` (scipy's default 1e-6).
 
     Shape:
         - Input ``u``: ``(B, 1, m)`` with ``m >= 2``.
@@ -177,6 +183,8 @@ class QuarterCar(nn.Module):
         fs: float,
         substeps: int | None = None,
         method: str = "auto",
+        rtol: float = 1e-3,
+        atol: float = 1e-6,
     ) -> None:
         super().__init__()
         if params is None:
@@ -198,11 +206,16 @@ class QuarterCar(nn.Module):
                 f"{params.cubic_stiffness}; use method='rk4' or params.linear()."
             )
         self.method = method
+        self.rtol = check_positive(rtol, "rtol")
+        self.atol = check_positive(atol, "atol")
+        if method == "rk45":
+            self.differentiable = False  # shadows the class attribute for this instance
         A, B, c, e, C, D, E = _matrices(params)
         idx = [SENSORS.index(s) for s in self.sensors]
         self._A, self._B = A, B
         self._C, self._D, self._E = C[idx], D[idx], E[idx]
         self._rk = LureRK4(A, B, e, c, 1.0 / self.fs, self.substeps)
+        self._lure = (A, B, e, c)
 
     @property
     def default_cost(self) -> tuple[str, ...]:
@@ -233,7 +246,16 @@ class QuarterCar(nn.Module):
         if self.uses_exact:
             return foh_simulate(t64(self._A), t64(self._B), t64(self._C), t64(self._D), u, self.fs)
         u64 = u.to(torch.float64)
-        X = rk4_states(self._rk, u64, self._diverged)  # (B, 4, m)
+        if self.method == "rk45":
+            drives = u64.detach().cpu().numpy()[:, 0]
+            states = variable_step_states(
+                *self._lure, drives, self.fs, rtol=self.rtol, atol=self.atol
+            )
+            for k in np.flatnonzero(~np.isfinite(states).all(axis=(0, 1)))[:1]:
+                self._diverged(int(k), states.transpose(2, 1, 0))
+            X = t64(states)
+        else:
+            X = rk4_states(self._rk, u64, self._diverged)  # (B, 4, m)
         z = torch.einsum("on,bnm->bom", t64(self._C), X) + t64(self._D)[None] * u64
         if np.any(self._E):
             defl = X[:, 0] - X[:, 1]
@@ -253,4 +275,5 @@ class QuarterCar(nn.Module):
         return (
             f"fs={self.fs}, sensors={self.sensors}, substeps={self.substeps}, "
             f"method={self.method!r}, params={self.params}"
+            + (f", rtol={self.rtol:g}, atol={self.atol:g}" if self.method == "rk45" else "")
         )
