@@ -7,6 +7,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -14,7 +15,7 @@ from torchrr.experiments import load_config, main, run_study, validate
 from torchrr.experiments.outputs import fmt, write_text
 from torchrr.experiments.runner import _strides_for, refit_model, run_case
 from torchrr.selection import grid_search
-from torchrr.signals.integrate import cumulative_trapezoid, integrate
+from torchrr.signals.integrate import cumulative_rectangle, cumulative_trapezoid, integrate
 
 TINY = """
 name: tiny
@@ -235,6 +236,23 @@ def test_integrate_errors() -> None:
         integrate(torch.zeros(10, dtype=torch.float64), 10.0)
     with pytest.raises(ValueError, match=">= 1"):
         integrate(x, 10.0, order=0)
+    with pytest.raises(ValueError, match="Unknown integration rule 'simpson'; valid rules: trap"):
+        integrate(x, 10.0, rule="simpson")
+
+
+def test_rectangle_rule_against_numpy_and_its_two_sample_inverse() -> None:
+    fs = 20.0
+    x = torch.randn(2, 3, 50, dtype=torch.float64, generator=torch.Generator().manual_seed(0))
+    y = cumulative_rectangle(x, fs, initial=0.5)
+    expected = 0.5 + np.concatenate(
+        [np.zeros((2, 3, 1)), np.cumsum(x[..., 1:].numpy(), -1) / fs], -1
+    )
+    np.testing.assert_allclose(y.numpy(), expected, rtol=1e-13)
+    # (1 - z^-1) / h undoes it exactly: a two-sample difference, a local inverse.
+    np.testing.assert_allclose(np.diff(y.numpy(), axis=-1) * fs, x[..., 1:].numpy(), rtol=1e-12)
+    # "mean" makes the integral end where it started, by the rectangle rule's weights.
+    v = integrate(x, fs, detrend="mean", rule="rectangle")
+    np.testing.assert_allclose(v[..., -1].numpy(), 0.0, atol=1e-13)
 
 
 # A tiny study with two (rig, noise) groups, each with its own baseline case.

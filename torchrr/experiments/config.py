@@ -50,7 +50,7 @@ from torchrr.nn.regressors.base import DECOMPOSITIONS
 from torchrr.reconstruct import resolve_regressor
 from torchrr.rig import QuarterCarParams
 from torchrr.signals import GENERATORS
-from torchrr.signals.integrate import DETREND_METHODS
+from torchrr.signals.integrate import DETREND_METHODS, RULES
 
 Positive = restricted_number_type(
     "FinitePositiveFloat", float, [(">", 0.0), ("<", math.inf)], docstring="A finite float > 0."
@@ -203,10 +203,12 @@ class TransformConfig:
     Attributes:
         integrate: how many times: 1 (velocity) or 2 (displacement).
         detrend: one method for every stage, or one per stage.
+        rule: ``trapezoid`` or ``rectangle`` (see :mod:`torchrr.signals.integrate`).
     """
 
     integrate: Literal[1, 2] = 1
     detrend: Detrend | list[Detrend] = "none"
+    rule: Literal[RULES] = "trapezoid"  # type: ignore[valid-type]
 
 
 @dataclass(kw_only=True)

@@ -96,7 +96,7 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
     transform = run["transform"]
     if transform is None:
         return Systems(lab, field, lab, field, physical, chain=lambda z: z)
-    order, detrend = transform["integrate"], transform["detrend"]
+    order, detrend, rule = transform["integrate"], transform["detrend"], transform["rule"]
     sensors = list(physical)
     for _ in range(order):
         bad = [s for s in sensors if s not in _INTEGRATED]
@@ -108,7 +108,7 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
         sensors = [_INTEGRATED[s] for s in sensors]
 
     def chain(z: Tensor) -> Tensor:
-        return integrate(z, fs, order=order, detrend=detrend)
+        return integrate(z, fs, order=order, detrend=detrend, rule=rule)
 
     def wrap(system: Any) -> Any:
         return FunctionRig(

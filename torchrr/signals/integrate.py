@@ -17,6 +17,13 @@ offers the usual counter-measures per integration stage, chosen by the caller:
 
 None of them removes the random-walk part of integrated white noise; that drift is what
 section 5.6.2 reports for the noisy displacement case.
+
+The rule matters at low sampling rates. The trapezoid rule's transfer function
+``(h / 2) (1 + z^-1) / (1 - z^-1)`` has a zero at the Nyquist frequency, so undoing it, which
+an inverse model fed integrated signals must do, needs a filter with a pole at ``z = -1``:
+an infinitely long, alternating impulse response that no short window holds. The rectangle
+rule ``y_k = y_{k-1} + h x_k``, ``h / (1 - z^-1)``, is undone by the two-sample difference
+``(1 - z^-1) / h``.
 """
 
 from __future__ import annotations
@@ -30,6 +37,8 @@ from torchrr._checks import check_fs, check_int, check_real, check_signal
 
 #: Drift treatments accepted by :func:`integrate`.
 DETREND_METHODS = ("none", "mean", "linear")
+#: Integration rules accepted by :func:`integrate`.
+RULES = ("trapezoid", "rectangle")
 
 
 def cumulative_trapezoid(x: Tensor, fs: float, *, initial: float = 0.0) -> Tensor:
@@ -63,6 +72,37 @@ def cumulative_trapezoid(x: Tensor, fs: float, *, initial: float = 0.0) -> Tenso
     return torch.cat((head, initial + torch.cumsum(steps, dim=-1)), dim=-1)
 
 
+def cumulative_rectangle(x: Tensor, fs: float, *, initial: float = 0.0) -> Tensor:
+    r"""Cumulative rectangle-rule integral: :math:`y_0 = y(t_0)`, :math:`y_k = y_{k-1} + h x_k`.
+
+    Args:
+        x: batch-first signals, finite.
+        fs: sampling rate in Hz, ``> 0``.
+        initial: value of the integral at the first sample.
+
+    Returns:
+        The integral, in the dtype and device of ``x``.
+
+    Shape:
+        - x: :math:`(B, C, m)`; output: :math:`(B, C, m)`.
+
+    Example:
+        >>> x = torch.ones(1, 1, 5, dtype=torch.float64)
+        >>> cumulative_rectangle(x, 4.0)[0, 0].tolist()
+        [0.0, 0.25, 0.5, 0.75, 1.0]
+    """
+    check_signal(x, "x")
+    fs = check_fs(fs)
+    initial = check_real(initial, "initial")
+    head = x.new_full((*x.shape[:-1], 1), initial)
+    return torch.cat((head, initial + torch.cumsum(x[..., 1:], dim=-1) / fs), dim=-1)
+
+
+def _rectangle_mean(y: Tensor) -> Tensor:
+    """The mean of the samples the rectangle rule sums, so that the integral ends at 0."""
+    return y[..., 1:].mean(-1, keepdim=True)
+
+
 def _trapezoid_mean(y: Tensor) -> Tensor:
     """The record mean in the trapezoid rule's weights, so that the integral ends at 0."""
     m = y.shape[-1]
@@ -86,10 +126,12 @@ def integrate(
     *,
     order: int = 1,
     detrend: str | Sequence[str] = "none",
+    rule: str = "trapezoid",
 ) -> Tensor:
     """Integrate signals ``order`` times over time, with a drift treatment per stage.
 
-    Each stage is a :func:`cumulative_trapezoid` starting at 0, preceded (``"mean"``) or
+    Each stage is a :func:`cumulative_trapezoid` (or, with ``rule="rectangle"``, a
+    :func:`cumulative_rectangle`) starting at 0, preceded (``"mean"``) or
     followed (``"linear"``) by the treatment the module docstring describes. Acceleration
     to displacement is ``order=2``, e.g. ``detrend=("mean", "none")`` for records that start
     and end at rest but settle at a new position.
@@ -99,6 +141,7 @@ def integrate(
         fs: sampling rate in Hz, ``> 0``.
         order: number of integrations, ``>= 1``.
         detrend: one of :data:`DETREND_METHODS` for every stage, or one per stage.
+        rule: one of :data:`RULES` (see the module docstring).
 
     Returns:
         The ``order``-fold integral, in the dtype and device of ``x``.
@@ -132,11 +175,18 @@ def integrate(
             raise ValueError(
                 f"Unknown detrend method {method!r}; valid methods: {', '.join(DETREND_METHODS)}."
             )
+    if rule not in RULES:
+        raise ValueError(f"Unknown integration rule {rule!r}; valid rules: {', '.join(RULES)}.")
+    step, mean = (
+        (cumulative_trapezoid, _trapezoid_mean)
+        if rule == "trapezoid"
+        else (cumulative_rectangle, _rectangle_mean)
+    )
     y = x
     for method in stages:
         if method == "mean":
-            y = y - _trapezoid_mean(y)
-        y = cumulative_trapezoid(y, fs)
+            y = y - mean(y)
+        y = step(y, fs)
         if method == "linear":
             y = _remove_line(y)
     return y
