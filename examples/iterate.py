@@ -14,9 +14,11 @@ Measures what docs/results.md reports in "Beyond the dissertation":
 5. the illustrative case of section 7.5.4 (configs/illustrative_case.yaml: 10 % mismatch,
    5 % noise) at the config's 50 Hz and at 100 Hz: the lab-fitted ADA-RR drive iterated on
    the "real" system with noisy measurements, and the runs that isolate what limits it
-   (noise-free measurements and target; the lab rig with its own response).
+   (noise-free measurements and target; the lab rig with its own response; R's reaction to
+   the target's noise; a Wiener-denoised target), and the model-based correction
+   (``iterate(model=lab rig)``, measurements averaged over 4 plays).
 
-Run: ``python examples/iterate.py [--quick] [--out DIR]`` (3-4 minutes on 2 cores;
+Run: ``python examples/iterate.py [--quick] [--out DIR]`` (about 12 minutes on 2 cores;
 ``--quick`` skips parts 4 and 5).
 """
 
@@ -165,20 +167,41 @@ def illustrative_case(fs: float) -> None:
         lambda u: sum(measured(u) for _ in range(4)) / 4, fs=fs, n_inputs=1, sensors=real.sensors
     )
     z_lab = systems.lab(te["u"])
-    runs = {  # name: (rig, target, correction band, max_iter, target MFFE)
+    runs = {  # name: (rig, target, correction band, max_iter, target MFFE[, model])
         "real rig, noisy measurements, recorded (noisy) target": (real, te["z"], None, 10, 0.0),
         "same, correction band 0-20 Hz": (real, te["z"], (0.0, 20.0), 10, 0.0),
         "Wiener-denoised target, 4 plays averaged": (averaged, denoised, None, 10, 0.0),
+        "model-based correction on the lab model, 4 plays averaged": (
+            averaged,
+            te["z"],
+            None,
+            8,
+            0.0,
+            systems.lab,
+        ),
         "real rig, clean measurements, recorded target": (systems.field, te["z"], None, 10, 0.0),
         "real rig, clean measurements, clean target": (systems.field, z_clean, None, 10, 0.0),
         "same, up to 25 corrections, to 3 %": (systems.field, z_clean, None, 25, 3.0),
         "lab rig, its own clean response as target": (systems.lab, z_lab, None, 10, 0.0),
     }
-    for name, (rig, target, band, n, goal) in runs.items():
-        res = iterate(rig, model, target, mask=mask, band=band, max_iter=n, target_mffe=goal)
+    for name, (rig, target, band, n, goal, *lab_model) in runs.items():
+        t0 = time.perf_counter()
+        res = iterate(
+            rig,
+            model,
+            target,
+            mask=mask,
+            band=band,
+            max_iter=n,
+            target_mffe=goal,
+            model=lab_model[0] if lab_model else None,
+        )
         truth, reference = (systems.lab, z_lab) if rig is systems.lab else (systems.field, z_clean)
         clean = "/".join(f"{v:.2f}" for v in mffe(reference, truth(res.drive), mask)[0])
-        print(f"{name}: {scores(res)}; stop {res.reason}; best against the clean target {clean}")
+        print(
+            f"{name}: {scores(res)}; stop {res.reason}; best against the clean target {clean} "
+            f"({time.perf_counter() - t0:.0f} s)"
+        )
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -73,7 +73,10 @@ def aprbs(
     acquisition system would: built at ``r = ceil(2000 / fs)`` times the rate, low-passed
     at the output's Nyquist frequency and decimated (``scipy.signal.resample_poly``,
     zero phase), so the levels and step times are the same at every rate and only the
-    band changes. The filter may overshoot ``[low, high]`` by a few percent of a step.
+    band changes. It holds ``start`` for one extra step first (every step begins ``hold``
+    later), so that the zero-phase filter's spread of the first ramp does not lift the
+    first samples off rest. The filter may overshoot ``[low, high]`` by a few percent of a
+    step.
 
     Args:
         duration: record length in seconds; ``round(duration * fs) >= 2``.
@@ -134,7 +137,10 @@ def aprbs(
     n_steps = math.floor((m - 1) / (fs * hold) + 1e-9) + 1
     factor = math.ceil(2000.0 / fs) if antialias else 1
     t = np.arange(m * factor) / (fs * factor)
-    begins = np.arange(n_steps) * hold
+    # Filtered, a ramp starting at t = 0 would already lift the first sample off ``start``:
+    # the anti-aliased signal holds ``start`` for one step before the first ramp.
+    lead = hold if antialias and start is not None else 0.0
+    begins = lead + np.arange(n_steps) * hold
     out = np.empty((batch, m))
     for b in range(batch):
         levels = _lhs_levels(n_steps, low, high, rng)
