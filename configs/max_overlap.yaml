@@ -9,11 +9,14 @@ reduced: >
   Sampling rate 1 kHz -> 50 Hz. Window lengths: 8 values in [0.1, 6] s instead of 25.
   Latent grid: eq. 5.1 as in the dissertation. Road: ISO 8608 class C at 10 m/s (Table 5.2's
   parameters are not in the text), band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
+  The training record is windowed as recorded, without dead time (padded: [val, test]),
+  as Table 5.12's window count n = 26306 - 5754 + 1 shows the dissertation did.
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [sprung_acc, spring_defl]
 cost: [spring_defl]
 signals:
   dead_time: auto
+  padded: [val, test]
   train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0}
   val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1}
   test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
