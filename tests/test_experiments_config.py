@@ -44,7 +44,8 @@ def test_cases_merge_and_are_read_again() -> None:
     a, b = config["runs"]["a"], config["runs"]["b"]
     assert a["rig"]["fs"] == 40.0 and a["rig"]["params"] == {"damping": 125.0}
     assert a["rig"]["linear"] and a["grid"]["strides"] == [2] and a["grid"]["merges"] == ["ada"]
-    assert b["grid"]["strides"] == [1] and b["transform"] == {"integrate": 2, "detrend": "none"}
+    assert b["grid"]["strides"] == [1]
+    assert b["transform"] == {"integrate": 2, "detrend": "none", "rule": "trapezoid"}
     # The study's own sections stay as written: they are overrides.
     assert config["rig"] == {"fs": 40.0, "params": {"damping": 125.0}}
 
