@@ -14,7 +14,8 @@ reduced: >
   at 2.5 cycles/m (25 Hz, the Nyquist rate). The APRBS drives are sampled through an
   anti-aliasing filter (antialias: true): at 50 Hz every ramp of Table 5.1 is shorter than a
   sample, and the plain samples form a staircase whose jumps all fall after multiples of 10
-  samples, which halves the rank of the target windows at every even stride.
+  samples, which halves the rank of the target windows at every even stride. The training
+  record is windowed as recorded, without dead time (padded: [val, test]).
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [sprung_acc, spring_defl]
 cost: [spring_defl]

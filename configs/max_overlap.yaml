@@ -10,7 +10,8 @@ reduced: >
   Latent grid: eq. 5.1 as in the dissertation. Road: ISO 8608 class C at 10 m/s (Table 5.2's
   parameters are not in the text), band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
   The training record is windowed as recorded, without dead time (padded: [val, test]),
-  as Table 5.12's window count n = 26306 - 5754 + 1 shows the dissertation did.
+  as Table 5.12's window count n = 26306 - 5754 + 1 shows the dissertation did, and the
+  APRBS drives are sampled through an anti-aliasing filter (antialias: true).
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [sprung_acc, spring_defl]
 cost: [spring_defl]

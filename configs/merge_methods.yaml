@@ -11,6 +11,9 @@ reduced: >
   Overlaps: gamma in {0, 0.25, 0.5, 0.75, 0.9, 0.99} instead of 20 values in [0, 0.99].
   Latent grid: eq. 5.1 as in the dissertation. Road: ISO 8608 class C at 10 m/s (Table 5.2's
   parameters are not in the text), band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
+  The APRBS drives are sampled through an anti-aliasing filter (antialias: true), and the
+  training record is windowed as recorded, without dead time (padded: [val, test]), as
+  Table 5.12's window count shows the dissertation did.
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [sprung_acc, spring_defl]
 cost: [spring_defl]

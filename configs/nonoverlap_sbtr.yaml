@@ -11,6 +11,9 @@ reduced: >
   Sampling rate 1 kHz -> 50 Hz (rig and model). The 25 window lengths in [0.1, 6] s and the
   eq. 5.1 latent grid are kept. Table 5.2's road parameters are not in the text: an ISO 8608
   class C road at 10 m/s, band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
+  The APRBS drives are sampled through an anti-aliasing filter (antialias: true), and the
+  training record is windowed as recorded, without dead time (padded: [val, test]), as
+  Table 5.12's window count shows the dissertation did.
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 signals:
   dead_time: auto
