@@ -428,19 +428,18 @@ def test_refit_model_matches_grid_search_refit() -> None:
 
 
 def test_limits_reach_search_and_final_drives(tmp_path: Path) -> None:
-    text = TINY + "limits: {displacement: 0.02, policy: scale}\n"
-    run = load_config(write_config(tmp_path, text))["runs"]["ADA"]
-    assert run["limits"]["displacement"] == 0.02
-    result = run_case(run)
-    assert {row["limits"] for row in result["table"]} == {"scaled"}
-    assert result["limits"]["train"] == result["limits"]["val"] == "scaled"
     plain = run_case(load_config(write_config(tmp_path, TINY))["runs"]["ADA"])
     assert plain["limits"] == {}
-    # The test drive is scaled exactly when the unlimited one breaks the bound, and the
-    # drive scored is within it.
-    broken = float(plain["signals"]["u_hat"].abs().max()) > 0.02
-    assert result["limits"]["test"] == ("scaled" if broken else "ok")
-    assert float(result["signals"]["u_hat"].abs().max()) <= 0.02 * (1 + 1e-6)
+    # Half the smallest final drive's peak: every set's drives break the bound.
+    bound = 0.5 * float(plain["signals"]["u_hat"].abs().max())
+    text = TINY + f"limits: {{displacement: {bound!r}, policy: scale}}\n"
+    run = load_config(write_config(tmp_path, text))["runs"]["ADA"]
+    assert run["limits"]["displacement"] == bound
+    result = run_case(run)
+    assert {row["limits"] for row in result["table"]} == {"scaled"}
+    assert result["limits"] == {"train": "scaled", "val": "scaled", "test": "scaled"}
+    # The test drive reported is the one played: within the bound.
+    assert float(result["signals"]["u_hat"].abs().max()) <= bound * (1 + 1e-6)
     refused = load_config(write_config(tmp_path, text.replace("scale}", "refuse}")))
     cells = len(result["table"])
     with pytest.raises(RuntimeError, match=f"limits refused the validation drives of {cells} cell"):

@@ -135,3 +135,24 @@ def test_strides_accepted_iff_positive(strides: list[int]) -> None:
     match = rf"^grid.strides\[{bad[0]}\] must be an integer >= 1, got {strides[bad[0]]}\."
     with pytest.raises(ValueError, match=match):
         validate(study(grid={"strides": strides}))
+
+
+@pytest.mark.parametrize(
+    ("rig", "match"),
+    [
+        ({"method": "exact", "linear": False}, r"rig.method 'exact' needs a linear car"),
+        ({"method": "rk4", "rtol": 1e-6}, r"rig.rtol, rig.atol and rig.max_step need rig.method"),
+        ({"method": "rk45", "max_step": 0.0}, r"max_step"),
+    ],
+)
+def test_rig_method_rules(rig: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        validate(study(rig=rig))
+
+
+def test_rk45_rig_from_a_config() -> None:
+    from torchrr.experiments.runner import build_systems
+
+    run = validate(study(rig={"fs": 50.0, "method": "rk45", "max_step": 0.02}))["runs"]["a"]
+    lab = build_systems(run).lab
+    assert lab.method == "rk45" and lab.max_step == 0.02 and not lab.differentiable

@@ -304,3 +304,36 @@ def test_model_based_correction_reaches_the_least_squares_drive(car):
             noisy,
             model=FunctionRig(rig, fs=rig.fs, n_inputs=1, sensors=rig.sensors),
         )
+
+
+def test_model_based_correction_checks_and_reuses_its_step(car):
+    rig, rec, z, _, mask = car
+    other_rate = QuarterCar(QuarterCarParams().linear(), fs=2 * rig.fs)
+    with pytest.raises(ValueError, match="fs=100.0; the rig"):
+        iterate(rig, rec, z, mask=mask, model=other_rate)
+    with pytest.raises(ValueError, match="model_steps must be"):
+        iterate(rig, rec, z, mask=mask, model_steps=0)
+
+    def numpy_inverse(zz):  # a second inverse that passes no gradients
+        return torch.from_numpy(rec(zz).detach().numpy())
+
+    with pytest.raises(TypeError, match="passes no gradients"):
+        iterate(rig, rec, z, mask=mask, inverse=numpy_inverse, model=rig, max_iter=1)
+    # A gain of 3 overshoots: the rise sends the loop back to the same drive, whose
+    # correction is then reused, not searched for again.
+    model = RecordingRig(rig)
+    calls = []
+    res = iterate(
+        rig,
+        rec,
+        z,
+        mask=mask,
+        gain=3.0,
+        model=model,
+        model_steps=3,
+        max_iter=2,
+        target_mffe=0.0,
+        callback=lambda step: calls.append(len(model.drives)),
+    )
+    assert res.history[1].event == "rise"
+    assert calls[1] == calls[0] > 0

@@ -176,3 +176,19 @@ def test_bad_limits():
         drive_levels(torch.zeros(1, 1, 2, dtype=torch.float64), FS)
     with pytest.raises(TypeError, match="limits must be DriveLimits"):
         LimitedRig(None, {"displacement": 1.0})
+
+
+def test_choose_counts_each_cell_once():
+    from torchrr.selection import choose
+
+    inf = float("inf")
+    table = [
+        {"cost": inf, "limits": "refused", "rig_error": "boom"},  # both on one cell
+        {"cost": inf, "limits": "ok", "rig_error": None},
+    ]
+    with pytest.raises(RuntimeError) as err:
+        choose(table)
+    message = str(err.value)
+    assert "refused the validation drives of 1 cell" in message
+    assert "raised on 1 cell" in message
+    assert "the other 1 made it diverge" in message

@@ -273,3 +273,20 @@ def test_variable_step_matches_solve_ivp_and_keeps_its_error(linear):
     # Batch items are integrated independently.
     alone = rig(torch.from_numpy(0.5 * u)[None, None])
     torch.testing.assert_close(z[1:], alone, rtol=0, atol=0)
+
+
+def test_variable_step_bounded_step_sees_a_pulse_after_rest_and_has_no_gradient():
+    fs = 250.0
+    u = torch.zeros(1, 1, 500, dtype=torch.float64)
+    u[..., 300] = 0.01  # one sample after 1.2 s of rest
+    exact = QuarterCar(QuarterCarParams().linear(), fs=fs)(u)
+    bounded = QuarterCar(QuarterCarParams().linear(), fs=fs, method="rk45", max_step=1 / fs)
+    err = rel_l2(bounded(u)[0].numpy(), exact[0].numpy())
+    assert err.max() < 1e-2
+    # Unbounded, the step grown at rest may pass over the pulse: documented, not hidden.
+    loose = QuarterCar(QuarterCarParams().linear(), fs=fs, method="rk45")(u)
+    assert rel_l2(loose[0].numpy(), exact[0].numpy()).max() > err.max()
+    drive = u.clone().requires_grad_(True)
+    assert not bounded(drive).requires_grad
+    with pytest.raises(ValueError, match="does not use them"):
+        QuarterCar(fs=fs, method="rk4", rtol=1e-6)

@@ -194,10 +194,6 @@ def test_antialias_removes_the_staircase_parity_at_even_strides():
 
 
 def test_antialias_is_one_continuous_signal_at_every_rate():
-    # From 2 kHz nothing is filtered: the plain signal after one step of rest (0.2 s).
-    smooth, plain = aprbs(3.0, 2000.0, seed=4, antialias=True), aprbs(3.0, 2000.0, seed=4)
-    torch.testing.assert_close(smooth[..., 400:], plain[..., :-400], rtol=0, atol=1e-12)
-    assert not smooth[..., :400].any()
     fast = aprbs(26.3, 100.0, seed=3, antialias=True)
     slow = aprbs(26.3, 50.0, seed=3, antialias=True)
     import scipy.signal
@@ -206,8 +202,15 @@ def test_antialias_is_one_continuous_signal_at_every_rate():
     interior = slice(10, -10)
     gap = abs(decimated[interior] - slow[0, 0].numpy()[interior]).max()
     assert gap < 0.005 * 0.2  # 0.5 % of the amplitude span, against steps of up to 100 %
-    # The held levels survive, one step later: mid-hold samples match the plain signal's.
-    plain = aprbs(26.3, 50.0, seed=3)
-    mid = torch.arange(5, plain.shape[-1] - 10, 10)
-    assert torch.allclose(slow[..., mid + 10], plain[..., mid], atol=0.01 * 0.2)
-    assert float(slow[..., :5].abs().max()) < 1e-3 * 0.2  # at rest before the first ramp
+    # At rest for one step, then a Latin hypercube: every stratum's level is held once.
+    assert float(slow[..., :5].abs().max()) < 1e-3 * 0.2
+    # From 2 kHz nothing is filtered: one hold at rest, then a Latin hypercube over the
+    # steps that follow, every stratum held once (the last step cut by the record's end).
+    fine = aprbs(5.0, 2000.0, seed=3, antialias=True)[0, 0]
+    assert not fine[:400].any()
+    n_steps = math.floor(((fine.numel() - 1) / 2000.0 - 0.2) / 0.2 + 1e-9) + 1
+    held = torch.cat([fine[799::400][: n_steps - 1], fine[-1:]])
+    strata = torch.floor((held + 0.1) / 0.2 * n_steps).long()
+    assert sorted(strata.tolist()) == list(range(n_steps))
+    with pytest.raises(ValueError, match="leaves no step"):
+        aprbs(0.2, 50.0, antialias=True)

@@ -36,7 +36,13 @@ discrepancy measured on the rig. Its fixed point is the drive of least squared o
 only through an orthogonal projection. The correction with ``R`` converges instead to
 ``R(z_target) = R(z_k)``: with fewer drives than sensors that is an oblique projection,
 which scales the target's noise up where ``R`` inverts the rig poorly. The price is the
-model's gradients: ``model_steps`` forward and adjoint runs per correction.
+model's gradients: each of the ``model_steps`` L-BFGS iterations runs the model forward and
+back once or more (its line search), about ``2 model_steps + 2`` runs per correction. The
+inverse preconditions the search, so gradients must flow through it too (a fitted
+reconstructor does). The limits bind inside the search (by
+:meth:`~torchrr.limits.DriveLimits.scale_into`), so its drives already lie within them and
+are never reported as limited; the ``"saturated"`` stop applies to the correction by the
+inverse only.
 """
 
 from __future__ import annotations
@@ -308,9 +314,10 @@ def iterate(
         gain: correction gain, one number or one per drive channel, in ``(0, inf)``.
         inverse: a second inverse for the correction (e.g. a fitted FIR reconstructor);
             default ``reconstructor``.
-        model: a differentiable model of the rig for the model-based correction (see the
-            module docstring); default none, the correction by the inverse.
-        model_steps: L-BFGS iterations on the model per correction.
+        model: a differentiable model of the rig, at the rig's rate, with its sensors and
+            drives, for the model-based correction (see the module docstring); default
+            none, the correction by the inverse.
+        model_steps: L-BFGS iterations on the model per correction, ``>= 1``.
         limits: drive limits checked before every drive is played; none by default.
         mask: bool ``(m,)``, the scored samples (dead time excluded); the correction is
             confined to them (see :func:`correction_window`).
@@ -363,6 +370,7 @@ def iterate(
         callback,
         band,
     )
+    model_steps = _checks.check_int(model_steps, "model_steps", minimum=1)
     if model is not None:
         loop.model = _ModelCorrection(model, rig, mask, limits, inverse, taper, model_steps)
     show = max_iter >= 20 if progress is None else bool(progress)
@@ -486,29 +494,48 @@ class _ModelCorrection:
                 f"model={type(model).__name__} is not differentiable; the model-based "
                 "correction needs its gradients (or leave model=None)."
             )
-        if tuple(model.sensors) != tuple(rig.sensors) or model.n_inputs != rig.n_inputs:
+        same = (tuple(model.sensors), int(model.n_inputs), float(model.fs)) == (
+            tuple(rig.sensors),
+            int(rig.n_inputs),
+            float(rig.fs),
+        )
+        if not same:
             raise ValueError(
-                f"model has sensors {tuple(model.sensors)} and {model.n_inputs} drive(s); "
-                f"the rig {tuple(rig.sensors)} and {rig.n_inputs}."
+                f"model has sensors {tuple(model.sensors)}, {model.n_inputs} drive(s) and "
+                f"fs={model.fs}; the rig {tuple(rig.sensors)}, {rig.n_inputs} and fs={rig.fs}."
             )
         self.model, self.mask, self.limits, self.inverse = model, mask, limits, inverse
-        self.taper = taper
-        self.steps = _checks.check_int(steps, "model_steps", minimum=1)
+        self.taper, self.steps = taper, steps
+        self._last: tuple[Tensor, Tensor, Tensor] | None = None
 
     def step(self, u_k: Tensor, error: Tensor) -> Tensor:
+        # After a rise or a stall the loop corrects the same drive again at a lower gain.
+        if self._last is not None and self._last[0] is u_k and torch.equal(self._last[1], error):
+            return self._last[2]
         with torch.no_grad():
             shifted = self.model(u_k).to(error.dtype) + error
-        found = refine(
-            self.model,
-            shifted,
-            u_k,
-            mask=self.mask,
-            limits=self.limits,
-            precondition=self.inverse,
-            taper=self.taper,
-            max_iter=self.steps,
-        )
-        return found.drive - u_k
+        try:
+            found = refine(
+                self.model,
+                shifted,
+                u_k,
+                mask=self.mask,
+                limits=self.limits,
+                precondition=self.inverse,
+                taper=self.taper,
+                max_iter=self.steps,
+            )
+        except RuntimeError as err:
+            if "does not require grad" not in str(err):
+                raise
+            raise TypeError(
+                "The model-based correction differentiates through the inverse, which "
+                "preconditions its search; this inverse passes no gradients. Give a torch "
+                "reconstructor as the inverse, or leave model=None."
+            ) from err
+        diff = found.drive - u_k
+        self._last = (u_k, error, diff)
+        return diff
 
 
 def _plot_history(history: IterationHistory, path: Path, title: str | None) -> Path:

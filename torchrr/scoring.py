@@ -234,7 +234,8 @@ def evaluate(
         batch_size: drives simulated per rig call.
         limits: drive limits checked (and enforced by their policy) before the drive is
             played; the result then has ``"limits"``, a
-            :class:`~torchrr.limits.LimitAction` per recording.
+            :class:`~torchrr.limits.LimitAction` per recording, and ``"u_played"``, the
+            drives the rig received (``NaN`` where refused); ``"u_hat"`` stays the model's.
 
     Returns:
         ``{"input": {channel: MFFE}, "output": {sensor: MFFE}, "u_hat": ..., "z_hat": ...}``;
@@ -268,5 +269,5 @@ def evaluate(
         "z_hat": z_hat,
     }
     if limits is not None:
-        out["limits"] = limits.enforce_each(u_hat, rig.fs)[1]
+        out["u_played"], out["limits"] = limits.enforce_each(u_hat, rig.fs)
     return out

@@ -119,6 +119,7 @@ class RigConfig:
             the samples, as a block-diagram tool records (the hypothesis of Table 7.8).
         rtol: relative tolerance of ``rk45`` (Simulink's default 1e-3).
         atol: absolute tolerance of ``rk45``.
+        max_step: largest ``rk45`` step [s]; default unbounded.
         A: state matrix of ``kind: linear`` as nested lists; likewise ``B``, ``C``, ``D``.
     """
 
@@ -131,6 +132,7 @@ class RigConfig:
     method: Literal["auto", "rk4", "exact", "rk45"] = "auto"
     rtol: Positive = 1e-3
     atol: Positive = 1e-6
+    max_step: Positive | None = None
     A: Matrix = None
     B: Matrix = None
     C: Matrix = None
@@ -766,6 +768,16 @@ def _check_run(run: Mapping[str, Any], where: str) -> None:
         raise ValueError(f"{where}: rig.kind 'linear' needs the matrices A, B, C and D.")
     if rig["kind"] == "linear" and rig["mismatch"]:
         raise ValueError(f"{where}: rig.mismatch needs rig.kind 'quarter_car' (eqs. 7.1-7.5).")
+    if rig["kind"] == "linear" and rig["method"] != "auto":
+        raise ValueError(f"{where}: rig.method needs rig.kind 'quarter_car'.")
+    if rig["method"] == "exact" and not rig["linear"]:
+        raise ValueError(f"{where}: rig.method 'exact' needs a linear car (rig.linear: true).")
+    if rig["method"] != "rk45" and (rig["rtol"], rig["atol"], rig["max_step"]) != (
+        1e-3,
+        1e-6,
+        None,
+    ):
+        raise ValueError(f"{where}: rig.rtol, rig.atol and rig.max_step need rig.method 'rk45'.")
     _check_grid(run, where)
     _check_signals(run, where)
     if run.get("limits") is not None:

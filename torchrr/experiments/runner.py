@@ -69,8 +69,10 @@ def _quarter_car(rig: Mapping[str, Any], sensors: tuple[str, ...], mismatch: flo
     if mismatch:
         params = params.mismatched(mismatch)  # eqs. 7.1-7.5
     kwargs = {} if rig["substeps"] is None else {"substeps": int(rig["substeps"])}
+    if rig.get("method", "auto") == "rk45":
+        kwargs.update(rtol=float(rig["rtol"]), atol=float(rig["atol"]), max_step=rig["max_step"])
     if rig.get("method", "auto") != "auto":
-        kwargs.update(method=rig["method"], rtol=float(rig["rtol"]), atol=float(rig["atol"]))
+        kwargs["method"] = rig["method"]
     return QuarterCar(params, sensors=sensors, fs=float(rig["fs"]), **kwargs)
 
 
@@ -290,7 +292,7 @@ def score_sets(
             test_signals = {
                 "u": s["u"][0],
                 "z": s["z"][0],
-                "u_hat": res["u_hat"][0],
+                "u_hat": res["u_played" if limits is not None else "u_hat"][0],
                 "z_hat": res["z_hat"][0],
                 "mask": s["mask"],
             }

@@ -25,6 +25,7 @@ def variable_step_states(
     *,
     rtol: float,
     atol: float,
+    max_step: float | None = None,
 ) -> np.ndarray:
     """States of ``x' = A x + B u(t) + e (c . x)^3`` from rest, at the samples ``k / fs``.
 
@@ -36,6 +37,10 @@ def variable_step_states(
         fs: sampling rate in Hz.
         rtol: the solver's relative tolerance.
         atol: its absolute tolerance.
+        max_step: its largest step in seconds; ``None``: unbounded, scipy's default. At
+            rest the step grows tenfold per step, so an unbounded solver can step over a
+            short drive feature that follows rest (a one-sample pulse then gives no
+            response at all); ``1 / fs`` keeps it from doing so.
 
     Returns:
         ``(batch, n, m)``; ``NaN`` from the first sample the solver could not reach.
@@ -49,7 +54,10 @@ def variable_step_states(
         def rhs(time: float, x: np.ndarray, drive=drive) -> np.ndarray:
             return A @ x + b * np.interp(time, t, drive) + e * float(c @ x) ** 3
 
-        sol = solve_ivp(rhs, (t[0], t[-1]), np.zeros(n), dense_output=True, rtol=rtol, atol=atol)
+        bound = np.inf if max_step is None else max_step
+        sol = solve_ivp(
+            rhs, (t[0], t[-1]), np.zeros(n), dense_output=True, rtol=rtol, atol=atol, max_step=bound
+        )
         reached = t <= sol.t[-1]
         out[i][:, reached] = sol.sol(t[reached])
     return out

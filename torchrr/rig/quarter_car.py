@@ -157,6 +157,9 @@ class QuarterCar(nn.Module):
             reproducing such recordings; it is slow and not differentiable.
         rtol: relative tolerance of ``rk45`` (Simulink's default 1e-3).
         atol: absolute tolerance of ``rk45`` (scipy's default 1e-6).
+        max_step: largest ``rk45`` step in seconds; ``None`` (unbounded) by default, which
+            can step over a short drive feature after rest (see
+            :func:`~torchrr.rig._variable_step.variable_step_states`).
 
     Shape:
         - Input ``u``: ``(B, 1, m)`` with ``m >= 2``.
@@ -185,6 +188,7 @@ class QuarterCar(nn.Module):
         method: str = "auto",
         rtol: float = 1e-3,
         atol: float = 1e-6,
+        max_step: float | None = None,
     ) -> None:
         super().__init__()
         if params is None:
@@ -208,6 +212,12 @@ class QuarterCar(nn.Module):
         self.method = method
         self.rtol = check_positive(rtol, "rtol")
         self.atol = check_positive(atol, "atol")
+        self.max_step = None if max_step is None else check_positive(max_step, "max_step")
+        if method != "rk45" and (rtol, atol, max_step) != (1e-3, 1e-6, None):
+            raise ValueError(
+                f"rtol, atol and max_step set the variable-step solver; method={method!r} "
+                "does not use them (use method='rk45')."
+            )
         if method == "rk45":
             self.differentiable = False  # shadows the class attribute for this instance
         A, B, c, e, C, D, E = _matrices(params)
@@ -232,8 +242,9 @@ class QuarterCar(nn.Module):
         raise RigDivergedError(
             f"QuarterCar state became non-finite at sample {k} (t = {k / self.fs:.6g} s, batch "
             f"item(s) {items}) with {self.params}, fs={self.fs}, substeps={self.substeps}. "
-            "The response diverged: use more substeps, a smaller drive, or a non-negative "
-            "cubic_stiffness."
+            "The response diverged: use "
+            + ("a tighter rtol / atol" if self.method == "rk45" else "more substeps")
+            + ", a smaller drive, or a non-negative cubic_stiffness."
         )
 
     def forward(self, u: Tensor) -> Tensor:
@@ -247,9 +258,14 @@ class QuarterCar(nn.Module):
             return foh_simulate(t64(self._A), t64(self._B), t64(self._C), t64(self._D), u, self.fs)
         u64 = u.to(torch.float64)
         if self.method == "rk45":
-            drives = u64.detach().cpu().numpy()[:, 0]
+            u64 = u64.detach()  # not differentiable: no gradient, not a partial one
             states = variable_step_states(
-                *self._lure, drives, self.fs, rtol=self.rtol, atol=self.atol
+                *self._lure,
+                u64.cpu().numpy()[:, 0],
+                self.fs,
+                rtol=self.rtol,
+                atol=self.atol,
+                max_step=self.max_step,
             )
             for k in np.flatnonzero(~np.isfinite(states).all(axis=(0, 1)))[:1]:
                 self._diverged(int(k), states.transpose(2, 1, 0))
@@ -275,5 +291,9 @@ class QuarterCar(nn.Module):
         return (
             f"fs={self.fs}, sensors={self.sensors}, substeps={self.substeps}, "
             f"method={self.method!r}, params={self.params}"
-            + (f", rtol={self.rtol:g}, atol={self.atol:g}" if self.method == "rk45" else "")
+            + (
+                f", rtol={self.rtol:g}, atol={self.atol:g}, max_step={self.max_step}"
+                if self.method == "rk45"
+                else ""
+            )
         )

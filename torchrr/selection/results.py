@@ -107,7 +107,7 @@ def choose(table: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
             )
         if not causes:
             raise RuntimeError("Every candidate's validation drive made the rig diverge.")
-        rest = len(table) - refused - len(faulted)
+        rest = sum(r.get("limits") != "refused" and not r.get("rig_error") for r in table)
         tail = f", and the validation drives of the other {rest} made it diverge" if rest else ""
         raise RuntimeError(f"Every grid cell scored inf: {'; '.join(causes)}{tail}.")
     return best

@@ -10,7 +10,7 @@ the same signal.
 from .aprbs import aprbs
 from .basic import SWEEP_METHODS, step, sweep
 from .deadtime import pad
-from .integrate import cumulative_trapezoid, integrate
+from .integrate import cumulative_rectangle, cumulative_trapezoid, integrate
 from .noise import add_noise
 from .resample import rational_ratio, resample, resample_to_length
 from .road import ISO8608_CLASSES, N0, iso8608, iso8608_psd
@@ -24,6 +24,7 @@ __all__ = [
     "N0",
     "SWEEP_METHODS",
     "add_noise",
+    "cumulative_rectangle",
     "cumulative_trapezoid",
     "integrate",
     "aprbs",

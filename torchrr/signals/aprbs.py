@@ -74,9 +74,10 @@ def aprbs(
     at the output's Nyquist frequency and decimated (``scipy.signal.resample_poly``,
     zero phase), so the levels and step times are the same at every rate and only the
     band changes. It holds ``start`` for one extra step first (every step begins ``hold``
-    later), so that the zero-phase filter's spread of the first ramp does not lift the
-    first samples off rest. The filter may overshoot ``[low, high]`` by a few percent of a
-    step.
+    later, and the levels are a Latin hypercube over the steps that follow), so that the
+    zero-phase filter's spread of the first ramp does not lift the first samples off
+    rest. The filter may overshoot ``[low, high]`` by a few percent of a step, and the
+    ``max_rate / fs`` bound on consecutive samples by a few percent too.
 
     Args:
         duration: record length in seconds; ``round(duration * fs) >= 2``.
@@ -134,12 +135,17 @@ def aprbs(
     gen = make_generator(generator, seed)
     rng = numpy_rng(gen)
     # Small tolerance so that a boundary landing on the last sample by rounding still counts.
-    n_steps = math.floor((m - 1) / (fs * hold) + 1e-9) + 1
-    factor = math.ceil(2000.0 / fs) if antialias else 1
-    t = np.arange(m * factor) / (fs * factor)
     # Filtered, a ramp starting at t = 0 would already lift the first sample off ``start``:
     # the anti-aliased signal holds ``start`` for one step before the first ramp.
     lead = hold if antialias and start is not None else 0.0
+    if (m - 1) / fs <= lead:
+        raise ValueError(
+            f"duration={duration} s leaves no step after the anti-aliased signal's lead-in of "
+            f"one hold ({hold} s) at rest; lengthen it or use antialias=False."
+        )
+    n_steps = math.floor(((m - 1) / fs - lead) / hold + 1e-9) + 1
+    factor = math.ceil(2000.0 / fs) if antialias else 1
+    t = np.arange(m * factor) / (fs * factor)
     begins = lead + np.arange(n_steps) * hold
     out = np.empty((batch, m))
     for b in range(batch):
