@@ -143,3 +143,27 @@ def test_selection_on_the_identified_rig_agrees_with_the_true_rig():
         chosen[name] = found.best["window_size"]
     step = sizes[1] - sizes[0]
     assert abs(chosen["true"] - chosen["identified"]) <= step, chosen
+
+
+def test_iterate_corrects_by_least_squares_on_the_identified_rig(tmp_path, monkeypatch):
+    """The tutorial's lab, then ``iterate --rig-model``: the FIR rig identified from the
+    lab's run is the model of the model-based correction."""
+    monkeypatch.chdir(tmp_path)
+    cmds = commands()
+    for cmd in cmds[:3]:  # record, identify, fit
+        if cmd[0] == "torchrr":
+            assert main(cmd[1:]) == 0, cmd
+        else:
+            subprocess.run([sys.executable, str(ROOT / cmd[1]), *cmd[2:]], check=True)
+    iterate_cmd = next(c for c in cmds if c[:2] == ["torchrr", "iterate"])
+    args = iterate_cmd[1:]
+    out = args.index("--out") + 1
+    args[out] = "lab/road_model_based.drv"
+    history = args.index("--history") + 1
+    args[history] = "lab/history_model_based.md"
+    args += ["--rig-model", "lab/rig.pt", "--model-steps", "5", "--max-iter", "2"]
+    assert main(args) == 0
+    rows = (tmp_path / "lab" / "history_model_based.md").read_text().splitlines()
+    errors = [float(r.split("|")[4]) for r in rows if r.startswith("| ") and r[2].isdigit()]
+    assert len(errors) == 3 and min(errors[1:]) < errors[0]  # the start, two corrections
+    assert main([*args[:-2], "--rig-model", "nothing.pt"]) != 0

@@ -109,6 +109,14 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--limit-velocity", type=float | None, default=None, help="peak |du/dt|")
     p.add_argument("--limit-policy", type=str, default="refuse", help="refuse, scale or clip")
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per played drive")
+    p.add_argument(
+        "--rig-model",
+        type=str | None,
+        default=None,
+        help="differentiable model of the rig (.pt rig file, e.g. from identify, or "
+        "{class_path, init_args}): correct by least squares on it",
+    )
+    p.add_argument("--model-steps", type=int, default=10, help="L-BFGS steps per correction")
     p.add_argument("--out", type=Path, required=True, help="best drive file to write")
     p.add_argument("--history", type=Path, default=None, help="Markdown history to write")
     p.add_argument("--overwrite", type=bool, default=False)
@@ -128,17 +136,17 @@ def build_parser() -> ArgumentParser:
     return parser
 
 
-def load_rig(spec: str) -> Any:
+def load_rig(spec: str, option: str = "--rig") -> Any:
     """A rig from a rig file (``.pt``) or a YAML ``{class_path, init_args}`` mapping."""
     if spec.endswith(".pt"):
         return load_model(spec)[0]
     try:
         description = yaml.safe_load(spec)
     except yaml.YAMLError as err:
-        raise ValueError(f"--rig is neither a .pt rig file nor YAML: {err}") from None
+        raise ValueError(f"{option} is neither a .pt rig file nor YAML: {err}") from None
     if not isinstance(description, dict) or "class_path" not in description:
         raise ValueError(
-            f"--rig must be a .pt rig file or a {{class_path, init_args}} mapping, got {spec!r}."
+            f"{option} must be a .pt rig file or a {{class_path, init_args}} mapping, got {spec!r}."
         )
     return build(description)
 
@@ -268,6 +276,8 @@ def iterate(args: Any) -> None:
         mask=_scored(target.n_samples, meta["fs"], args.dead_time),
         target_mffe=args.target_mffe,
         max_iter=args.max_iter,
+        model=None if args.rig_model is None else load_rig(args.rig_model, "--rig-model"),
+        model_steps=args.model_steps,
     )
     drive = Recording(result.drive, meta["fs"], tuple(meta["drives"]), tuple(meta["drive_units"]))
     io.save(args.out, drive, overwrite=args.overwrite)
