@@ -12,12 +12,16 @@ reduced: >
   Sampling rate 1 kHz -> 50 Hz. Overlapping merges: 6 window lengths in [0.1, 6] s instead
   of 25; non-overlapping windows keep 25. Latent grid: eq. 5.1. Road: ISO 8608 class C at
   10 m/s, band cut at 2.5 cycles/m (25 Hz, the Nyquist rate).
+  The APRBS drives are sampled through an anti-aliasing filter (antialias: true), and the
+  training record is windowed as recorded, without dead time (padded: [val, test]), as
+  Table 5.12's window count shows the dissertation did.
 rig: {kind: quarter_car, fs: 50.0, linear: true}
 sensors: [spring_defl]
 signals:
   dead_time: auto
-  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0}
-  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1}
+  padded: [val, test]
+  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0, antialias: true}
+  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1, antialias: true}
   test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
 grid:
   regressors: [sbtr]
