@@ -27,6 +27,8 @@ from __future__ import annotations
 import argparse
 import functools
 import math
+import os
+import platform
 import time
 
 import numpy as np
@@ -110,6 +112,7 @@ def main() -> None:
     x, y = (x - mx) / sx, (y - my) / sy
     xv = ((windows(zv, size) - mx) / sx).contiguous()
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, float64")
+    print(f"device: cpu ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
     print(f"X {tuple(x.shape)}, Y {tuple(y.shape)}, validation windows {tuple(xv.shape)}")
 
     # --- decomposition ---------------------------------------------------------------

@@ -17,6 +17,8 @@ Run: ``python benchmarks/rig.py [--quick]``.
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import time
 
 import numpy as np
@@ -86,6 +88,7 @@ def main() -> None:
     torch.set_num_threads(1)
     p = QuarterCarParams()
     print(f"nonlinear default car: {p}")
+    print(f"device: cpu ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
     print(f"batch={args.batch} drives of {args.duration} s; all 7 sensors; torch threads=1")
     for fs in (350.0, 1000.0):
         u_np, source = drives(args.duration, fs, args.batch, seed=0)
