@@ -14,6 +14,9 @@ z-scored per column (eqs. 3.50-3.52); predictions are unscaled before ADA.
     (``torchrr.functional.window_scores``) instead of the window matrix, then the low-rank
     ADA of the whole grid (``torchrr.functional.ada_path``). For reference, the window-matrix
     route (scores ``X_val @ weights_``, then ``ada_path``) is timed once as well.
+(c) at stride 1, the path as an FIR filter of the record inside and the low-rank ADA at its
+    two ends (``torchrr.functional.ada_path_fir``), on the validation record and on one five
+    times as long, against (b) on the same record.
 
 Both share the decomposition, which is timed on its own (torch SVD of X, numpy SVD on
 request, and the Gram-matrix route ``decomposition="gram"``: eigendecomposition of X'X).
@@ -36,7 +39,14 @@ import scipy.signal
 import torch
 import torch.nn.functional as tF
 
-from torchrr.functional import WindowSpec, ada_path, window_scores
+from torchrr.functional import (
+    WindowSpec,
+    ada_fir_taps,
+    ada_path,
+    ada_path_fir,
+    ada_path_fir_is_cheaper,
+    window_scores,
+)
 from torchrr.nn.regressors import PCR, Ridge
 
 
@@ -44,6 +54,28 @@ def merged_from_signal(path, zv, grid, *, size, x_mean, x_std, **kw):
     """(b): scores from the raw signal, then the low-rank ADA of every grid value."""
     scores = window_scores(zv, path.weights_, size=size, mean=x_mean, std=x_std)
     return ada_path(scores, path.loadings_, path.filters(grid), WindowSpec(size), **kw)
+
+
+def merged_fir(path, zv, grid, *, size, channels, x_mean, x_std, y_scale, y_offset, length):
+    """(c): the stride-1 path as an FIR filter inside, the low-rank ADA at the two ends."""
+    taps, const, level = ada_fir_taps(
+        path.weights_,
+        path.loadings_,
+        path.filters(grid),
+        size=size,
+        in_channels=zv.shape[1],
+        out_channels=channels,
+        x_mean=x_mean,
+        x_std=x_std,
+        y_scale=y_scale,
+        y_offset=y_offset,
+    )
+    kw = dict(size=size, channels=channels, x_mean=x_mean, x_std=x_std, y_scale=y_scale)
+
+    def edges(part):
+        return merged_from_signal(path, part, grid, length=part.shape[-1], y_offset=y_offset, **kw)
+
+    return ada_path_fir(zv, taps, const, level, edges=edges)
 
 
 def merged_from_windows(path, xv, grid, *, size, **kw):
@@ -111,6 +143,7 @@ def main() -> None:
     mx, sx, my, sy = x.mean(0), x.std(0), y.mean(0), y.std(0)
     x, y = (x - mx) / sx, (y - my) / sy
     xv = ((windows(zv, size) - mx) / sx).contiguous()
+    zlong = simulate(5 * n, size, fs, seed=2)[1].contiguous()
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, float64")
     print(f"device: cpu ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
     print(f"X {tuple(x.shape)}, Y {tuple(y.shape)}, validation windows {tuple(xv.shape)}")
@@ -225,6 +258,27 @@ def main() -> None:
             f"largest relative difference:            {rel_diff(merged[pick], ref):8.1e}"
             f"   (over the {len(pick)} compared values)"
         )
+        # (c) the FIR route, on the validation record and on one five times as long.
+        for label, record in (("validation record", zv), ("5x longer record", zlong)):
+            kw_rec = dict(kw_signal, length=record.shape[-1])
+            low, t_low = timed(
+                lambda path=path, grid=grid, r=record, k=kw_rec: merged_from_signal(
+                    path, r, grid, **k
+                )
+            )
+            fir, t_fir = timed(
+                lambda path=path, grid=grid, r=record, k=kw_rec: merged_fir(path, r, grid, **k)
+            )
+            chosen = (
+                "FIR"
+                if ada_path_fir_is_cheaper(1, record.shape[1], record.shape[-1], size)
+                else "low-rank"
+            )
+            print(
+                f"(c) FIR route, {label} (m={record.shape[-1]}): {t_fir:6.2f} s against "
+                f"{t_low:.2f} s low-rank, {t_low / t_fir:.1f}x; difference "
+                f"{rel_diff(fir, low):.1e}; ReconstructionPath picks {chosen}"
+            )
 
 
 if __name__ == "__main__":

@@ -435,3 +435,73 @@ def test_gram_decomposition_regressors_and_paths(cls):
         cls(grid[0], decomposition="eig")
     with pytest.raises(ValueError, match="decomposition"):
         type(cls().path())(decomposition="eig")
+
+
+@pytest.mark.parametrize("name", list(GRIDS))
+@pytest.mark.parametrize("dtype", [F64, torch.float32])
+def test_ada_fir_path_equals_the_fold_reference(name, dtype):
+    """Stride 1: FIR filtering inside, the exact merge at the ends, against fold(Y)/fold(1)
+    of every grid value's explicit window predictions."""
+    from torchrr.functional import ada_fir_taps, ada_path_fir
+
+    z, u = signals()
+    x, y = windows(z, SIZE, 1), windows(u, SIZE, 1)
+    x, y = x.reshape(-1, x.shape[-1]), y.reshape(-1, y.shape[-1])
+    mean, std, ym, ys = x.mean(0), x.std(0), y.mean(0), y.std(0)
+    path = REGRESSORS[name]().path().fit((x - mean) / std, (y - ym) / ys)
+    zv = signals(b=2, m=90, seed=1)[0]
+    grid = GRIDS[name]
+    xv = zscore(unfold(zv, SIZE, 1), mean, std)
+    reference = torch.stack(
+        [ada(path.regressor(v)(xv) * ys + ym, SIZE, 1, zv.shape[-1]) for v in grid]
+    )
+    cast = [t.to(dtype) for t in (path.weights_, path.loadings_, mean, std, ys, ym)]
+    weights, loadings, mean, std, ys, ym = cast
+    filters = path.filters(grid).to(dtype)
+    taps, const, level = ada_fir_taps(
+        weights,
+        loadings,
+        filters,
+        size=SIZE,
+        in_channels=O,
+        out_channels=Q,
+        x_mean=mean,
+        x_std=std,
+        y_scale=ys,
+        y_offset=ym,
+    )
+    assert taps.shape == (len(grid), Q, O, 2 * SIZE - 1) and taps.dtype == dtype
+
+    def exact(part):
+        scores = window_scores(part, weights, size=SIZE, mean=mean, std=std)
+        spec = WindowSpec(SIZE, 1)
+        return ada_path(
+            scores,
+            loadings,
+            filters,
+            spec,
+            channels=Q,
+            length=part.shape[-1],
+            y_scale=ys,
+            y_offset=ym,
+        )
+
+    out = ada_path_fir(zv.to(dtype), taps, const, level, edges=exact)
+    assert out.shape == reference.shape and out.dtype == dtype
+    assert rel(out.double(), reference) <= (1e-10 if dtype == F64 else 1e-4)
+    with pytest.raises(ValueError, match="needs m >= 4 s - 4"):
+        ada_path_fir(zv[..., :20], taps, const, level, edges=exact)
+
+
+def test_reconstruction_path_takes_the_fir_route_on_long_records():
+    from torchrr import ReconstructionPath
+    from torchrr.functional import ada_path_fir_is_cheaper
+
+    z, u = signals(b=2, m=400)
+    zt = signals(b=2, m=1000, seed=3)[0]
+    assert ada_path_fir_is_cheaper(2, O, 1000, SIZE)
+    assert not ada_path_fir_is_cheaper(2, O, 11 * SIZE, SIZE)
+    for name in GRIDS:
+        path = ReconstructionPath(SIZE, name).fit(u, z)
+        grid = GRIDS[name]
+        assert rel(path.reconstruct_path(zt, grid), path._ada_lowrank(zt, grid)) <= 1e-10

@@ -243,12 +243,14 @@ def test_constant_sensor_outside_the_cost_does_not_change_the_search(data):
     res = _search(_rig(flat=True), (u, z), (uv, zv), cost=("a", "b"))
     ref = _search(_rig(), (u, z[:, :2]), (uv, zv[:, :2]), cost=("a", "b"))
     # The flat sensor's windows are inputs of the map too (centred to zero), so the fits
-    # differ from the reference only by rounding.
+    # differ from the reference only by rounding. With a third channel the path may be
+    # evaluated by the other route (ada_path_fir_is_cheaper counts channels): drives equal
+    # to ~1e-13 of their scale, which an MFFE of ~0.002 % magnifies to ~1e-8 of itself.
     for row, want in zip(res.table, ref.table, strict=True):
         assert math.isnan(row["val_mffe"]["flat"])
-        assert row["cost"] == pytest.approx(want["cost"], rel=1e-9)
+        assert row["cost"] == pytest.approx(want["cost"], rel=1e-7)
         for s in "ab":
-            assert row["val_mffe"][s] == pytest.approx(want["val_mffe"][s], rel=1e-9)
+            assert row["val_mffe"][s] == pytest.approx(want["val_mffe"][s], rel=1e-7)
     assert res.best["value"] == ref.best["value"]
     with pytest.raises(ValueError, match=r"cost sensor\(s\) \['flat'\] are constant"):
         _search(_rig(flat=True), (u, z), (uv, zv), cost=("a", "flat"))

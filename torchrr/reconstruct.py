@@ -26,7 +26,10 @@ from torch import Tensor, nn
 import torchrr._checks as _checks
 from torchrr.functional import (
     WindowSpec,
+    ada_fir_taps,
     ada_path,
+    ada_path_fir,
+    ada_path_fir_is_cheaper,
     merge,
     unfold,
     window_moments,
@@ -462,6 +465,26 @@ class ReconstructionPath(_WindowedPipeline):
         return torch.cat(out, 0)
 
     def _ada_from_signal(self, z: Tensor, grid: list[Any]) -> Tensor:
+        """At stride 1 on long records an FIR filter inside and the exact merge at the ends
+        (:mod:`torchrr.functional.ada_fir`); otherwise the low-rank ADA."""
+        b, o, m = z.shape
+        if self.spec.stride != 1 or not ada_path_fir_is_cheaper(b, o, m, self.spec.size):
+            return self._ada_lowrank(z, grid)
+        taps, const, level = ada_fir_taps(
+            self.path.weights_,
+            self.path.loadings_,
+            self.path.filters(grid),
+            size=self.spec.size,
+            in_channels=o,
+            out_channels=self.drive_channels,
+            x_mean=self.x_scaler.mean_,
+            x_std=self.x_scaler.std_,
+            y_scale=self.y_scaler.std_,
+            y_offset=self.y_scaler.mean_,
+        )
+        return ada_path_fir(z, taps, const, level, edges=lambda part: self._ada_lowrank(part, grid))
+
+    def _ada_lowrank(self, z: Tensor, grid: list[Any]) -> Tensor:
         """Scores from the raw signal (by FFT when cheaper), then the low-rank ADA."""
         scores = window_scores(
             z,

@@ -4,6 +4,7 @@ All state (a :class:`WindowSpec`, fitted means) is passed in explicitly; the mod
 :mod:`torchrr.nn` hold it and delegate here.
 """
 
+from torchrr.functional.ada_fir import ada_fir_taps, ada_path_fir, ada_path_fir_is_cheaper
 from torchrr.functional.gram import WindowMoments, window_moments
 from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
 from torchrr.functional.metrics import constant_channels, mffe
@@ -24,8 +25,11 @@ __all__ = [
     "TARGETS",
     "WindowMoments",
     "WindowSpec",
+    "ada_fir_taps",
     "ada_lowrank",
     "ada_path",
+    "ada_path_fir",
+    "ada_path_fir_is_cheaper",
     "constant_channels",
     "coverage",
     "merge",
