@@ -379,7 +379,9 @@ class ReconstructionPath(_WindowedPipeline):
     ``path()`` decomposes the training windows once. For ADA with a factor path
     (:class:`~torchrr.nn.regressors.RegularisationPath`) the merged drives come straight
     from the signal: window scores by FFT (:func:`~torchrr.functional.window_scores`) and
-    the low-rank ADA (:func:`~torchrr.functional.ada_path`). Otherwise the path's window
+    the low-rank ADA (:func:`~torchrr.functional.ada_path`); at stride 1 on records of 12 or
+    more window lengths, an FIR filter of the record inside and that exact merge at the two
+    ends (:mod:`torchrr.functional.ada_fir`, equal to rounding). Otherwise the path's window
     predictions for each grid value are merged.
 
     Args:
