@@ -269,11 +269,7 @@ def main() -> None:
             fir, t_fir = timed(
                 lambda path=path, grid=grid, r=record, k=kw_rec: merged_fir(path, r, grid, **k)
             )
-            chosen = (
-                "FIR"
-                if ada_path_fir_is_cheaper(1, record.shape[1], record.shape[-1], size)
-                else "low-rank"
-            )
+            chosen = "FIR" if ada_path_fir_is_cheaper(record.shape[-1], size) else "low-rank"
             print(
                 f"(c) FIR route, {label} (m={record.shape[-1]}): {t_fir:6.2f} s against "
                 f"{t_low:.2f} s low-rank, {t_low / t_fir:.1f}x; difference "

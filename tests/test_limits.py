@@ -129,38 +129,25 @@ def test_grid_search_flags_limited_cells(mimo_rig):
     from torchrr import grid_search
 
     u, v = smooth_noise(1, 2, 400, seed=1), smooth_noise(1, 2, 300, seed=2)
-    found = grid_search(
-        mimo_rig,
-        train=(u, mimo_rig(u)),
-        val=(v, mimo_rig(v)),
-        window_sizes=[20],
-        alpha_grid=[1e-6, 1e-2],
-        verbose=False,
-        limits=DriveLimits(displacement=1.0, policy="scale"),
-        refit=False,
-    )
-    assert {r["limits"] for r in found.table} == {"scaled"}
-    found = grid_search(
-        mimo_rig,
-        train=(u, mimo_rig(u)),
-        val=(v, mimo_rig(v)),
-        window_sizes=[20],
-        alpha_grid=[1e-6],
-        verbose=False,
-        limits=DriveLimits(displacement=10.0),
-        refit=False,
-    )
-    assert found.table[0]["limits"] == "ok"
-    with pytest.raises(RuntimeError, match=r"limits refused the validation drives of 2 cell"):
-        grid_search(
+
+    def search(alphas, limits, **kw):
+        return grid_search(
             mimo_rig,
             train=(u, mimo_rig(u)),
             val=(v, mimo_rig(v)),
             window_sizes=[20],
-            alpha_grid=[1e-6, 1e-2],
+            alpha_grid=alphas,
             verbose=False,
-            limits=DriveLimits(displacement=1.0, policy="refuse"),
+            limits=limits,
+            **kw,
         )
+
+    found = search([1e-6, 1e-2], DriveLimits(displacement=1.0, policy="scale"), refit=False)
+    assert {r["limits"] for r in found.table} == {"scaled"}
+    found = search([1e-6], DriveLimits(displacement=10.0), refit=False)
+    assert found.table[0]["limits"] == "ok"
+    with pytest.raises(RuntimeError, match=r"limits refused the validation drives of 2 cell"):
+        search([1e-6, 1e-2], DriveLimits(displacement=1.0, policy="refuse"))
 
 
 def test_bad_limits():

@@ -499,8 +499,8 @@ def test_reconstruction_path_takes_the_fir_route_on_long_records():
 
     z, u = signals(b=2, m=400)
     zt = signals(b=2, m=1000, seed=3)[0]
-    assert ada_path_fir_is_cheaper(2, O, 1000, SIZE)
-    assert not ada_path_fir_is_cheaper(2, O, 11 * SIZE, SIZE)
+    assert ada_path_fir_is_cheaper(1000, SIZE)
+    assert not ada_path_fir_is_cheaper(11 * SIZE, SIZE)
     for name in GRIDS:
         path = ReconstructionPath(SIZE, name).fit(u, z)
         grid = GRIDS[name]

@@ -469,8 +469,8 @@ class ReconstructionPath(_WindowedPipeline):
     def _ada_from_signal(self, z: Tensor, grid: list[Any]) -> Tensor:
         """At stride 1 on long records an FIR filter inside and the exact merge at the ends
         (:mod:`torchrr.functional.ada_fir`); otherwise the low-rank ADA."""
-        b, o, m = z.shape
-        if self.spec.stride != 1 or not ada_path_fir_is_cheaper(b, o, m, self.spec.size):
+        o, m = z.shape[1:]
+        if self.spec.stride != 1 or not ada_path_fir_is_cheaper(m, self.spec.size):
             return self._ada_lowrank(z, grid)
         taps, const, level = ada_fir_taps(
             self.path.weights_,

@@ -33,15 +33,13 @@ __all__ = ["ada_fir_taps", "ada_path_fir", "ada_path_fir_is_cheaper"]
 _CHUNK = 512
 
 
-def ada_path_fir_is_cheaper(batch: int, in_channels: int, length: int, size: int) -> bool:
+def ada_path_fir_is_cheaper(length: int, size: int) -> bool:
     """Whether :func:`ada_path_fir` beats the low-rank merge: for records of at least 12
     window lengths. The two exact merges of ``2 s - 2`` samples at the ends cost about as
     much as the low-rank merge of ``4 s`` samples, and the taps little more. At the sizes of
     ``benchmarks/path.py`` (``s = 1925``, ``o = 2``, 3850 components, 30 grid values, one
     thread) the FIR route took 3.0 s against the low-rank merge's 2.6 s at ``m = 4.6 s`` and
-    9.9 s at ``m = 19 s``. ``batch`` and ``in_channels`` are accepted for a finer rule; the
-    ends dominate either way."""
-    del batch, in_channels
+    9.9 s at ``m = 19 s``."""
     return length >= 12 * size
 
 

@@ -64,12 +64,9 @@ def cumulative_trapezoid(x: Tensor, fs: float, *, initial: float = 0.0) -> Tenso
         >>> cumulative_trapezoid(x, 4.0)[0, 0].tolist()
         [0.0, 0.25, 0.5, 0.75, 1.0]
     """
-    check_signal(x, "x")
-    fs = check_fs(fs)
-    initial = check_real(initial, "initial")
-    steps = 0.5 * (x[..., 1:] + x[..., :-1]) / fs
-    head = x.new_full((*x.shape[:-1], 1), initial)
-    return torch.cat((head, initial + torch.cumsum(steps, dim=-1)), dim=-1)
+    return _cumulative(
+        x, fs, initial, lambda v, f: torch.cumsum(0.5 * (v[..., 1:] + v[..., :-1]) / f, dim=-1)
+    )
 
 
 def cumulative_rectangle(x: Tensor, fs: float, *, initial: float = 0.0) -> Tensor:
@@ -91,11 +88,16 @@ def cumulative_rectangle(x: Tensor, fs: float, *, initial: float = 0.0) -> Tenso
         >>> cumulative_rectangle(x, 4.0)[0, 0].tolist()
         [0.0, 0.25, 0.5, 0.75, 1.0]
     """
+    return _cumulative(x, fs, initial, lambda v, f: torch.cumsum(v[..., 1:], dim=-1) / f)
+
+
+def _cumulative(x: Tensor, fs: float, initial: float, running) -> Tensor:
+    """``initial``, then ``initial`` plus ``running(x, fs)``, the integral at samples 1..m-1."""
     check_signal(x, "x")
     fs = check_fs(fs)
     initial = check_real(initial, "initial")
     head = x.new_full((*x.shape[:-1], 1), initial)
-    return torch.cat((head, initial + torch.cumsum(x[..., 1:], dim=-1) / fs), dim=-1)
+    return torch.cat((head, initial + running(x, fs)), dim=-1)
 
 
 def _rectangle_mean(y: Tensor) -> Tensor:
