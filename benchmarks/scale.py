@@ -25,6 +25,18 @@ difference over the constants ``alpha >= 1e-6 s_max`` and at the smallest consta
 Run: ``python benchmarks/scale.py [--large] [--sizes 500 2000] [--noise 0.01] [--routes ...]``;
 without the svd route (e.g. ``--large --sizes 4000 --routes structured`` for the peak memory
 at p = 8000) there is no reference, and accuracy is not printed.
+
+``--study [CONFIG] [--workers 2] [--reference-workers N]`` times a whole study instead
+(default ``configs/max_overlap_nonlinear.yaml``: the chapter-5 nonlinear max-overlap study at
+1 kHz, 25 window lengths in [0.1, 4] s, stride 1, ADA, the eq. 5.1 PCR path and the ridge
+path), side by side in one run: ``torchrr.experiments.run_case`` with the structured route
+(one decomposition per window length for PCR and Ridge, ``--workers`` processes of one
+thread each), then the same case with every decomposition made by ``numpy.linalg.svd`` of the
+z-scored window matrix (the numpy-SVD route, on ``--reference-workers`` processes, default
+``--workers``; ``1`` runs it serially at one thread). It prints both wall times, their ratio,
+both chosen cells, the largest difference of the validation cost over all cells and the test
+MFFE of both. ``--quick`` runs the config's quick version (a smoke run). The numpy route is
+the long part: about 30 minutes at two workers on a 2-core machine.
 """
 
 from __future__ import annotations
@@ -149,6 +161,78 @@ def accuracy(drives: torch.Tensor, ref: torch.Tensor, grid: list[float], s_max: 
     return worst, errs[0]
 
 
+def _numpy_svd_flipped(a: torch.Tensor):
+    """``svd_flipped`` by ``numpy.linalg.svd``: the same signs and rank rule."""
+    from torchrr.nn.regressors import base
+
+    u, s, vh = (torch.from_numpy(x) for x in np.linalg.svd(a.numpy(), full_matrices=False))
+    signs = base._flip_signs(u)
+    u, vh = u * signs, vh * signs[:, None]
+    rank = int((s > base.matrix_rank_tol(s, tuple(a.shape))).sum())
+    return u[:, :rank], s[:rank], vh[:rank].mT, rank
+
+
+def _run_route(run: dict, decomposition: str, workers: int) -> tuple[dict, float]:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from torchrr.experiments import run_case
+    from torchrr.nn.regressors import base
+
+    run = dict(run, grid=dict(run["grid"], decomposition=decomposition))
+    real = base.svd_flipped
+    if decomposition == "svd":  # patched before the pool forks: the workers inherit it
+        base.svd_flipped = _numpy_svd_flipped
+    try:
+        t0 = time.perf_counter()
+        if workers == 1:
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)
+            try:
+                res = run_case(run)
+            finally:
+                torch.set_num_threads(threads)
+        else:
+            with ProcessPoolExecutor(workers) as pool:
+                res = run_case(run, executor=pool)
+        return res, time.perf_counter() - t0
+    finally:
+        base.svd_flipped = real
+
+
+def _cell(best: dict) -> str:
+    return f"T_w {best['window_length_s']:.4g} s, {best['regressor']} {best['value']:.6g}"
+
+
+def study(config: str, workers: int, reference_workers: int, quick: bool) -> None:
+    """The whole study by the structured route and by the numpy-SVD route, side by side."""
+    from torchrr.experiments import load_config
+
+    cfg = load_config(config, quick=quick)
+    (name, run), *more = cfg["runs"].items()
+    if more:
+        raise SystemExit(f"--study takes a one-case config; {config} has {len(more) + 1} cases.")
+    print(f"torch {torch.__version__}, numpy {np.__version__}, float64")
+    print(f"device: cpu ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
+    print(f"study: {cfg['name']} / {name}{' (quick)' if quick else ''}, grid {run['grid']}")
+    ours, t_ours = _run_route(run, "structured", workers)
+    print(f"structured route, {workers} worker(s): {t_ours:.1f} s; timings {ours['timings']}")
+    ref, t_ref = _run_route(run, "svd", reference_workers)
+    print(f"numpy-SVD route, {reference_workers} worker(s): {t_ref:.1f} s")
+    print(f"ratio (numpy-SVD / structured): {t_ref / t_ours:.1f}x")
+    print(f"chosen: structured {_cell(ours['best'])}; numpy-SVD {_cell(ref['best'])}")
+    key = ("window_size", "stride", "merge", "regressor", "value")
+    costs = {tuple(r[k] for k in key): r["cost"] for r in ref["table"]}
+    diffs = [abs(r["cost"] - costs[tuple(r[k] for k in key)]) for r in ours["table"]]
+    finite = [d for d in diffs if np.isfinite(d)]
+    print(
+        f"validation cost: chosen cell {ours['best']['cost']:.6f} vs {ref['best']['cost']:.6f} "
+        f"%, largest difference over {len(finite)} cells {max(finite):.2e} points"
+    )
+    for label, res in (("structured", ours), ("numpy-SVD", ref)):
+        test = res["mffe"]["test"]
+        print(f"test MFFE [%], {label}: " + ", ".join(f"{k} {v:.4f}" for k, v in test.items()))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--large", action="store_true", help="also s = 4000 (p = 8000)")
@@ -158,7 +242,20 @@ def main() -> None:
     )
     parser.add_argument("--routes", nargs="*", choices=ROUTES, default=list(ROUTES))
     parser.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--study",
+        nargs="?",
+        const=str(Path(__file__).parents[1] / "configs" / "max_overlap_nonlinear.yaml"),
+        default=None,
+        help="time a whole one-case study by both routes (default: the 1 kHz max-overlap one)",
+    )
+    parser.add_argument("--workers", type=int, default=2, help="--study: worker processes")
+    parser.add_argument("--reference-workers", type=int, default=None)
+    parser.add_argument("--quick", action="store_true", help="--study: the quick version")
     args = parser.parse_args()
+    if args.study:
+        study(args.study, args.workers, args.reference_workers or args.workers, args.quick)
+        return
     if args.child:
         route, size, data_file, out_file, grid_file = args.child
         child(route, int(size), data_file, out_file, grid_file)

@@ -504,4 +504,5 @@ def test_reconstruction_path_takes_the_fir_route_on_long_records():
     for name in GRIDS:
         path = ReconstructionPath(SIZE, name).fit(u, z)
         grid = GRIDS[name]
-        assert rel(path.reconstruct_path(zt, grid), path._ada_lowrank(zt, grid)) <= 1e-10
+        lowrank = path._ada_lowrank(zt, path.path.filters(grid))
+        assert rel(path.reconstruct_path(zt, grid), lowrank) <= 1e-10

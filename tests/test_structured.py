@@ -224,3 +224,89 @@ def test_structured_grid_search_picks_the_svd_cell(mimo_rig):
         assert (a["regressor"], a["value"]) == (b["regressor"], b["value"])
         assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
     assert structured.model.map.decomposition == "structured"  # the refit takes it too
+
+
+@pytest.mark.parametrize("decomposition", ["svd", "gram", "structured"])
+def test_fit_like_takes_the_decomposition_of_the_other_path(mimo_rig, decomposition):
+    u = smooth_noise(1, 2, 400, seed=5, cutoff=30)
+    z, zv = mimo_rig(u), mimo_rig(smooth_noise(1, 2, 150, seed=6))
+    ridge = ReconstructionPath(10, Ridge(decomposition=decomposition), stride=2).fit(u, z)
+    pcr = ReconstructionPath(10, PCR(decomposition=decomposition), stride=2)
+    assert pcr.decomposition_key == ridge.decomposition_key
+    taken = pcr.fit_like(ridge)
+    fitted = ReconstructionPath(10, PCR(decomposition=decomposition), stride=2).fit(u, z)
+    grid = fitted.default_grid()
+    assert rel(taken.reconstruct_path(zv, grid), fitted.reconstruct_path(zv, grid)) <= 1e-12
+    back = ReconstructionPath(10, Ridge(decomposition=decomposition), stride=2).fit_like(taken)
+    alphas = ridge.default_grid()
+    # V comes back from PCR's V / s: one rounding, amplified near alpha = 0 (the pseudo-inverse)
+    assert rel(back.reconstruct_path(zv, alphas), ridge.reconstruct_path(zv, alphas)) <= 1e-10
+    back.path.singular_values_.mul_(2)  # copies: the source is untouched
+    assert torch.equal(ridge.path.singular_values_, fitted.path.singular_values_)
+
+
+def test_fit_like_refuses_other_windows_and_paths(mimo_rig):
+    u = smooth_noise(1, 2, 300, seed=5)
+    ridge = ReconstructionPath(10, "ridge").fit(u, mimo_rig(u))
+    for other in (ReconstructionPath(12, "pcr"), ReconstructionPath(10, "pcr", stride=2)):
+        with pytest.raises(ValueError, match="same window and decomposition"):
+            other.fit_like(ridge)
+    assert ReconstructionPath(10, "sbtr").decomposition_key is None
+    with pytest.raises(ValueError, match="same window"):
+        ReconstructionPath(10, "sbtr").fit_like(ridge)
+    with pytest.raises(TypeError, match="fitted PCR or Ridge path"):
+        PCR().path().adopt(ReconstructionPath(10, "sbtr").fit(u, mimo_rig(u)).path)
+
+
+def test_search_decomposes_each_window_once(mimo_rig, monkeypatch):
+    """PCR and Ridge on one window, with any merge, share one decomposition."""
+    import torchrr.nn.regressors.paths as paths_module
+
+    calls = []
+    real = paths_module.gram_eigh_flipped
+
+    def counted(gram, n):
+        calls.append(gram.shape[0])
+        return real(gram, n)
+
+    monkeypatch.setattr(paths_module, "gram_eigh_flipped", counted)
+    u_tr, u_val = smooth_noise(1, 2, 500, seed=3, cutoff=30), smooth_noise(1, 2, 250, seed=4)
+    kw = dict(
+        train=(u_tr, mimo_rig(u_tr)),
+        val=(u_val, mimo_rig(u_val)),
+        window_sizes=[8, 12],
+        merges=["ada", "average"],
+        latent_grid=[2, 6],
+        decomposition="structured",
+        verbose=False,
+    )
+    both = grid_search(mimo_rig, regressors=("ridge", "pcr"), refit=False, **kw)
+    o = len(mimo_rig.sensors)
+    assert sorted(calls) == [o * 8, o * 12]  # 8 candidates, 2 decompositions
+    alone = [grid_search(mimo_rig, regressors=(r,), refit=False, **kw) for r in ("ridge", "pcr")]
+    rows = {(r["window_size"], r["merge"], r["regressor"], r["value"]): r for r in both.table}
+    for r in alone[0].table + alone[1].table:
+        key = (r["window_size"], r["merge"], r["regressor"], r["value"])
+        assert rows[key]["cost"] == pytest.approx(r["cost"], rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("length", [150, 700])  # the low-rank ADA, the FIR route
+@pytest.mark.parametrize("merge", ["ada", "average"])
+def test_reconstruct_shared_equals_each_path(mimo_rig, length, merge):
+    from torchrr.reconstruct import reconstruct_shared
+
+    u = smooth_noise(1, 2, 400, seed=5, cutoff=30)
+    z, zv = mimo_rig(u), mimo_rig(smooth_noise(2, 2, length, seed=6))
+    ridge = ReconstructionPath(10, Ridge(decomposition="structured"), merge=merge).fit(u, z)
+    pcr = ReconstructionPath(10, PCR(decomposition="structured"), merge=merge).fit_like(ridge)
+    grids = [[1, 4, 9], [1e-3, 0.5, 30.0]]
+    for paths, gs in (([pcr, ridge], grids), ([ridge, pcr], grids[::-1])):
+        joint = reconstruct_shared(paths, zv, gs)
+        for p, g, d in zip(paths, gs, joint, strict=True):
+            assert d.shape == (len(g), 2, 2, length)
+            assert rel(d, p.reconstruct_path(zv, g)) <= 1e-12
+    other = ReconstructionPath(12, "ridge", merge=merge).fit(u, z)  # another window: one by one
+    joint = reconstruct_shared([ridge, other], zv, [[0.5], [0.5]])
+    assert rel(joint[1], other.reconstruct_path(zv, [0.5])) == 0.0
+    with pytest.raises(ValueError, match="one grid per path"):
+        reconstruct_shared([ridge, pcr], zv, [[0.5]])

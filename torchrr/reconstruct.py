@@ -39,6 +39,7 @@ from torchrr.functional import (
 from torchrr.maps import check_map, is_closed_form, map_target, path_max_components
 from torchrr.nn import Standardize
 from torchrr.nn.regressors import REGRESSORS, RegularisationPath
+from torchrr.nn.regressors.paths import DecompositionOption
 from torchrr.params import Params
 from torchrr.recording import signal_data
 from torchrr.signals import resample, resample_to_length
@@ -435,6 +436,35 @@ class ReconstructionPath(_WindowedPipeline):
         self.path.fit(self._fit_layout(Xs.detach()), Ys.detach())
         return self
 
+    @property
+    def decomposition_key(self) -> tuple | None:
+        """What this path's one decomposition depends on, besides the recordings: paths with
+        equal keys fitted on the same recordings hold the same thin SVD, and one can take
+        the other's (:meth:`fit_like`). ``None`` for paths that decompose otherwise (SBTR,
+        PLS-SVD) or not at all.
+        """
+        if not isinstance(self.path, DecompositionOption):
+            return None
+        spec = self.spec
+        return (spec.size, spec.stride, spec.predicts_centre, self.path.decomposition)
+
+    def fit_like(self, fitted: ReconstructionPath) -> ReconstructionPath:
+        """Take the scalers and the decomposition of ``fitted``, a path with the same
+        :attr:`decomposition_key` fitted on the recordings this one is meant for, instead of
+        decomposing again (a PCR path from a Ridge path, say); returns ``self``.
+        """
+        fitted._check_fitted()
+        key = self.decomposition_key
+        if key is None or key != fitted.decomposition_key:
+            raise ValueError(
+                f"fit_like needs a fitted path of the same window and decomposition, got keys "
+                f"{key} and {fitted.decomposition_key}."
+            )
+        for mine, theirs in ((self.x_scaler, fitted.x_scaler), (self.y_scaler, fitted.y_scaler)):
+            mine.mean_, mine.std_ = theirs.mean_.clone(), theirs.std_.clone()
+        self.path.adopt(fitted.path)
+        return self
+
     def default_grid(self) -> list:
         """Eq. 5.1 latent grid, or the 30-value ridge grid of section 7.1."""
         self._check_fitted()
@@ -455,7 +485,7 @@ class ReconstructionPath(_WindowedPipeline):
         grid = list(_checks.check_nonempty(list(grid), "grid"))
         chunk = _checks.check_int(chunk, "chunk", minimum=1)
         if self.spec.merge == "ada" and isinstance(self.path, RegularisationPath):
-            return self._ada_from_signal(z, grid)
+            return self._ada_from_signal(z, self.path.filters(grid))
         q, m = self.drive_channels, z.shape[-1]
         X = self.x_scaler(unfold(z, self.spec.size, self.spec.stride))
         out = []
@@ -466,16 +496,17 @@ class ReconstructionPath(_WindowedPipeline):
             out.append(merged.reshape(G, B, q, m))
         return torch.cat(out, 0)
 
-    def _ada_from_signal(self, z: Tensor, grid: list[Any]) -> Tensor:
-        """At stride 1 on long records an FIR filter inside and the exact merge at the ends
-        (:mod:`torchrr.functional.ada_fir`); otherwise the low-rank ADA."""
+    def _ada_from_signal(self, z: Tensor, filters: Tensor) -> Tensor:
+        """ADA-merged drives for the component weights ``filters`` ``(G, K)`` of the path's
+        grid values. At stride 1 on long records an FIR filter inside and the exact merge at
+        the ends (:mod:`torchrr.functional.ada_fir`); otherwise the low-rank ADA."""
         o, m = z.shape[1:]
         if self.spec.stride != 1 or not ada_path_fir_is_cheaper(m, self.spec.size):
-            return self._ada_lowrank(z, grid)
+            return self._ada_lowrank(z, filters)
         taps, const, level = ada_fir_taps(
             self.path.weights_,
             self.path.loadings_,
-            self.path.filters(grid),
+            filters,
             size=self.spec.size,
             in_channels=o,
             out_channels=self.drive_channels,
@@ -484,9 +515,11 @@ class ReconstructionPath(_WindowedPipeline):
             y_scale=self.y_scaler.std_,
             y_offset=self.y_scaler.mean_,
         )
-        return ada_path_fir(z, taps, const, level, edges=lambda part: self._ada_lowrank(part, grid))
+        return ada_path_fir(
+            z, taps, const, level, edges=lambda part: self._ada_lowrank(part, filters)
+        )
 
-    def _ada_lowrank(self, z: Tensor, grid: list[Any]) -> Tensor:
+    def _ada_lowrank(self, z: Tensor, filters: Tensor) -> Tensor:
         """Scores from the raw signal (by FFT when cheaper), then the low-rank ADA."""
         scores = window_scores(
             z,
@@ -499,7 +532,7 @@ class ReconstructionPath(_WindowedPipeline):
         return ada_path(
             scores,
             self.path.loadings_,
-            self.path.filters(grid),
+            filters,
             self.spec,
             channels=self.drive_channels,
             length=z.shape[-1],
@@ -524,6 +557,57 @@ class ReconstructionPath(_WindowedPipeline):
         rec.x_scaler.load_state_dict(self.x_scaler.state_dict())
         rec.y_scaler.load_state_dict(self.y_scaler.state_dict())
         return rec
+
+
+def reconstruct_shared(
+    paths: Sequence[ReconstructionPath], z: Tensor, grids: Sequence[Sequence[Any]]
+) -> list[Tensor]:
+    """Drives along the grids of several fitted paths that share one decomposition, in one
+    evaluation.
+
+    Paths of one window specification (size, stride, ADA merge, fill) whose
+    :attr:`~ReconstructionPath.decomposition_key` agrees and that hold the same
+    decomposition (made by :meth:`~ReconstructionPath.fit_like`) differ only in how they
+    weigh its components: PCR's weights are ``V S^-1``, Ridge's ``V``. Their grids are then
+    one grid of the first path, with each path's filters rescaled to its weights, so the
+    window scores and the merge are computed once for all (PCR and Ridge on one window cost
+    about one path). Any other set of paths is reconstructed one path after the other.
+
+    Args:
+        paths: fitted paths.
+        z: responses ``(B, o, m)``.
+        grids: one grid per path.
+
+    Returns:
+        One ``(G_i, B, q, m)`` tensor per path, as its :meth:`~ReconstructionPath.reconstruct_path`.
+    """
+    paths, grids = list(paths), [list(_checks.check_nonempty(list(g), "grid")) for g in grids]
+    if len(paths) != len(grids):
+        raise ValueError(f"Give one grid per path, got {len(paths)} paths and {len(grids)} grids.")
+    base = _checks.check_nonempty(paths, "paths")[0]
+    if not _joint(paths):
+        return [p.reconstruct_path(z, g) for p, g in zip(paths, grids)]
+    z = base._check_responses(z)
+    for p in paths[1:]:
+        p._check_fitted()
+    scale = base.path.component_scale()
+    filters = [p.path.filters(g) * (p.path.component_scale() / scale) for p, g in zip(paths, grids)]
+    drives = base._ada_from_signal(z, torch.cat(filters, 0))
+    return list(drives.split([len(g) for g in grids]))
+
+
+def _joint(paths: Sequence[ReconstructionPath]) -> bool:
+    """Whether :func:`reconstruct_shared` can evaluate ``paths`` as one path."""
+    base = paths[0]
+    if base.spec.merge != "ada" or base.decomposition_key is None:
+        return False
+    s0 = base.path.singular_values_
+    for p in paths[1:]:
+        s = p.path.singular_values_
+        same = p.spec == base.spec and p.decomposition_key == base.decomposition_key
+        if not same or s is None or s0 is None or s.shape != s0.shape or not torch.equal(s, s0):
+            return False
+    return True
 
 
 class ResampledReconstructor(Params, nn.Module):

@@ -1,8 +1,10 @@
 """The dissertation's studies, run from YAML configs.
 
 Run a study with ``python -m torchrr.experiments configs/merge_methods.yaml [--out DIR]
-[--quick] [--quiet] [--case NAME ...] [--overwrite | --resume]`` or the ``torchrr`` console
-script. Each case follows
+[--quick] [--quiet] [--case NAME ...] [--workers N] [--overwrite | --resume]`` or the
+``torchrr`` console script (``--workers N``: the window configurations of each search are
+scored in ``N`` worker processes, one torch thread each, with the serial run's results).
+Each case follows
 the procedure of section 4.6: APRBS training and validation drives and an ISO 8608 test road
 (section 4.1), padded with dead time (section 4.1.4) and passed through the rig; a grid
 search over window configurations and the regularisation path, scored by validation output
@@ -75,8 +77,10 @@ before anything is computed. Top level (:class:`~torchrr.experiments.config.Stud
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import traceback
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from torchrr.experiments import folder
@@ -96,6 +100,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--quick", action="store_true", help="tiny grids, for smoke runs")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--case", action="append", default=None, help="run only this case")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="score window configurations in this many worker processes (one thread each)",
+    )
     again = parser.add_mutually_exclusive_group()
     again.add_argument(
         "--overwrite",
@@ -120,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.out is not None and len(args.configs) > 1:
         parser.error("--out takes one config; omit it to use runs/<name> per study.")
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be at least 1, got {args.workers}.")
     try:
         # Every config and output folder is checked before any study runs.
         configs = [load_config(path, quick=args.quick) for path in args.configs]
@@ -130,6 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as err:
         print(f"torchrr: {err}", file=sys.stderr)
         return 2
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if args.workers is not None:
+            pool = stack.enter_context(ProcessPoolExecutor(args.workers))
+        return _run_configs(configs, args, pool)
+
+
+def _run_configs(configs: list, args: argparse.Namespace, pool: ProcessPoolExecutor | None) -> int:
     for config in configs:
         try:
             doc = run_study(
@@ -140,6 +160,7 @@ def main(argv: list[str] | None = None) -> int:
                 cases=args.case,
                 overwrite=args.overwrite,
                 resume=args.resume,
+                executor=pool,
             )
         except ValueError as err:
             print(f"torchrr: {config['name']}: {err}", file=sys.stderr)

@@ -8,6 +8,7 @@ import statistics
 import time
 import warnings
 from collections.abc import Callable, Mapping
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
@@ -214,8 +215,10 @@ def search_case(
     sizes: list[int],
     templates: list[Any],
     verbose: bool,
+    executor: Executor | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, float]]:
-    """Every grid cell of one case scored through the lab rig (no refit)."""
+    """Every grid cell of one case scored through the lab rig (no refit), on ``executor``
+    when one is given (see :func:`~torchrr.selection.grid_search`)."""
     grid = run["grid"]
     common = dict(
         train=(sets["train"]["u"], sets["train"]["z"]),
@@ -231,13 +234,14 @@ def search_case(
         rig_batch=int(grid["rig_batch"]),
         limits=drive_limits(run),
         verbose=verbose,
+        executor=executor,
     )
     groups = (
         [(sizes, _strides_for(sizes[0], grid))]
         if grid["overlaps"] is None
         else [([s], _strides_for(s, grid)) for s in sizes]
     )
-    ignored = ("cost", "rig_batch", "limits", "verbose")
+    ignored = ("cost", "rig_batch", "limits", "verbose", "executor")
     checks = {k: v for k, v in common.items() if k not in ignored}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SkippedCellsWarning)
@@ -305,6 +309,7 @@ def run_case(
     seed_offset: int = 0,
     signal_seed_offset: int | None = None,
     verbose: bool = False,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """One case: simulate the sets, cross-validate through the rig, refit, evaluate.
 
@@ -315,6 +320,9 @@ def run_case(
             A study repeat with ``reseed: noise`` keeps the signals (offset 0) and redraws
             only the noise.
         verbose: progress bars.
+        executor: where the search scores its window configurations (a process pool, a
+            Dask cluster's executor; see :func:`~torchrr.selection.grid_search`); ``None``:
+            one after the other here. The results are those of the serial run.
 
     Returns:
         ``mffe`` (set -> signal -> MFFE %, against the recorded targets), ``mffe_clean``
@@ -337,7 +345,7 @@ def run_case(
     # The templates the search uses, so that the refit keeps every hyper-parameter.
     templates = regressor_templates(grid["regressors"], grid["decomposition"])
     sizes = window_samples(lengths, fs_model)
-    table, found = search_case(run, systems, sets, sizes, templates, verbose)
+    table, found = search_case(run, systems, sets, sizes, templates, verbose, executor)
     timings.update(found)
     best = choose(table)
     # The final model (section 4.4.3), refit on the data that ``refit`` names.
@@ -479,7 +487,9 @@ def _case_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
     }
 
 
-def _run_repeats(config: Mapping[str, Any], name: str, verbose: bool) -> list[dict[str, Any]]:
+def _run_repeats(
+    config: Mapping[str, Any], name: str, verbose: bool, executor: Executor | None
+) -> list[dict[str, Any]]:
     """Every repeat of one case (section 7.2's paired repeats)."""
     runs = []
     reseed = config.get("reseed", "noise")
@@ -489,6 +499,7 @@ def _run_repeats(config: Mapping[str, Any], name: str, verbose: bool) -> list[di
             seed_offset=1000 * r,
             signal_seed_offset=1000 * r if reseed == "all" else 0,
             verbose=verbose,
+            executor=executor,
         )
         runs.append(res)
         if verbose:
@@ -503,7 +514,12 @@ def _run_repeats(config: Mapping[str, Any], name: str, verbose: bool) -> list[di
 
 
 def _run_cases(
-    config: Mapping[str, Any], names: list[str], out_dir: Path, resume: bool, verbose: bool
+    config: Mapping[str, Any],
+    names: list[str],
+    out_dir: Path,
+    resume: bool,
+    verbose: bool,
+    executor: Executor | None,
 ) -> dict[str, list[dict[str, Any]]]:
     """Run (or, resuming, load) every case, recording each one as soon as it finishes."""
     results: dict[str, list[dict[str, Any]]] = {}
@@ -515,7 +531,7 @@ def _run_cases(
                 print(f"[{config['name']}] {name}: finished by an earlier run, kept", flush=True)
         else:
             try:
-                runs = _run_repeats(config, name, verbose)
+                runs = _run_repeats(config, name, verbose, executor)
             except Exception as err:
                 raise CaseFailedError(name, list(results), out_dir, err) from err
             folder.write_case(out_dir, name, runs, settings)
@@ -532,6 +548,7 @@ def run_study(
     cases: list[str] | None = None,
     overwrite: bool = False,
     resume: bool = False,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Run every case of a study and write its tables, hyper-parameters and figures.
 
@@ -550,6 +567,8 @@ def run_study(
         overwrite: reuse a non-empty folder, removing the files of the earlier run first.
         resume: reuse a non-empty folder, keeping the cases its records hold (recorded
             with the same settings) and running only the others.
+        executor: scores each case's window configurations (see :func:`run_case`); the
+            caller owns it and shuts it down.
 
     Returns:
         The results document that is also written to ``results.json``, with ``files``: the
@@ -570,7 +589,7 @@ def run_study(
     out_dir = output_folder(config, out)
     folder.prepare(out_dir, overwrite=overwrite, resume=resume)
     t0 = time.perf_counter()
-    results = _run_cases(config, names, out_dir, resume, verbose)
+    results = _run_cases(config, names, out_dir, resume, verbose, executor)
     wall = time.perf_counter() - t0
 
     reseed = config.get("reseed", "noise")

@@ -109,8 +109,8 @@ def ada_lowrank(
     g = filters.shape[0]
     nfft = scipy.fft.next_fast_len(span, real=True)
     nfreq = nfft // 2 + 1
-    spec = torch.zeros(g, b, channels, nfreq, dtype=torch.promote_types(scores.dtype, torch.cfloat))
-    spec = spec.to(scores.device)
+    dtype = torch.promote_types(scores.dtype, torch.cfloat)
+    spec = torch.zeros(g, b, channels, nfreq, dtype=dtype, device=scores.device)
     chunk = max(1, _CHUNK_ELEMENTS // max(1, b * channels * nfreq))
     for k0 in range(0, k, chunk):
         k1 = min(k, k0 + chunk)

@@ -9,7 +9,7 @@ import time
 import warnings
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
@@ -22,10 +22,7 @@ from torchrr.limits import DriveLimits, worst_status
 from torchrr.maps import has_path
 from torchrr.nn.regressors import LatentRankError
 from torchrr.params import clone
-from torchrr.reconstruct import (
-    ReconstructionPath,
-    ResponseReconstructor,
-)
+from torchrr.reconstruct import ReconstructionPath, ResponseReconstructor, reconstruct_shared
 from torchrr.scoring import RigFault, channel_names, score_drives
 from torchrr.selection.errors import RigErrorWarning
 from torchrr.selection.plan import (
@@ -41,14 +38,124 @@ from torchrr.signals import resample_to_length
 __all__ = ["CandidateOutcome", "limit_status", "score_candidate", "score_search", "score_unit"]
 
 
+def share_key(cand: Candidate) -> tuple | None:
+    """The decomposition a candidate's path shares with others on the same recordings
+    (:attr:`~torchrr.reconstruct.ReconstructionPath.decomposition_key`), or ``None``."""
+    if cand.regularisation is None or not has_path(cand.regressor):
+        return None
+    s = cand.spec
+    path = ReconstructionPath(s.size, cand.regressor, stride=s.stride, merge=s.merge, fill=s.fill)
+    return path.decomposition_key
+
+
+def share_groups(plan: Sequence[tuple[Candidate, Mapping[str, Any]]]) -> list[list[int]]:
+    """Indices into ``plan`` grouped by :func:`share_key`, each group and the groups in plan
+    order; a candidate without a key is a group of its own."""
+    groups: dict[Any, list[int]] = {}
+    for i, (cand, _) in enumerate(plan):
+        key = share_key(cand)
+        groups.setdefault(("alone", i) if key is None else key, []).append(i)
+    return list(groups.values())
+
+
+@dataclass
+class SharedFits:
+    """What the candidates of a search share (:func:`share_key`): one decomposition per key,
+    and the validation drives that a candidate's first companion reconstructed for it.
+
+    Attributes:
+        members: the plan's ``(candidate, grids)`` pairs by share key.
+        paths: the fitted path of each key that later candidates take.
+        drives: ``(drives, grid, max_components)`` by ``id(candidate)``, for candidates whose
+            drives were reconstructed jointly with an earlier one (:func:`reconstruct_shared`).
+    """
+
+    members: dict[Any, list[tuple[Candidate, Mapping[str, Any]]]]
+    paths: dict[Any, ReconstructionPath] = field(default_factory=dict)
+    drives: dict[int, tuple[Tensor | None, list[Any], int | None]] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, plan: Sequence[tuple[Candidate, Mapping[str, Any]]]) -> SharedFits:
+        members: dict[Any, list] = {}
+        for cand, grids in plan:
+            key = share_key(cand)
+            if key is not None:
+                members.setdefault(key, []).append((cand, grids))
+        return cls(members)
+
+    def release(self, cand: Candidate) -> None:
+        """Forget ``cand``'s decomposition once the last candidate of its key is done."""
+        key = share_key(cand)
+        if key is not None and self.members.get(key, [(None, None)])[-1][0] is cand:
+            self.paths.pop(key, None)
+
+
+def _fitted_path(
+    cand: Candidate, u_fit: list[Tensor], z_fit: list[Tensor], shared: SharedFits | None
+) -> ReconstructionPath:
+    """``cand``'s path fitted on the training recordings, or made from the decomposition of
+    a path in ``shared`` with the same key (PCR and Ridge on one window: one SVD)."""
+    s = cand.spec
+    path = ReconstructionPath(s.size, cand.regressor, stride=s.stride, merge=s.merge, fill=s.fill)
+    key = path.decomposition_key
+    if shared is None or key is None:
+        return path.fit(u_fit, z_fit)
+    if key in shared.paths:
+        return path.fit_like(shared.paths[key])
+    shared.paths[key] = path.fit(u_fit, z_fit)
+    return path
+
+
+def _path_grid(path: ReconstructionPath, cand: Candidate, grids: Mapping[str, Any]) -> list:
+    name = cand.regularisation
+    return regularisation_grid(path, name, grids.get(name, DEFAULT_GRIDS.get(name)), cand.spec)
+
+
+def _path_drives(
+    cand: Candidate, path: ReconstructionPath, grid: list, z: Tensor, shared: SharedFits | None
+) -> Tensor:
+    """``cand``'s drives along ``grid``; with ``shared``, those of its companions (same
+    decomposition and window specification, not yet scored) too, in one evaluation."""
+    key = path.decomposition_key
+    if shared is None or key is None:
+        return path.reconstruct_path(z, grid)
+    companions, paths, grid_list = [], [path], [grid]
+    after = False
+    for other, other_grids in shared.members.get(key, []):
+        if other is cand:
+            after = True
+        elif after and other.spec == cand.spec and id(other) not in shared.drives:
+            s = other.spec
+            mate = ReconstructionPath(
+                s.size, other.regressor, stride=s.stride, merge=s.merge, fill=s.fill
+            ).fit_like(path)
+            mate_grid = _path_grid(mate, other, other_grids)
+            if not mate_grid:
+                shared.drives[id(other)] = (None, [], mate.max_components)
+                continue
+            companions.append((other, mate))
+            paths.append(mate)
+            grid_list.append(mate_grid)
+    drives = reconstruct_shared(paths, z, grid_list)
+    for (other, mate), d, g in zip(companions, drives[1:], grid_list[1:]):
+        shared.drives[id(other)] = (d, g, mate.max_components)
+    return drives[0]
+
+
 def _candidate_drives(
-    cand: Candidate, data: SearchData, grids: Mapping[str, Any], timings: dict[str, float]
+    cand: Candidate,
+    data: SearchData,
+    grids: Mapping[str, Any],
+    timings: dict[str, float],
+    shared: SharedFits | None = None,
 ) -> tuple[Tensor | None, list[Any], int | None]:
     """Validation drives ``(G, B, q, m)`` at the model rate for every grid value of ``cand``.
 
-    Regressors with a ``path()`` are decomposed once; others are fitted once per value, and
-    latent counts that their fit refuses (:class:`~torchrr.nn.regressors.LatentRankError`)
-    are skipped with a :class:`SkippedCellsWarning`.
+    Regressors with a ``path()`` are decomposed once, and with ``shared`` once for all the
+    candidates of one :func:`share_key` (their drives then come from one evaluation, see
+    :func:`_path_drives`); others are fitted once per value, and latent counts that their
+    fit refuses (:class:`~torchrr.nn.regressors.LatentRankError`) are skipped with a
+    :class:`SkippedCellsWarning`.
     """
     t0 = time.perf_counter()
     u_fit, z_fit = [r[None] for r in data.u_fit], [r[None] for r in data.z_fit]
@@ -56,13 +163,15 @@ def _candidate_drives(
     window = dict(stride=s.stride, merge=s.merge, fill=s.fill)
     name = cand.regularisation
     if name is not None and has_path(cand.regressor):
-        path = ReconstructionPath(s.size, cand.regressor, **window).fit(u_fit, z_fit)
+        if shared is not None and id(cand) in shared.drives:
+            return shared.drives.pop(id(cand))
+        path = _fitted_path(cand, u_fit, z_fit, shared)
         t1 = time.perf_counter()
         _add(timings, "fit_path", t1 - t0)
-        grid = regularisation_grid(path, name, grids.get(name, DEFAULT_GRIDS.get(name)), s)
+        grid = _path_grid(path, cand, grids)
         if not grid:
             return None, [], path.max_components
-        drives = path.reconstruct_path(data.z_val_model, grid)
+        drives = _path_drives(cand, path, grid, data.z_val_model, shared)
         _add(timings, "reconstruct", time.perf_counter() - t1)
         return drives, grid, path.max_components
     grid = [None]
@@ -103,6 +212,7 @@ def score_candidate(
     error_score: float | str = math.inf,
     faults: list[RigFault] | None = None,
     limits: DriveLimits | None = None,
+    shared: SharedFits | None = None,
 ) -> list[dict[str, Any]]:
     """Fit one candidate, reconstruct the validation drives along its grid, score them.
 
@@ -120,13 +230,15 @@ def score_candidate(
         limits: drive limits (:class:`~torchrr.limits.DriveLimits`): drives are limited
             before they are played, and each row has ``"limits"``, the worst status of its
             drives (``"ok"``, ``"scaled"``, ``"clipped"`` or ``"refused"``).
+        shared: what the search's candidates share (:class:`SharedFits`), taken and filled
+            in place: a candidate whose decomposition is there does not decompose again.
 
     Returns:
         One table row per grid value (empty when every explicit value was skipped).
     """
     error_score = _checks.check_error_score(error_score)
     timings = {} if timings is None else timings
-    u_hat, grid, max_components = _candidate_drives(cand, data, grids, timings)
+    u_hat, grid, max_components = _candidate_drives(cand, data, grids, timings, shared)
     if u_hat is None:
         return []
     t0 = time.perf_counter()
@@ -254,6 +366,7 @@ def score_unit(
     limits: DriveLimits | None = None,
     parent: int | None = None,
     worker_threads: int | None = None,
+    shared: SharedFits | None = None,
 ) -> CandidateOutcome:
     """The work unit of a search: :func:`score_candidate` with its warnings recorded.
 
@@ -265,6 +378,7 @@ def score_unit(
             :func:`score_candidate`.
         parent: the process id of the search's caller.
         worker_threads: torch threads in a worker process; ``None`` leaves them alone.
+        shared: as :func:`score_candidate`.
 
     Returns:
         A :class:`CandidateOutcome`.
@@ -286,17 +400,29 @@ def score_unit(
             error_score=error_score,
             faults=faults,
             limits=limits,
+            shared=shared,
         )
     error = faults[-1].error if faults else None
     drives = len(rows) * data.u_val.shape[0]
     return CandidateOutcome(rows, len(faults), drives, error, caught, timings)
 
 
-def _remote_unit(*args: Any, **kwargs: Any) -> CandidateOutcome:
-    """:func:`score_unit` whose rig exception survives the way back from a worker process."""
-    out = score_unit(*args, **kwargs)
-    out.error = portable_error(out.error)
-    return out
+def _remote_group(
+    rig: Any,
+    items: Sequence[tuple[Candidate, Mapping[str, Any]]],
+    data: SearchData,
+    cost: Sequence[str],
+    **kwargs: Any,
+) -> list[CandidateOutcome]:
+    """:func:`score_unit` for candidates that share one decomposition, in order, with their
+    rig exceptions made to survive the way back from a worker process."""
+    shared = SharedFits.of(items)
+    outs = []
+    for cand, grids in items:
+        out = score_unit(rig, cand, data, grids, cost, shared=shared, **kwargs)
+        out.error = portable_error(out.error)
+        outs.append(out)
+    return outs
 
 
 def _take(out: CandidateOutcome, answered: bool, timings: dict[str, float]) -> bool:
@@ -356,10 +482,12 @@ def score_search(
         return _score_on(executor, rig, plan, data, cost, kw, timings, verbose, worker_threads)
     table: list[dict[str, Any]] = []
     answered = False  # has the rig returned a response (finite or diverged) yet
+    shared = SharedFits.of(plan)
     for cand, grids in tqdm(plan, disable=not verbose, desc="grid_search"):
-        out = score_unit(rig, cand, data, grids, cost, **kw)
+        out = score_unit(rig, cand, data, grids, cost, shared=shared, **kw)
         answered = _take(out, answered, timings)
         table += out.rows
+        shared.release(cand)
     return table
 
 
@@ -374,7 +502,8 @@ def _score_on(
     verbose: bool,
     worker_threads: int | None,
 ) -> list[dict[str, Any]]:
-    """:func:`score_search` on an executor: one work unit per candidate, taken as they finish.
+    """:func:`score_search` on an executor: one work unit per group of candidates that share a
+    decomposition (:func:`share_groups`; one per candidate otherwise), taken as they finish.
 
     Warnings are re-issued in the order of ``plan`` (each candidate once those before it have
     finished), so the caller sees what a serial search shows. Work not yet started is
@@ -384,8 +513,9 @@ def _score_on(
     check_picklable(executor, {"rig": rig, **regressors})
     kw = dict(kw, parent=os.getpid(), worker_threads=worker_threads)
     futures = {
-        executor.submit(_remote_unit, rig, cand, data, grids, list(cost), **kw): i
-        for i, (cand, grids) in enumerate(plan)
+        executor.submit(_remote_group, rig, [plan[i] for i in group], data, list(cost), **kw): group
+        # The longest windows first: the last task to start is then a short one.
+        for group in sorted(share_groups(plan), key=lambda g: -plan[g[0]][0].spec.size)
     }
     outcomes: list[CandidateOutcome | None] = [None] * len(plan)
     done = 0  # candidates whose warnings are re-issued, in plan order
@@ -393,12 +523,13 @@ def _score_on(
     try:
         with tqdm(total=len(plan), disable=not verbose, desc="grid_search") as bar:
             for future in as_completed(futures):
-                out = future.result()
-                bar.update(1)
-                if not answered and 0 < out.faults == out.drives:
-                    _take(out, False, timings)  # a broken rig: raises
-                answered = answered or out.faults < out.drives
-                outcomes[futures[future]] = out
+                group_outs = future.result()
+                bar.update(len(group_outs))
+                for i, out in zip(futures[future], group_outs):
+                    if not answered and 0 < out.faults == out.drives:
+                        _take(out, False, timings)  # a broken rig: raises
+                    answered = answered or out.faults < out.drives
+                    outcomes[i] = out
                 while done < len(plan) and outcomes[done] is not None:
                     _take(outcomes[done], True, timings)
                     done += 1

@@ -321,6 +321,38 @@ class DecompositionOption:
         u, s, v, _ = svd_flipped(X)
         self._store(s, v, u.mT @ Y)
 
+    def adopt(self, source: DecompositionOption) -> DecompositionOption:
+        """Take the decomposition of ``source``, a fitted PCR or Ridge path, instead of
+        decomposing again; returns ``self``.
+
+        Both paths store one thin SVD of the same X (``s``, ``V``, ``U'Y``) and differ only in
+        their filters, so a search that sweeps PCR and Ridge on one window configuration
+        decomposes once. The right singular vectors are recovered from ``source``'s weights
+        (``V S^-1`` for PCR), which costs one rounding. The buffers are copies: refitting
+        either path leaves the other alone.
+        """
+        if not isinstance(source, DecompositionOption):
+            raise TypeError(f"adopt takes a fitted PCR or Ridge path, got {type(source).__name__}.")
+        check_fitted(source, "singular_values_", "weights_", "loadings_")
+        s = source.singular_values_.clone()
+        self._store(s, source._vectors(), source.loadings_.clone())
+        cutoff = source.gram_cutoff_
+        self.gram_cutoff_ = None if cutoff is None else cutoff.clone()
+        return self
+
+    def _vectors(self) -> Tensor:
+        """The right singular vectors ``V`` that :meth:`_weights` turned into ``weights_``."""
+        raise TypeError(f"{type(self).__name__} does not define its weights.")
+
+    def component_scale(self) -> Tensor:
+        """The column scale ``c`` of ``weights_ = V diag(c)`` (``1 / s`` for PCR, ones for
+        Ridge): paths of one decomposition predict alike with filters times ``c``.
+
+        Shape:
+            - output: ``(K,)``.
+        """
+        raise TypeError(f"{type(self).__name__} does not define its weights.")
+
     def _store(self, s: Tensor, v: Tensor, loadings: Tensor) -> None:
         self.gram_cutoff_ = None
         self.singular_values_ = s

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from torch import Tensor
 
+from torchrr._checks import check_fitted
 from torchrr.nn.regressors.base import (
     LatentRegressor,
     check_decomposition,
@@ -98,3 +99,10 @@ class PCRPath(DecompositionOption, LatentPath):
 
     def _weights(self, v: Tensor, s: Tensor) -> Tensor:
         return v / s  # eq. 3.19
+
+    def _vectors(self) -> Tensor:
+        return self.weights_ * self.singular_values_
+
+    def component_scale(self) -> Tensor:
+        check_fitted(self, "singular_values_")
+        return 1.0 / self.singular_values_

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import torch
 from torch import Tensor
 
-from torchrr._checks import check_positive
+from torchrr._checks import check_fitted, check_positive
 from torchrr.nn.regressors.base import (
     LinearRegressor,
     check_decomposition,
@@ -101,3 +102,10 @@ class RidgePath(DecompositionOption, AlphaPath):
 
     def _weights(self, v: Tensor, s: Tensor) -> Tensor:
         return v  # the filter factors of eq. 3.23 carry the singular values
+
+    def _vectors(self) -> Tensor:
+        return self.weights_.clone()
+
+    def component_scale(self) -> Tensor:
+        check_fitted(self, "singular_values_")
+        return torch.ones_like(self.singular_values_)

@@ -1,0 +1,45 @@
+# Stride-1 ADA on the nonlinear quarter car at the dissertation's 1 kHz (section 5.5).
+name: max_overlap_nonlinear
+title: ADA at maximum overlap on the nonlinear car at 1 kHz, PCR and Ridge paths (Table 5.15, stride 1)
+reference: Section 5.5, Tables 5.14, 5.15 and 5.16 (nonlinear case, stride 1)
+description: >
+  Nonlinear car (k_NL = 1.28e7 N/m^3, k_R = 80e3 N/m), sprung acceleration + spring
+  deflection, ADA at stride 1. PCR along the eq. 5.1 latent grid and Ridge along section
+  7.1's 30 constants, both taken from one structured decomposition per window length (the
+  Gram matrix and cross-products from the signals, then eigh). Window length, regressor and
+  regularisation chosen by validation spring-deflection MFFE.
+reduced: >
+  Not in rate or grid: 1 kHz and 25 window lengths in [0.1, 4] s. Regressors: PCR and Ridge
+  instead of SBTR (the structured route decomposes PCR and Ridge; SBTR needs the window
+  matrix). Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the
+  other studies (Table 5.2's parameters are not in the text). The training record is
+  windowed as recorded (padded: [val, test], Table 5.12's window count) and the APRBS drives
+  are sampled through an anti-aliasing filter (antialias: true). --quick runs at 50 Hz.
+rig: {kind: quarter_car, fs: 1000.0, linear: false}
+sensors: [sprung_acc, spring_defl]
+cost: [spring_defl]
+signals:
+  dead_time: auto
+  padded: [val, test]
+  train: {kind: aprbs, duration: 26.3, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 0, antialias: true}
+  val: {kind: aprbs, duration: 15.9, hold: 0.2, max_rate: 10.0, low: -0.1, high: 0.1, seed: 1, antialias: true}
+  test: {kind: iso8608, duration: 10.0, road_class: C, speed: 10.0, band: [0.01, 2.5], seed: 2}
+grid:
+  window_lengths: {start: 0.1, stop: 4.0, num: 25}
+  strides: [1]
+  merges: [ada]
+  regressors: [pcr, ridge]
+  latent_grid: eq5.1
+  decomposition: structured
+cases:
+  - {name: nonlinear stride 1}
+figures: {test: true, zoom: [4.0, 7.0]}
+quick:
+  rig: {fs: 50.0}
+  signals:
+    dead_time: 1.0
+    train: {duration: 8.0}
+    val: {duration: 5.0}
+    test: {duration: 4.0}
+  grid: {window_lengths: [0.2, 0.5]}
+  figures: {zoom: null}
