@@ -48,3 +48,26 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
   figures: {zoom: null}
+full_note: >
+  Rates and windows as Table 7.11: 250 Hz (linear) / 350 Hz (nonlinear), 50 window lengths
+  in [0.1, 12] s. ADA-RR decomposes by the Gram route (eigh of the smaller of X'X and XX';
+  at 350 Hz the longest windows have fewer rows than columns). Road: ISO 8608 class C at
+  10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default (Table 5.2's parameters are not
+  in the text). The APRBS drives are sampled through the anti-aliasing filter and the
+  training record is windowed as recorded (padded: [val, test]).
+full:
+  rig: {fs: 250.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid: {window_lengths: {start: 0.1, stop: 12.0, num: 50}}
+  cases:
+    - {name: linear FIR-RR, grid: {regressors: [fir_ridge]}}
+    - {name: linear FIR-T, grid: {regressors: [fir_triangular]}}
+    - {name: linear FIR-DT, grid: {regressors: [fir_difference_triangular]}}
+    - {name: linear ADA-RR, grid: {regressors: [ridge], alpha_grid: dissertation, decomposition: gram}}
+    - {name: nonlinear FIR-RR, rig: {linear: false, fs: 350.0}, grid: {regressors: [fir_ridge]}}
+    - {name: nonlinear FIR-T, rig: {linear: false, fs: 350.0}, grid: {regressors: [fir_triangular]}}
+    - {name: nonlinear FIR-DT, rig: {linear: false, fs: 350.0}, grid: {regressors: [fir_difference_triangular]}}
+    - {name: nonlinear ADA-RR, rig: {linear: false, fs: 350.0}, grid: {regressors: [ridge], alpha_grid: dissertation, decomposition: gram}}

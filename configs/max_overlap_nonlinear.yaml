@@ -9,7 +9,9 @@ description: >
   Gram matrix and cross-products from the signals, then eigh). Window length, regressor and
   regularisation chosen by validation spring-deflection MFFE.
 reduced: >
-  Not in rate or grid: 1 kHz and 25 window lengths in [0.1, 4] s. Regressors: PCR and Ridge
+  Not in rate: 1 kHz. Window lengths: 25 in [0.1, 4] s, against Table 5.14's 25 in [0.1, 6] s
+  (the dissertation chose 5.51 s, Table 5.16): windows above 4 s (p above 8000) would take
+  the study past its time budget on two cores. Regressors: PCR and Ridge
   instead of SBTR (the structured route decomposes PCR and Ridge; SBTR needs the window
   matrix). Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the
   other studies (Table 5.2's parameters are not in the text). The training record is

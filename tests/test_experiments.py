@@ -119,6 +119,11 @@ def test_shipped_configs_validate() -> None:
             config = load_config(root / f"{name}.yaml", quick=quick)
             assert config["name"] == name
             assert config["reduced"], f"{name} must say what was reduced"
+    full = load_config(root / "fir_comparison.yaml", full=True)
+    assert {r["rig"]["fs"] for r in full["runs"].values()} == {250.0, 350.0}
+    assert full["reduced"] == full["full_note"] and "Table 7.11" in full["reduced"]
+    at_scale = load_config(root / "max_overlap_nonlinear.yaml")
+    assert at_scale["runs"]["nonlinear stride 1"]["rig"]["fs"] == 1000.0
 
 
 @pytest.mark.parametrize(
@@ -479,3 +484,20 @@ def test_unpadded_training_record_is_windowed_as_recorded(tmp_path: Path) -> Non
     assert torch.equal(core, sets["train"]["u"])
     scores = run_case(run)["mffe"]["train"]
     assert scores and all(math.isfinite(v) for v in scores.values())
+
+
+def test_workers_run_the_study_as_the_serial_run(tmp_path: Path) -> None:
+    """--workers N scores on a process pool; the results are the serial run's."""
+    root = Path(__file__).resolve().parents[1] / "configs"
+    config = str(root / "max_overlap_nonlinear.yaml")
+    for flags, out in (([], "serial"), (["--workers", "2"], "pool")):
+        assert main([config, "--quick", "--quiet", "--out", str(tmp_path / out), *flags]) == 0
+    serial, pool = (
+        json.loads((tmp_path / d / "results.json").read_text()) for d in ("serial", "pool")
+    )
+    case = "nonlinear stride 1"
+    assert pool["cases"][case]["best"] == serial["cases"][case]["best"]
+    for name, scores in serial["cases"][case]["mffe"].items():
+        assert pool["cases"][case]["mffe"][name] == pytest.approx(scores, rel=1e-8)
+    with pytest.raises(SystemExit):
+        main([config, "--quick", "--workers", "0"])

@@ -156,3 +156,32 @@ def test_rk45_rig_from_a_config() -> None:
     run = validate(study(rig={"fs": 50.0, "method": "rk45", "max_step": 0.02}))["runs"]["a"]
     lab = build_systems(run).lab
     assert lab.method == "rk45" and lab.max_step == 0.02 and not lab.differentiable
+
+
+def test_full_section_gives_the_dissertation_scale() -> None:
+    from torchrr.experiments.runner import output_folder
+
+    full = {"rig": {"fs": 250.0}, "grid": {"window_lengths": {"start": 0.1, "stop": 4.0, "num": 5}}}
+    raw = study(
+        rig={"fs": 50.0},
+        grid={"window_lengths": [1.0, 2.0]},
+        reduced="50 Hz",
+        full=full,
+        full_note="road band",
+        cases=[{"name": "a"}, {"name": "b", "grid": {"window_lengths": [3.0]}}],
+    )
+    default, scaled = validate(raw), validate(raw, full=True)
+    assert default["runs"]["a"]["rig"]["fs"] == 50.0 and default["reduced"] == "50 Hz"
+    assert output_folder(default).name == "typed"
+    for name in ("a", "b"):  # the full section's window lengths win over the cases' own
+        run = scaled["runs"][name]
+        assert run["rig"]["fs"] == 250.0 and run["grid"]["window_lengths"]["num"] == 5
+    assert scaled["reduced"] == "road band" and output_folder(scaled).name == "typed-full"
+    with pytest.raises(ValueError, match="exclude each other"):
+        validate(raw, quick=True, full=True)
+    with pytest.raises(ValueError, match="has no full section"):
+        validate(study(), full=True)
+    with pytest.raises(ValueError, match=r"full: .*fs"):
+        validate(study(full={"rig": {"fs": -1.0}}))  # checked whether or not applied
+    with pytest.raises(SystemExit):
+        main([str(Path("configs/fir_comparison.yaml")), "--quick", "--full"])

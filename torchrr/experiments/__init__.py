@@ -1,7 +1,7 @@
 """The dissertation's studies, run from YAML configs.
 
 Run a study with ``python -m torchrr.experiments configs/merge_methods.yaml [--out DIR]
-[--quick] [--quiet] [--case NAME ...] [--workers N] [--overwrite | --resume]`` or the
+[--quick | --full] [--quiet] [--case NAME ...] [--workers N] [--overwrite | --resume]`` or the
 ``torchrr`` console script (``--workers N``: the window configurations of each search are
 scored in ``N`` worker processes, one torch thread each, with the serial run's results).
 Each case follows
@@ -70,6 +70,11 @@ before anything is computed. Top level (:class:`~torchrr.experiments.config.Stud
     A partial study config applied with ``--quick`` on top of generic caps (at most two
     window lengths and strides, a short explicit latent grid, one repeat), for smoke runs
     and tests. It is type-checked whether or not it is applied.
+``full``, ``full_note``
+    A partial study config applied with ``--full``: the dissertation's sampling rate and
+    grid, for a study whose default is reduced so that it runs in minutes; ``full_note``
+    says what still differs. Results go to ``runs/<name>-full`` by default. Type-checked
+    whether or not it is applied.
 ``out``
     Default output folder.
 """
@@ -97,7 +102,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("configs", nargs="+", type=Path, help="study config file(s)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (one config)")
-    parser.add_argument("--quick", action="store_true", help="tiny grids, for smoke runs")
+    scale = parser.add_mutually_exclusive_group()
+    scale.add_argument("--quick", action="store_true", help="tiny grids, for smoke runs")
+    scale.add_argument(
+        "--full", action="store_true", help="the dissertation's rate and grid (the full section)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--case", action="append", default=None, help="run only this case")
     parser.add_argument(
@@ -134,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--workers must be at least 1, got {args.workers}.")
     try:
         # Every config and output folder is checked before any study runs.
-        configs = [load_config(path, quick=args.quick) for path in args.configs]
+        configs = [load_config(path, quick=args.quick, full=args.full) for path in args.configs]
         for config in configs:
             folder.check(
                 output_folder(config, args.out), overwrite=args.overwrite, resume=args.resume
@@ -156,6 +165,7 @@ def _run_configs(configs: list, args: argparse.Namespace, pool: ProcessPoolExecu
                 config,
                 out=args.out,
                 quick=args.quick,
+                full=args.full,
                 verbose=not args.quiet,
                 cases=args.case,
                 overwrite=args.overwrite,

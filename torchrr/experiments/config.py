@@ -404,6 +404,12 @@ class StudyConfig(RunConfig, _StudyText):
         figures: the figures.
         quick: a partial study config applied with ``--quick``, on top of generic caps
             (:data:`QUICK_DEFAULTS`, a short explicit latent grid, one repeat).
+        full: a partial study config applied with ``--full``: the dissertation's sampling
+            rate and grid for a study whose default is reduced (its window lengths replace
+            the cases' own, as the quick section's do), with ``full_note`` saying what still
+            differs.
+        full_note: what a ``--full`` run still changes from the dissertation (it replaces
+            ``reduced`` in the report).
         out: default output folder.
     """
 
@@ -414,6 +420,8 @@ class StudyConfig(RunConfig, _StudyText):
     table: TableConfig = field(default_factory=TableConfig)
     figures: FiguresConfig = field(default_factory=FiguresConfig)
     quick: dict[str, Any] = field(default_factory=dict)
+    full: dict[str, Any] = field(default_factory=dict)
+    full_note: str = ""
     out: str | None = None
 
 
@@ -863,6 +871,16 @@ def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
     return out
 
 
+def _lengths_win(config: dict[str, Any], section: Mapping[str, Any]) -> dict[str, Any]:
+    """The section's window lengths (if it gives them) replace the cases' own."""
+    lengths = (section.get("grid") or {}).get("window_lengths")
+    for case in config["cases"]:
+        if lengths is not None and isinstance(case.get("grid"), Mapping):
+            if "window_lengths" in case["grid"]:
+                case["grid"] = {**case["grid"], "window_lengths": lengths}
+    return config
+
+
 def _apply_quick(config: dict[str, Any], quick: Mapping[str, Any]) -> dict[str, Any]:
     """Shrink grids for smoke runs: generic caps on a config its ``quick`` section merged into.
 
@@ -942,12 +960,13 @@ def _check_slugs(names: list[str]) -> None:
         )
 
 
-def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
+def validate(config: Any, *, quick: bool = False, full: bool = False) -> dict[str, Any]:
     """Check a parsed config, fill in defaults and resolve every case.
 
     Args:
         config: the study config as parsed from YAML (see :class:`StudyConfig`).
         quick: apply the config's ``quick`` section and shrink the grids for a smoke run.
+        full: apply the config's ``full`` section: the dissertation's rate and grid.
 
     Returns:
         The config with defaults (run sections as written), plus ``runs``: the resolved
@@ -959,14 +978,33 @@ def validate(config: Any, *, quick: bool = False) -> dict[str, Any]:
             says the expected one), missing required keys, bad choices (it lists them),
             duplicate case names or an unknown baseline.
     """
+    if quick and full:
+        raise ValueError("quick and full exclude each other: choose one.")
     study = _parse_study(config)
-    # The quick section is a partial study config, read whether or not it is applied.
-    section = study["quick"]
-    patched = _parse_study(
-        deep_merge(study, section), "quick: ", "the quick section", cases="cases" in section
-    )
+    # The quick and full sections are partial study configs, read whether or not applied.
+    sections = {}
+    for name in ("quick", "full"):
+        section = study[name]
+        sections[name] = (
+            section,
+            _parse_study(
+                deep_merge(study, section),
+                f"{name}: ",
+                f"the {name} section",
+                cases="cases" in section,
+            ),
+        )
     if quick:
-        study = _apply_quick(patched, section)
+        study = _apply_quick(sections["quick"][1], sections["quick"][0])
+    if full:
+        if not study["full"]:
+            raise ValueError(
+                f"{study['name']} has no full section: its default already is the "
+                "dissertation's scale, or the study has no full version."
+            )
+        study = _lengths_win(sections["full"][1], sections["full"][0])
+        study["reduced"] = study["full_note"]
+        study["_full"] = True
     check_folder_name(study["name"], "name")
     names = [case["name"] for case in study["cases"]]
     dupes = sorted({n for n in names if names.count(n) > 1})
@@ -1038,7 +1076,7 @@ def _expanded_size(node: Any, sizes: dict[int, int], stack: set[int]) -> int:
     return size
 
 
-def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
+def load_config(path: str | Path, *, quick: bool = False, full: bool = False) -> dict[str, Any]:
     """Read a study config with a safe YAML loader and validate it (see :func:`validate`).
 
     The loader (:class:`ConfigLoader`) is ``yaml.SafeLoader`` that also refuses duplicate
@@ -1047,6 +1085,7 @@ def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
     Args:
         path: the YAML file.
         quick: apply the config's ``quick`` section and shrink the grids for a smoke run.
+        full: apply the config's ``full`` section (the dissertation's rate and grid).
 
     Raises:
         FileNotFoundError: when ``path`` does not exist.
@@ -1061,6 +1100,6 @@ def load_config(path: str | Path, *, quick: bool = False) -> dict[str, Any]:
         raise ValueError(f"{path}: not valid YAML: {err}") from err
     if config is None:
         raise ValueError(f"{path} is empty; a study needs at least a name and cases.")
-    config = validate(config, quick=quick)
+    config = validate(config, quick=quick, full=full)
     config["source"] = str(path)
     return config

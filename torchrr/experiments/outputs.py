@@ -154,7 +154,9 @@ def markdown(doc: Mapping[str, Any], config: Mapping[str, Any]) -> str:
         f"- signals: {first['signals']}",
         f"- noise: {first['noise']}",
         f"- refit (section 4.4.3) on: {first['refit']}",
-        f"- wall time: {doc['wall_time_s']:.1f} s" + (" (quick mode)" if doc["quick"] else ""),
+        f"- wall time: {doc['wall_time_s']:.1f} s"
+        + (" (quick mode)" if doc["quick"] else "")
+        + (" (full scale, --full)" if doc.get("full") else ""),
         "",
         "Per-case overrides are in `results.json` (`settings`).",
         "",

@@ -475,7 +475,8 @@ def _selected(config: Mapping[str, Any], cases: list[str] | None) -> list[str]:
 
 def output_folder(config: Mapping[str, Any], out: str | Path | None = None) -> Path:
     """The study's output folder: ``out``, else the config's ``out``, else ``runs/<name>``."""
-    return Path(out or config["out"] or Path("runs") / config["name"])
+    default = Path("runs") / (config["name"] + ("-full" if config.get("_full") else ""))
+    return Path(out or config["out"] or default)
 
 
 def _case_settings(config: Mapping[str, Any], name: str) -> dict[str, Any]:
@@ -544,6 +545,7 @@ def run_study(
     *,
     out: str | Path | None = None,
     quick: bool = False,
+    full: bool = False,
     verbose: bool = False,
     cases: list[str] | None = None,
     overwrite: bool = False,
@@ -580,9 +582,9 @@ def run_study(
         CaseFailedError: when a case fails; the finished cases stay recorded.
     """
     if not isinstance(config, Mapping):
-        config = cfg.load_config(config, quick=quick)
+        config = cfg.load_config(config, quick=quick, full=full)
     elif "runs" not in config:
-        config = cfg.validate(dict(config), quick=quick)
+        config = cfg.validate(dict(config), quick=quick, full=full)
     names = _selected(config, cases)
     for name in names:
         build_systems(config["runs"][name])  # sensor names, integration: refused up front
@@ -601,6 +603,7 @@ def run_study(
         "reference": config["reference"],
         "reduced": config["reduced"],
         "quick": bool(quick or config.get("_quick", False)),
+        "full": bool(full or config.get("_full", False)),
         "repeats": config["repeats"],
         "reseed": reseed,
         "baseline": config["baseline"],

@@ -91,9 +91,11 @@ def grid_search(
         executor: ``None`` to score the window configurations one after the other, or any
             :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, a
             ``ThreadPoolExecutor``, a Dask cluster's ``distributed.Client.get_executor()``)
-            that scores one configuration (candidate) per task: its path fitted on the
-            training data, the validation drives reconstructed along its grid and run
-            through the rig. The table, its order, the chosen cell and the refit model are
+            that scores one window configuration per task, the longest windows first: its
+            path fitted on the training data, the validation drives reconstructed along
+            its grid and run through the rig, for every regressor that shares the
+            configuration's decomposition (PCR and Ridge: one SVD, one reconstruction; a
+            serial search shares them too). The table, its order, the chosen cell and the refit model are
             those of the serial search; the progress bar advances as candidates finish, and
             the warnings of each candidate (:class:`RigErrorWarning` included) are re-issued
             here in the serial order. Except for a thread pool, the rig and the regressors
