@@ -215,18 +215,36 @@ def study(config: str, workers: int, reference_workers: int, quick: bool) -> Non
     print(f"device: cpu ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
     print(f"study: {cfg['name']} / {name}{' (quick)' if quick else ''}, grid {run['grid']}")
     ours, t_ours = _run_route(run, "structured", workers)
-    print(f"structured route, {workers} worker(s): {t_ours:.1f} s; timings {ours['timings']}")
+    timings = ours["timings"]
+    print(f"structured route, {workers} worker(s): {t_ours:.1f} s; timings {timings}", flush=True)
     ref, t_ref = _run_route(run, "svd", reference_workers)
+    print(f"numpy-SVD route timings {ref['timings']}", flush=True)
     print(f"numpy-SVD route, {reference_workers} worker(s): {t_ref:.1f} s")
     print(f"ratio (numpy-SVD / structured): {t_ref / t_ours:.1f}x")
     print(f"chosen: structured {_cell(ours['best'])}; numpy-SVD {_cell(ref['best'])}")
-    key = ("window_size", "stride", "merge", "regressor", "value")
-    costs = {tuple(r[k] for k in key): r["cost"] for r in ref["table"]}
-    diffs = [abs(r["cost"] - costs[tuple(r[k] for k in key)]) for r in ours["table"]]
+
+    # The eq. 5.1 latent grid and the section 7.1 alpha grid follow each decomposition's
+    # retained rank and singular values, so the routes' grids differ: compare the best cell
+    # of every window configuration and regressor instead of cell by cell.
+    def best_by_config(table):
+        out = {}
+        for r in table:
+            k = (r["window_size"], r["stride"], r["merge"], r["regressor"])
+            if k not in out or r["cost"] < out[k]["cost"]:
+                out[k] = r
+        return out
+
+    mine, theirs = best_by_config(ours["table"]), best_by_config(ref["table"])
+    diffs = [abs(mine[k]["cost"] - theirs[k]["cost"]) for k in mine if k in theirs]
     finite = [d for d in diffs if np.isfinite(d)]
     print(
         f"validation cost: chosen cell {ours['best']['cost']:.6f} vs {ref['best']['cost']:.6f} "
-        f"%, largest difference over {len(finite)} cells {max(finite):.2e} points"
+        f"%; best cell per configuration, largest difference over {len(finite)} "
+        f"configurations {max(finite):.2e} points"
+    )
+    print(
+        f"L_max at the chosen window: {ours['best']['max_components']} (structured) vs "
+        f"{ref['best']['max_components']} (numpy-SVD)"
     )
     for label, res in (("structured", ours), ("numpy-SVD", ref)):
         test = res["mffe"]["test"]

@@ -95,13 +95,14 @@ def grid_search(
             path fitted on the training data, the validation drives reconstructed along
             its grid and run through the rig, for every regressor that shares the
             configuration's decomposition (PCR and Ridge: one SVD, one reconstruction; a
-            serial search shares them too). The table, its order, the chosen cell and the refit model are
-            those of the serial search; the progress bar advances as candidates finish, and
-            the warnings of each candidate (:class:`RigErrorWarning` included) are re-issued
-            here in the serial order. Except for a thread pool, the rig and the regressors
-            must pickle (a :class:`~torchrr.rig.FunctionRig` around a module-level function
-            does, one around a lambda does not); the executor is not shut down. With an
-            executor, ``timings`` sum the workers' seconds.
+            serial search shares them too). The table, its order, the chosen cell and the
+            refit model are those of the serial search; the progress bar advances as
+            candidates finish, and the warnings of each candidate (:class:`RigErrorWarning`
+            included) are re-issued here in the serial order. Except for a thread pool,
+            the rig and the regressors must pickle (a :class:`~torchrr.rig.FunctionRig`
+            around a module-level function does, one around a lambda does not); the
+            executor is not shut down. With an executor, ``timings`` sum the workers'
+            seconds.
         worker_threads: torch threads (``torch.set_num_threads``) in each worker process,
             set before its first candidate: 1 by default, so that a pool of one worker per
             core does not oversubscribe the cores; ``None`` leaves the workers' setting
