@@ -38,24 +38,33 @@ from torchrr.signals import resample_to_length
 __all__ = ["CandidateOutcome", "limit_status", "score_candidate", "score_search", "score_unit"]
 
 
+def _unfitted_path(cand: Candidate) -> ReconstructionPath:
+    s = cand.spec
+    return ReconstructionPath(s.size, cand.regressor, stride=s.stride, merge=s.merge, fill=s.fill)
+
+
 def share_key(cand: Candidate) -> tuple | None:
     """The decomposition a candidate's path shares with others on the same recordings
     (:attr:`~torchrr.reconstruct.ReconstructionPath.decomposition_key`), or ``None``."""
     if cand.regularisation is None or not has_path(cand.regressor):
         return None
-    s = cand.spec
-    path = ReconstructionPath(s.size, cand.regressor, stride=s.stride, merge=s.merge, fill=s.fill)
-    return path.decomposition_key
+    return _unfitted_path(cand).decomposition_key
+
+
+def _groups_by_key(plan: Sequence[tuple[Candidate, Mapping[str, Any]]]) -> dict[Any, list[int]]:
+    """Indices into ``plan`` by :func:`share_key`, in plan order; a candidate without a key
+    is a group of its own, under ``("alone", index)``."""
+    groups: dict[Any, list[int]] = {}
+    for i, (cand, _) in enumerate(plan):
+        key = share_key(cand)
+        groups.setdefault(("alone", i) if key is None else key, []).append(i)
+    return groups
 
 
 def share_groups(plan: Sequence[tuple[Candidate, Mapping[str, Any]]]) -> list[list[int]]:
     """Indices into ``plan`` grouped by :func:`share_key`, each group and the groups in plan
     order; a candidate without a key is a group of its own."""
-    groups: dict[Any, list[int]] = {}
-    for i, (cand, _) in enumerate(plan):
-        key = share_key(cand)
-        groups.setdefault(("alone", i) if key is None else key, []).append(i)
-    return list(groups.values())
+    return list(_groups_by_key(plan).values())
 
 
 @dataclass
@@ -76,18 +85,14 @@ class SharedFits:
 
     @classmethod
     def of(cls, plan: Sequence[tuple[Candidate, Mapping[str, Any]]]) -> SharedFits:
-        members: dict[Any, list] = {}
-        for cand, grids in plan:
-            key = share_key(cand)
-            if key is not None:
-                members.setdefault(key, []).append((cand, grids))
-        return cls(members)
+        groups = _groups_by_key(plan).items()
+        return cls({k: [plan[i] for i in g] for k, g in groups if k[0] != "alone"})
 
     def release(self, cand: Candidate) -> None:
-        """Forget ``cand``'s decomposition once the last candidate of its key is done."""
-        key = share_key(cand)
-        if key is not None and self.members.get(key, [(None, None)])[-1][0] is cand:
-            self.paths.pop(key, None)
+        """Forget a decomposition once the last candidate of its key is done."""
+        for key, members in self.members.items():
+            if members[-1][0] is cand:
+                self.paths.pop(key, None)
 
 
 def _fitted_path(
@@ -95,8 +100,7 @@ def _fitted_path(
 ) -> ReconstructionPath:
     """``cand``'s path fitted on the training recordings, or made from the decomposition of
     a path in ``shared`` with the same key (PCR and Ridge on one window: one SVD)."""
-    s = cand.spec
-    path = ReconstructionPath(s.size, cand.regressor, stride=s.stride, merge=s.merge, fill=s.fill)
+    path = _unfitted_path(cand)
     key = path.decomposition_key
     if shared is None or key is None:
         return path.fit(u_fit, z_fit)
@@ -125,10 +129,7 @@ def _path_drives(
         if other is cand:
             after = True
         elif after and other.spec == cand.spec and id(other) not in shared.drives:
-            s = other.spec
-            mate = ReconstructionPath(
-                s.size, other.regressor, stride=s.stride, merge=s.merge, fill=s.fill
-            ).fit_like(path)
+            mate = _unfitted_path(other).fit_like(path)
             mate_grid = _path_grid(mate, other, other_grids)
             if not mate_grid:
                 shared.drives[id(other)] = (None, [], mate.max_components)
