@@ -224,31 +224,48 @@ def study(config: str, workers: int, reference_workers: int, quick: bool) -> Non
     print(f"chosen: structured {_cell(ours['best'])}; numpy-SVD {_cell(ref['best'])}")
 
     # The eq. 5.1 latent grid and the section 7.1 alpha grid follow each decomposition's
-    # retained rank and singular values, so the routes' grids differ: compare the best cell
-    # of every window configuration and regressor instead of cell by cell.
-    def best_by_config(table):
+    # retained rank and singular values: without a shared ``rtol`` the routes' grids differ,
+    # so compare cell by cell where they agree and the best cell per configuration always.
+    def by_config(table):
         out = {}
         for r in table:
-            k = (r["window_size"], r["stride"], r["merge"], r["regressor"])
-            if k not in out or r["cost"] < out[k]["cost"]:
-                out[k] = r
+            out.setdefault((r["window_size"], r["stride"], r["merge"], r["regressor"]), []).append(
+                r
+            )
         return out
 
-    mine, theirs = best_by_config(ours["table"]), best_by_config(ref["table"])
-    diffs = [abs(mine[k]["cost"] - theirs[k]["cost"]) for k in mine if k in theirs]
-    finite = [d for d in diffs if np.isfinite(d)]
+    mine, theirs = by_config(ours["table"]), by_config(ref["table"])
+    best_diffs, cell_diffs, same_grid = [], [], 0
+    for k, rows in mine.items():
+        other = theirs.get(k, [])
+        costs = [r["cost"] for r in rows if np.isfinite(r["cost"])]
+        other_costs = [r["cost"] for r in other if np.isfinite(r["cost"])]
+        if costs and other_costs:
+            best_diffs.append(abs(min(costs) - min(other_costs)))
+        values = [r["value"] for r in rows]
+        if len(other) == len(rows) and np.allclose(values, [r["value"] for r in other], rtol=1e-6):
+            same_grid += 1
+            cell_diffs += [abs(a["cost"] - b["cost"]) for a, b in zip(rows, other, strict=True)]
     print(
         f"validation cost: chosen cell {ours['best']['cost']:.6f} vs {ref['best']['cost']:.6f} "
-        f"%; best cell per configuration, largest difference over {len(finite)} "
-        f"configurations {max(finite):.2e} points"
+        f"%; best cell per configuration, largest difference over {len(best_diffs)} "
+        f"configurations {max(best_diffs):.2e} points"
+    )
+    finite = [d for d in cell_diffs if np.isfinite(d)]
+    print(
+        f"grids equal in {same_grid} of {len(mine)} configurations; largest cost difference "
+        f"over their {len(finite)} cells: {max(finite) if finite else float('nan'):.2e} points"
     )
     print(
         f"L_max at the chosen window: {ours['best']['max_components']} (structured) vs "
         f"{ref['best']['max_components']} (numpy-SVD)"
     )
     for label, res in (("structured", ours), ("numpy-SVD", ref)):
-        test = res["mffe"]["test"]
-        print(f"test MFFE [%], {label}: " + ", ".join(f"{k} {v:.4f}" for k, v in test.items()))
+        for split in ("val", "test"):
+            mffe = res["mffe"][split]
+            print(
+                f"{split} MFFE [%], {label}: " + ", ".join(f"{k} {v:.4f}" for k, v in mffe.items())
+            )
 
 
 def main() -> None:

@@ -30,7 +30,12 @@ grid:
   window_lengths: {start: 0.1, stop: 4.0, num: 25}
   strides: [1]
   merges: [ada]
-  regressors: [pcr, ridge]
+  # rtol: one singular-value cutoff (1e-5 s_max, GRAM_RESOLUTION) that eigh of the Gram
+  # matrix and the SVD of X both resolve at every p here (eigh: 1.3e-6 s_max at p = 8000),
+  # so both routes keep the same components and span the same eq. 5.1 / section 7.1 grids.
+  regressors:
+    - {class_path: pcr, init_args: {rtol: 1.0e-5}}
+    - {class_path: ridge, init_args: {rtol: 1.0e-5}}
   latent_grid: eq5.1
   decomposition: structured
 cases:

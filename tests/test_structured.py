@@ -265,9 +265,9 @@ def test_search_decomposes_each_window_once(mimo_rig, monkeypatch):
     calls = []
     real = paths_module.gram_eigh_flipped
 
-    def counted(gram, n):
+    def counted(gram, n, rtol=None):
         calls.append(gram.shape[0])
-        return real(gram, n)
+        return real(gram, n, rtol)
 
     monkeypatch.setattr(paths_module, "gram_eigh_flipped", counted)
     u_tr, u_val = smooth_noise(1, 2, 500, seed=3, cutoff=30), smooth_noise(1, 2, 250, seed=4)

@@ -446,7 +446,8 @@ class ReconstructionPath(_WindowedPipeline):
         if not isinstance(self.path, DecompositionOption):
             return None
         spec = self.spec
-        return (spec.size, spec.stride, spec.predicts_centre, self.path.decomposition)
+        path = self.path
+        return (spec.size, spec.stride, spec.predicts_centre, path.decomposition, path.rtol)
 
     def fit_like(self, fitted: ReconstructionPath) -> ReconstructionPath:
         """Take the scalers and the decomposition of ``fitted``, a path with the same

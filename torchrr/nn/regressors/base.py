@@ -11,6 +11,7 @@ there is no intercept.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any, ClassVar
 
 import torch
@@ -34,11 +35,14 @@ __all__ = [
     "StructuredRouteWarning",
     "check_n_components",
     "check_decomposition",
+    "check_rtol",
     "check_xy",
+    "decomposition_repr",
     "gram_eigh_flipped",
     "gram_route",
     "gram_svd_flipped",
     "matrix_rank_tol",
+    "retained_rank",
     "ridge_filters",
     "svd_flipped",
     "thin_svd",
@@ -178,7 +182,9 @@ def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
     return u * signs, s, v * signs, rank
 
 
-def gram_eigh_flipped(gram: Tensor, n: int) -> tuple[Tensor, Tensor, int, str]:
+def gram_eigh_flipped(
+    gram: Tensor, n: int, rtol: float | None = None
+) -> tuple[Tensor, Tensor, int, str]:
     """Singular values and right singular vectors of X from ``gram = X'X`` alone.
 
     ``X'X = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)`` in descending
@@ -189,6 +195,8 @@ def gram_eigh_flipped(gram: Tensor, n: int) -> tuple[Tensor, Tensor, int, str]:
     Args:
         gram: the Gram matrix of an ``n x p`` matrix X.
         n: the number of rows of X (it enters the rank cutoff).
+        rtol: a relative cutoff asked for (see :func:`retained_rank`); it also enters the
+            route's test (:func:`gram_route`). The factors are truncated to it.
 
     Returns:
         ``s (k,)``, ``V (p, k)``, ``k`` and the route :func:`gram_route` chose for this
@@ -204,11 +212,15 @@ def gram_eigh_flipped(gram: Tensor, n: int) -> tuple[Tensor, Tensor, int, str]:
     if p == 0 or float(s[0]) == 0.0:
         return s[:0], vecs[:, :0], 0, "eigh"
     rank = int((s > gram_rank_tol(float(s[0]), (n, p), gram.dtype)).sum())
+    route = gram_route(rank, (n, p), gram.dtype, rtol)
+    rank = retained_rank(s[:rank], rtol)
     v = vecs[:, :rank]
-    return s[:rank], v * _flip_signs(v), rank, gram_route(rank, (n, p), gram.dtype)
+    return s[:rank], v * _flip_signs(v), rank, route
 
 
-def gram_route(rank: int, shape: tuple[int, int], dtype: torch.dtype) -> str:
+def gram_route(
+    rank: int, shape: tuple[int, int], dtype: torch.dtype, rtol: float | None = None
+) -> str:
     """Whether the eigendecomposition of ``X'X`` is accurate enough (``"eigh"``), or not
     (``"svd"``: decompose X itself).
 
@@ -234,17 +246,55 @@ def gram_route(rank: int, shape: tuple[int, int], dtype: torch.dtype) -> str:
        float32 it is ``3.5e-4 sqrt(min(n, p))``, far above: eigenvectors then carry errors
        of order one on the dropped scale and ridge predictions were measured 42 % off at
        ``s = 2000``, so ill-conditioned float32 windows are decomposed by the SVD of X.
+    3. **A cutoff asked for** (``rtol``, see :func:`retained_rank`), in place of case 2:
+       ``"eigh"`` if ``rtol`` is at least the resolution, since every component kept is then
+       above ``rtol s_max`` and accurate to ``eps / rtol^2 <= 1 / min(n, p)``, and the SVD
+       drops the same ones; ``"svd"`` if the resolution is above ``rtol`` while the Gram
+       dropped components (some of them may lie above ``rtol s_max``).
 
     Args:
         rank: the components :func:`gram_eigh_flipped` resolved.
         shape: ``(n, p)`` of X.
         dtype: the dtype of the Gram matrix.
+        rtol: the relative cutoff asked for, or ``None``.
     """
     full = min(shape)
     if rank >= full:
         return "eigh"
     resolution = (full * torch.finfo(dtype).eps) ** 0.5
-    return "eigh" if resolution <= GRAM_RESOLUTION else "svd"
+    return "eigh" if resolution <= (GRAM_RESOLUTION if rtol is None else rtol) else "svd"
+
+
+def decomposition_repr(decomposition: str, rtol: float | None) -> str:
+    """The ``extra_repr`` part of the decomposition options that differ from the defaults."""
+    parts = [] if decomposition == "svd" else [f"decomposition={decomposition!r}"]
+    return ", ".join(parts + ([] if rtol is None else [f"rtol={rtol:g}"]))
+
+
+def check_rtol(value: Any) -> float | None:
+    """Validate an ``rtol=`` argument: ``None`` or a real number in ``[0, 1)``."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"rtol must be None or a real number, got {value!r}.")
+    value = float(value)
+    if not 0.0 <= value < 1.0:
+        raise ValueError(f"rtol must lie in [0, 1), got {value!r}.")
+    return value
+
+
+def retained_rank(s: Tensor, rtol: float | None) -> int:
+    """Components of the descending singular values ``s`` kept under the cutoff
+    ``rtol * s_max``: all of ``s`` for ``None``.
+
+    A route-independent cutoff: the SVD of X resolves singular values down to
+    :func:`matrix_rank_tol`, the Gram route down to :func:`gram_rank_tol`, so their ranks,
+    and the grids spaced by them (eq. 5.1, section 7.1), differ. With one ``rtol`` above
+    both, they keep the same components.
+    """
+    if rtol is None or s.numel() == 0:
+        return int(s.numel())
+    return int((s > rtol * float(s[0])).sum())
 
 
 def ridge_filters(s: Tensor, alpha: Any) -> Tensor:
@@ -276,7 +326,9 @@ def check_decomposition(value: Any) -> str:
     return value
 
 
-def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Tensor, int]:
+def thin_svd(
+    a: Tensor, decomposition: str = "svd", rtol: float | None = None
+) -> tuple[Tensor, Tensor, Tensor, int]:
     """Thin, sign-flipped, rank-truncated SVD by :func:`svd_flipped` or :func:`gram_svd_flipped`.
 
     Args:
@@ -286,14 +338,19 @@ def thin_svd(a: Tensor, decomposition: str = "svd") -> tuple[Tensor, Tensor, Ten
             ``eps * (s_max / s_i)^2``, and drops components below ``s_max * sqrt(min(n, p) *
             eps)``). ``"structured"`` needs the Gram matrix, not X: the paths take it by
             ``fit_gram`` (here it falls back to ``"svd"``, as an explicit X is at hand).
+        rtol: also drop the singular values at or below ``rtol * s_max``
+            (:func:`retained_rank`).
 
     Shape:
         - a: ``(n, p)``.
         - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``.
     """
     if check_decomposition(decomposition) == "gram":
-        return gram_svd_flipped(a)
-    return svd_flipped(a)
+        u, s, v, _ = gram_svd_flipped(a)
+    else:
+        u, s, v, _ = svd_flipped(a)
+    k = retained_rank(s, rtol)
+    return u[:, :k], s[:k], v[:, :k], k
 
 
 def check_xy(x: Any, y: Any) -> tuple[Tensor, Tensor]:

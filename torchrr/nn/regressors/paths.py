@@ -46,11 +46,12 @@ from torchrr.nn.regressors.base import (
     LinearRegressor,
     StructuredRouteWarning,
     check_decomposition,
+    check_rtol,
     check_xy,
+    decomposition_repr,
     gram_eigh_flipped,
     gram_rank_tol,
     ridge_filters,
-    svd_flipped,
     thin_svd,
 )
 from torchrr.params import Params
@@ -227,6 +228,12 @@ class DecompositionOption:
         decomposition: ``"svd"`` (default), ``"gram"`` (see :func:`~.base.thin_svd`) or
             ``"structured"`` (the eigendecomposition of ``X'X``, by :meth:`fit_gram`; ``fit``
             forms ``X'X`` and ``X'Y`` from the given windows).
+        rtol: keep only the singular values above ``rtol * s_max``
+            (:func:`~.base.retained_rank`); ``None`` (default) keeps every one the route
+            resolves. One ``rtol`` at or above the Gram route's resolution (e.g.
+            :data:`~.base.GRAM_RESOLUTION`) gives every route the same components, hence the
+            same ``L_max`` and grids; below it, a structured fit that dropped components
+            decomposes X by its SVD instead (:func:`~.base.gram_route`).
     """
 
     _fitted_buffers: ClassVar[tuple[str, ...]] = (
@@ -237,18 +244,19 @@ class DecompositionOption:
     )
     gram_cutoff_: Tensor | None
 
-    def __init__(self, decomposition: str = "svd") -> None:
+    def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
         super().__init__()
         self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
 
     def extra_repr(self) -> str:
-        return "" if self.decomposition == "svd" else f"decomposition={self.decomposition!r}"
+        return decomposition_repr(self.decomposition, self.rtol)
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
         if self.decomposition == "structured":
             self._decompose_gram(X.mT @ X, X.mT @ Y, X.shape[0], lambda: (X, Y))
             return
-        u, s, v, _ = thin_svd(X, self.decomposition)
+        u, s, v, _ = thin_svd(X, self.decomposition, self.rtol)
         self._store(s, v, u.mT @ Y)
 
     def fit_gram(
@@ -297,7 +305,7 @@ class DecompositionOption:
         n: int,
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
     ) -> None:
-        s, v, rank, route = gram_eigh_flipped(gram, n)
+        s, v, rank, route = gram_eigh_flipped(gram, n, self.rtol)
         p = gram.shape[0]
         if route == "eigh":
             self._store(s, v, (v.mT @ cross) / s[:, None])
@@ -305,10 +313,11 @@ class DecompositionOption:
             cutoff = gram_rank_tol(float(s[0]), (n, p), gram.dtype) if dropped else 0.0
             self.gram_cutoff_ = gram.new_tensor(cutoff)
             return
+        bound = "GRAM_RESOLUTION" if self.rtol is None else f"rtol={self.rtol:g}"
         message = (
             f"The Gram matrix of the {n} x {p} windows resolves {rank} of {min(n, p)} "
             f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
-            "GRAM_RESOLUTION (see torchrr.nn.regressors.base.gram_route)"
+            f"{bound} (see torchrr.nn.regressors.base.gram_route)"
         )
         if windows is None:
             raise ValueError(message + "; pass windows= for the SVD of X, or use float64.")
@@ -318,7 +327,7 @@ class DecompositionOption:
             stacklevel=3,
         )
         X, Y = windows()
-        u, s, v, _ = svd_flipped(X)
+        u, s, v, _ = thin_svd(X, "svd", self.rtol)
         self._store(s, v, u.mT @ Y)
 
     def adopt(self, source: DecompositionOption) -> DecompositionOption:

@@ -9,7 +9,9 @@ from torchrr.nn.regressors.base import (
     LatentRegressor,
     check_decomposition,
     check_n_components,
+    check_rtol,
     check_xy,
+    decomposition_repr,
     thin_svd,
 )
 from torchrr.nn.regressors.paths import DecompositionOption, LatentPath
@@ -33,6 +35,10 @@ class PCR(LatentRegressor):
             ``"structured"``: the same eigendecomposition from ``X'X`` and ``X'Y`` alone
             (:meth:`fit_gram`, which the pipelines feed from the signals without forming
             windows), with the SVD of X where :func:`~.base.gram_route` finds it inaccurate.
+        rtol: also drop the singular values at or below ``rtol * s_max``, so that every
+            decomposition keeps the same components (see
+            :class:`~.paths.DecompositionOption`); ``None`` (default) keeps what the route
+            resolves.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
@@ -45,20 +51,23 @@ class PCR(LatentRegressor):
         torch.Size([50, 3])
     """
 
-    def __init__(self, n_components: int = 1, decomposition: str = "svd") -> None:
+    def __init__(
+        self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
         super().__init__(n_components)
         self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
 
     def extra_repr(self) -> str:
-        extra = "" if self.decomposition == "svd" else f", decomposition={self.decomposition!r}"
-        return super().extra_repr() + extra
+        extra = decomposition_repr(self.decomposition, self.rtol)
+        return super().extra_repr() + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         X, Y = check_xy(X, Y)
         if self.decomposition == "structured":
             return self._from_path(self.path().fit(X, Y))
-        u, s, v, rank = thin_svd(X, self.decomposition)
+        u, s, v, rank = thin_svd(X, self.decomposition, self.rtol)
         check_n_components(self.n_components, rank, "the numerical rank of X")
         L = self.n_components
         self.coef_ = (v[:, :L] / s[:L]) @ (u[:, :L].mT @ Y)
@@ -87,8 +96,8 @@ class PCRPath(DecompositionOption, LatentPath):
     retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
 
     Args:
-        decomposition: ``"svd"`` (default), ``"gram"`` or ``"structured"``, as for
-            :class:`PCR`.
+        decomposition: as for :class:`PCR`.
+        rtol: as for :class:`PCR`.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.

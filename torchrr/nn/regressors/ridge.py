@@ -11,7 +11,9 @@ from torchrr._checks import check_fitted, check_positive
 from torchrr.nn.regressors.base import (
     LinearRegressor,
     check_decomposition,
+    check_rtol,
     check_xy,
+    decomposition_repr,
     ridge_filters,
     thin_svd,
 )
@@ -39,6 +41,10 @@ class Ridge(LinearRegressor):
             ``"structured"``: the same eigendecomposition from ``X'X`` and ``X'Y`` alone
             (:meth:`fit_gram`, which the pipelines feed from the signals without forming
             windows), with the SVD of X where :func:`~.base.gram_route` finds it inaccurate.
+        rtol: also drop the singular values at or below ``rtol * s_max``, so that every
+            decomposition keeps the same components (see
+            :class:`~.paths.DecompositionOption`); ``None`` (default) keeps what the route
+            resolves.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
@@ -49,21 +55,24 @@ class Ridge(LinearRegressor):
     regularisation: ClassVar[str] = "alpha"
     target: ClassVar[str] = "window"
 
-    def __init__(self, alpha: float = 1.0, decomposition: str = "svd") -> None:
+    def __init__(
+        self, alpha: float = 1.0, decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
         super().__init__()
         self.alpha = check_positive(alpha, "alpha", allow_zero=True)
         self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
 
     def extra_repr(self) -> str:
-        extra = "" if self.decomposition == "svd" else f", decomposition={self.decomposition!r}"
-        return f"alpha={self.alpha:g}{extra}"
+        extra = decomposition_repr(self.decomposition, self.rtol)
+        return f"alpha={self.alpha:g}" + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> Ridge:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         X, Y = check_xy(X, Y)
         if self.decomposition == "structured":
             return self._from_path(self.path().fit(X, Y))
-        u, s, v, _ = thin_svd(X, self.decomposition)
+        u, s, v, _ = thin_svd(X, self.decomposition, self.rtol)
         d = ridge_filters(s, self.alpha)
         self.coef_ = (v * d) @ (u.mT @ Y)
         return self
@@ -90,8 +99,8 @@ class RidgePath(DecompositionOption, AlphaPath):
     retained rank of :func:`~.base.gram_svd_flipped` for ``decomposition="gram"``).
 
     Args:
-        decomposition: ``"svd"`` (default), ``"gram"`` or ``"structured"``, as for
-            :class:`Ridge`.
+        decomposition: as for :class:`Ridge`.
+        rtol: as for :class:`Ridge`.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
