@@ -55,3 +55,13 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.2, 0.5]}
   figures: {zoom: null}
+full_note: >
+  Rate and windows as Tables 5.14-5.15: 1 kHz, so the strides of 1 to 64 samples are the
+  dissertation's; 25 window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1
+  latent grid, decomposed by the structured route (products of every stride from the
+  polyphase components, no window matrix). Road as in the default. The APRBS drives are sampled through the anti-aliasing filter and the training
+  record is windowed as recorded (padded: [val, test]), as in the default. Cost: 14
+  cases of the size of max_overlap_nonlinear --full; not run.
+full:
+  rig: {fs: 1000.0}
+  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}

@@ -48,3 +48,25 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.2, 0.5]}
   figures: {zoom: null}
+full_note: >
+  Rate and windows as Tables 5.14-5.15: 1 kHz, strides of 1 to 64 samples (1 to 64 ms), 25
+  window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1 latent grid,
+  decomposed by the structured route. Road as in the default. Unlike the default, the APRBS
+  drives are sampled through the anti-aliasing filter and the training record is windowed
+  as recorded (padded: [val, test]), the chapter-5 fixes. Cost: seven cases of the size of
+  max_overlap_nonlinear --full; not run.
+full:
+  rig: {fs: 1000.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}
+  cases:
+    - {name: nonlinear s=1 ms, grid: {strides: [1]}}
+    - {name: nonlinear s=2 ms, grid: {strides: [2]}}
+    - {name: nonlinear s=4 ms, grid: {strides: [4]}}
+    - {name: nonlinear s=8 ms, grid: {strides: [8]}}
+    - {name: nonlinear s=16 ms, grid: {strides: [16]}}
+    - {name: nonlinear s=32 ms, grid: {strides: [32]}}
+    - {name: nonlinear s=64 ms, grid: {strides: [64]}}

@@ -50,3 +50,15 @@ quick:
     test: {duration: 4.0}
   grid: {window_lengths: [0.2, 0.5]}
   figures: {zoom: null}
+full_note: >
+  Table 5.14's own grid and regressor: 25 window lengths in [0.1, 6] s (p up to 12000) and
+  SBTR along the eq. 5.1 latent grid, decomposed by the structured route (eigh of X'X and of
+  Y'Y, C from X'Y) with the same cutoff rtol = 1e-5. Road: ISO 8608 class C at 10 m/s, band
+  cut at 2.5 cycles/m (25 Hz), as in the default (Table 5.2's parameters are not in the
+  text). The APRBS drives are sampled through the anti-aliasing filter and the training
+  record is windowed as recorded (padded: [val, test]).
+full:
+  grid:
+    window_lengths: {start: 0.1, stop: 6.0, num: 25}
+    regressors:
+      - {class_path: sbtr, init_args: {rtol: 1.0e-5}}

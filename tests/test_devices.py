@@ -104,3 +104,7 @@ def test_paths_and_shared_reconstruction(device, records, decomposition, long):
         _close(p.reconstruct_path(zt.to(device), g), w, device, 1e-7)
     for got, w in zip(reconstruct_shared(on_device, zt.to(device), grids), want):
         _close(got, w, device, 1e-7)
+    sbtr = ReconstructionPath(12, SBTR(decomposition=decomposition))
+    want = sbtr.fit(u, z).reconstruct_path(zt, grids[0])
+    got = sbtr.fit(u.to(device), z.to(device)).reconstruct_path(zt.to(device), grids[0])
+    _close(got, want, device, 1e-7)

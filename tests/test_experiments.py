@@ -126,6 +126,35 @@ def test_shipped_configs_validate() -> None:
     assert at_scale["runs"]["nonlinear stride 1"]["rig"]["fs"] == 1000.0
 
 
+# The dissertation's rate for every config with a full section (Tables 5.3, 5.10, 5.14, 7.11).
+FULL_RATES = {
+    "nonoverlap_sbtr": {1000.0},
+    "max_overlap": {1000.0},
+    "ada_stride": {1000.0},
+    "ada_stride_nonlinear": {1000.0},
+    "max_overlap_nonlinear": {1000.0},
+    "fir_comparison": {250.0, 350.0},
+}
+
+
+def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
+    root = Path(__file__).resolve().parents[1] / "configs"
+    with_full = {p.stem for p in root.glob("*.yaml") if "\nfull:" in p.read_text()}
+    assert with_full == set(FULL_RATES)
+    for name, rates in FULL_RATES.items():
+        full = load_config(root / f"{name}.yaml", full=True)
+        runs = full["runs"].values()
+        assert {r["rig"]["fs"] for r in runs} == rates, name
+        assert full["reduced"] == full["full_note"]
+        for r in runs:  # the chapter-5 drive and record fixes
+            assert r["signals"]["padded"] == ["val", "test"], name
+            assert r["signals"]["train"]["antialias"] and r["signals"]["val"]["antialias"], name
+    sbtr = load_config(root / "max_overlap_nonlinear.yaml", full=True)["runs"]
+    grid = sbtr["nonlinear stride 1"]["grid"]
+    assert grid["decomposition"] == "structured" and grid["regressors"][0]["class_path"] == "sbtr"
+    assert grid["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
+
+
 @pytest.mark.parametrize(
     ("patch", "match"),
     [

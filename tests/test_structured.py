@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from torchrr import ReconstructionPath, ResponseReconstructor
 from torchrr.functional import WindowSpec, window_moments, window_pairs, zscore_stats
-from torchrr.nn.regressors import PCR, Ridge
+from torchrr.nn.regressors import PCR, SBTR, Ridge
 from torchrr.nn.regressors.base import (
     GRAM_RESOLUTION,
     StructuredRouteWarning,
@@ -211,7 +211,7 @@ def test_structured_grid_search_picks_the_svd_cell(mimo_rig):
         val=(u_val, mimo_rig(u_val)),
         window_sizes=[8, 12],
         strides=[1, 2],
-        regressors=("ridge", "pcr"),
+        regressors=("ridge", "pcr", "sbtr"),
         alpha_grid=[1e-3, 0.1, 0.3, 1.0, 3.0],
         latent_grid=[2, 6, 10],
         verbose=False,
@@ -310,3 +310,54 @@ def test_reconstruct_shared_equals_each_path(mimo_rig, length, merge):
     assert rel(joint[1], other.reconstruct_path(zv, [0.5])) == 0.0
     with pytest.raises(ValueError, match="one grid per path"):
         reconstruct_shared([ridge, pcr], zv, [[0.5]])
+
+
+@pytest.mark.parametrize("stride", [1, 3])
+@pytest.mark.parametrize("noise", [1e-3, 0.0])
+def test_structured_sbtr_matches_the_svd(stride, noise):
+    # SBTR decomposes X and Y: from X'X, Y'Y and X'Y, C = U_x'U_y S_y = S_x^-1 V_x'(X'Y)V_y.
+    # L_max = min(rank X, rank Y) is set by the band-limited drive windows here (the noise is
+    # on the responses only): 23-24 by the SVD, 17 by the Gram, which drops what lies under
+    # its resolution. On the counts both keep the paths agree (measured 1e-12 to 8e-11).
+    u, z = band_limited(700, seed=0, noise=noise)
+    _, zv = band_limited(400, seed=1, noise=noise)
+    svd = ReconstructionPath(40, "sbtr", stride=stride).fit(u, z)
+    structured = ReconstructionPath(40, SBTR(decomposition="structured"), stride=stride)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StructuredRouteWarning)
+        structured.fit(u, z)
+    assert structured.max_components <= svd.max_components
+    grid = [g for g in svd.default_grid() if g <= structured.max_components]
+    ref, got = svd.reconstruct_path(zv, grid), structured.reconstruct_path(zv, grid)
+    for L, r, g_ in zip(grid, ref, got, strict=True):
+        assert rel(g_, r) <= 1e-9, L
+    # the estimator, the explicit-window route and the reference formula (eq. 3.35) agree
+    X, Y = svd.training_windows(u, z)
+    Xs, Ys = svd.x_scaler(X), svd.y_scaler(Y)
+    L = grid[len(grid) // 2]
+    ux, sx, vx = torch.linalg.svd(Xs, full_matrices=False)
+    uy, sy, vy = torch.linalg.svd(Ys, full_matrices=False)
+    eq = (vx[:L].mT / sx[:L]) @ (ux[:, :L].mT @ uy[:, :L] * sy[:L]) @ vy[:L]
+    for est in (SBTR(L, "structured"), SBTR(L, "gram"), SBTR(L)):
+        assert rel(est.fit(Xs, Ys).coef_, eq) <= 1e-12  # measured 2e-14
+    direct = ResponseReconstructor(40, SBTR(L, "structured"), stride=stride).fit(u, z)
+    assert rel(direct.map.coef_, structured.path.regressor(L).coef_) <= 1e-12
+
+
+def test_structured_sbtr_errors_and_fallback():
+    u, z = band_limited(300, seed=3)
+    path = SBTR(decomposition="structured").path()
+    g = torch.eye(4, dtype=F64)
+    with pytest.raises(ValueError, match="target_gram"):
+        path.fit_gram(g, g[:, :2], 10, target_gram=g)
+    with pytest.raises(TypeError, match="target_gram"):
+        path.fit_gram(g, g[:, :2], 10)
+    rp = ReconstructionPath(20, SBTR(decomposition="structured"))
+    with pytest.warns(StructuredRouteWarning, match="SVDs"):
+        rp.fit(u.float(), z.float())  # float32, rank-deficient: the SVDs of the windows
+    ref = ReconstructionPath(20, "sbtr").fit(u.float(), z.float())
+    assert rp.max_components == ref.max_components
+    bad = torch.eye(3, dtype=torch.float32)
+    bad[2, 2] = 1e-12
+    with pytest.raises(ValueError, match="windows="):
+        path.fit_gram(bad, bad[:, :1], 50, target_gram=bad[:1, :1])

@@ -230,7 +230,8 @@ class _WindowedPipeline(Params, nn.Module):
         """Fit the scalers and ``model`` from window moments, if its decomposition is
         ``"structured"``; returns whether it was.
 
-        The column statistics and the products ``X_s'X_s``, ``X_s'Y_s`` come from the signals
+        The column statistics and the products ``X_s'X_s``, ``X_s'Y_s`` (and ``Y_s'Y_s`` for
+        a model with ``uses_target_gram``, SBTR) come from the signals
         (:func:`~torchrr.functional.window_moments`), so no window matrix is formed: memory
         is ``O(p^2)``. ``model.fit_gram`` gets the windows only as a fallback (see
         :func:`~torchrr.nn.regressors.base.gram_route`).
@@ -248,7 +249,13 @@ class _WindowedPipeline(Params, nn.Module):
             Xs, Ys = self._scaled_training_windows(u, z)
             return Xs.detach(), Ys.detach()
 
-        model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows)
+        extra = {}
+        if getattr(model, "uses_target_gram", False):  # SBTR decomposes Y as well
+            target = window_moments(
+                us, None, self.spec.size, self.spec.stride, eps=self.y_scaler.eps
+            )
+            extra["target_gram"] = target.gram.to(dtype)
+        model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows, **extra)
         return True
 
     def _fit_layout(self, X: Tensor) -> Tensor:

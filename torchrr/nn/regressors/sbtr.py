@@ -2,10 +2,24 @@
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Callable
+
 import torch
 from torch import Tensor
 
-from torchrr.nn.regressors.base import LatentRegressor, check_n_components, check_xy, svd_flipped
+from torchrr._checks import check_int, check_same_dtype_device, check_tensor
+from torchrr.nn.regressors.base import (
+    LatentRegressor,
+    StructuredRouteWarning,
+    check_decomposition,
+    check_n_components,
+    check_rtol,
+    check_xy,
+    decomposition_repr,
+    gram_eigh_flipped,
+    thin_svd,
+)
 from torchrr.nn.regressors.paths import LatentPath
 
 __all__ = ["SBTR", "SBTRPath"]
@@ -21,23 +35,58 @@ class SBTR(LatentRegressor):
     Args:
         n_components: Number of latent variables L, ``1 <= L <= min(rank X, rank Y)``; a
             larger value raises ``ValueError`` at ``fit``.
+        decomposition: ``"svd"`` (default), ``"gram"`` or ``"structured"``, as for
+            :class:`~.pcr.PCR`. Structured, both SVDs come from ``X'X``, ``Y'Y`` and ``X'Y``
+            (:meth:`fit_gram`): ``U_x'U_y S_y = S_x^-1 V_x' (X'Y) V_y``.
+        rtol: keep only the singular values of X and of Y above ``rtol`` times their largest
+            (see :class:`~.paths.DecompositionOption`); ``None`` keeps what the route resolves.
 
     Shape:
         - fit: X ``(n, p)``, Y ``(n, r)``.
+        - fit_gram: gram ``(p, p)``, cross ``(p, r)``, target_gram ``(r, r)``.
         - forward: ``(..., p) -> (..., r)``.
     """
+
+    #: ``fit_gram`` takes ``Y'Y`` too (the pipelines compute it from the drives).
+    uses_target_gram = True
+
+    def __init__(
+        self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
+        super().__init__(n_components)
+        self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
+
+    def extra_repr(self) -> str:
+        extra = decomposition_repr(self.decomposition, self.rtol)
+        return super().extra_repr() + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> SBTR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
         X, Y = check_xy(X, Y)
-        ux, sx, vx, rx = svd_flipped(X)
-        uy, sy, vy, ry = svd_flipped(Y)
+        if self.decomposition == "structured":
+            return self._from_path(self.path().fit(X, Y))
+        ux, sx, vx, rx = thin_svd(X, self.decomposition, self.rtol)
+        uy, sy, vy, ry = thin_svd(Y, self.decomposition, self.rtol)
         check_n_components(
             self.n_components, min(rx, ry), f"min(rank X = {rx}, rank Y = {ry}) with L_x = L_y"
         )
         L = self.n_components
         inner = ux[:, :L].mT @ (uy[:, :L] * sy[:L])  # beta of eq. 3.33, (L, L)
         self.coef_ = (vx[:, :L] / sx[:L]) @ inner @ vy[:, :L].mT
+        return self
+
+    def fit_gram(
+        self, gram: Tensor, cross: Tensor, n: int, *, target_gram: Tensor, windows=None
+    ) -> SBTR:
+        """Fit ``coef_`` from ``X'X``, ``X'Y`` and ``Y'Y`` of ``n`` windows (see
+        :meth:`SBTRPath.fit_gram`)."""
+        path = self.path().fit_gram(gram, cross, n, target_gram=target_gram, windows=windows)
+        return self._from_path(path)
+
+    def _from_path(self, path: SBTRPath) -> SBTR:
+        check_n_components(self.n_components, path.max_components_, "min(rank X, rank Y)")
+        self.coef_ = path.regressor(self.n_components).coef_
         return self
 
     @classmethod
@@ -51,23 +100,106 @@ class SBTRPath(LatentPath):
     With ``a_i = v_x,i / s_x,i`` and ``C = U_x'U_y S_y``, eq. 3.35 is
     ``coef_L = sum_{i,j<L} a_i C_ij v_y,j'``. Grouping by ``k = max(i, j)`` gives two rank-one
     terms per latent variable, ``a_k g_k' + h_k v_y,k'`` with ``g_k = sum_{j<=k} C_kj v_y,j``
-    and ``h_k = sum_{i<k} a_i C_ik``, both on for ``k < L``.
+    and ``h_k = sum_{i<k} a_i C_ik``, both on for ``k < L``. The terms do not depend on the
+    signs of the singular vectors, so the structured route (which forms no U) gives the
+    same path.
 
     Buffers: ``singular_values_`` of X ``(K,)``, ``singular_values_y_`` of Y ``(K,)``,
     ``weights_ = [A, A triu(C, 1)]`` ``(p, 2K)``, ``loadings_ = [tril(C) V_y', V_y']``
     ``(2K, r)``, K = min(rank X, rank Y).
+
+    Args:
+        decomposition: as for :class:`SBTR`.
+        rtol: as for :class:`SBTR`.
     """
 
     estimator = SBTR
+    uses_target_gram = True
     _fitted_buffers = (*LatentPath._fitted_buffers, "singular_values_y_")
 
+    def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
+        super().__init__()
+        self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
+
+    def extra_repr(self) -> str:
+        return decomposition_repr(self.decomposition, self.rtol)
+
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
-        ux, sx, vx, rx = svd_flipped(X)
-        uy, sy, vy, ry = svd_flipped(Y)
-        k = min(rx, ry)
-        ux, sx, vx, uy, sy, vy = ux[:, :k], sx[:k], vx[:, :k], uy[:, :k], sy[:k], vy[:, :k]
+        if self.decomposition == "structured":
+            self._decompose_gram(X.mT @ X, X.mT @ Y, Y.mT @ Y, X.shape[0], lambda: (X, Y))
+            return
+        ux, sx, vx, _ = thin_svd(X, self.decomposition, self.rtol)
+        uy, sy, vy, _ = thin_svd(Y, self.decomposition, self.rtol)
+        self._store(sx, vx, sy, vy, ux.mT @ (uy * sy))
+
+    def fit_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        *,
+        target_gram: Tensor,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+    ) -> SBTRPath:
+        """Decompose from ``X'X``, ``X'Y`` and ``Y'Y`` of ``n`` windows, never forming them.
+
+        Both Gram matrices are eigendecomposed (:func:`~.base.gram_eigh_flipped`) and
+        ``C = S_x^-1 V_x' (X'Y) V_y``. Where :func:`~.base.gram_route` finds either spectrum
+        too ill-conditioned for the dtype, the path warns
+        (:class:`~.base.StructuredRouteWarning`) and decomposes ``windows()`` by their SVDs;
+        it raises ``ValueError`` without ``windows``.
+
+        Shape:
+            - gram: ``(p, p)``; cross: ``(p, r)``; target_gram: ``(r, r)``.
+        """
+        for name, value in (("gram", gram), ("cross", cross), ("target_gram", target_gram)):
+            check_tensor(value, name, ndim=2)
+        check_same_dtype_device(("gram", gram), ("cross", cross), ("target_gram", target_gram))
+        p, r = cross.shape
+        if gram.shape != (p, p) or target_gram.shape != (r, r) or min(p, r) < 1:
+            raise ValueError(
+                "gram must be (p, p), cross (p, r) and target_gram (r, r) with p, r >= 1, got "
+                f"{tuple(gram.shape)}, {tuple(cross.shape)} and {tuple(target_gram.shape)}."
+            )
+        n = check_int(n, "n", minimum=1)
+        self._decompose_gram(gram.detach(), cross.detach(), target_gram.detach(), n, windows)
+        return self
+
+    def _decompose_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        target_gram: Tensor,
+        n: int,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None,
+    ) -> None:
+        sx, vx, rx, route_x = gram_eigh_flipped(gram, n, self.rtol)
+        sy, vy, ry, route_y = gram_eigh_flipped(target_gram, n, self.rtol)
+        if route_x == route_y == "eigh":
+            self._store(sx, vx, sy, vy, (vx.mT @ cross @ vy) / sx[:, None])
+            return
+        message = (
+            f"The Gram matrices of the {n} windows (X: {gram.shape[0]} columns, Y: "
+            f"{target_gram.shape[0]}) resolve {rx} and {ry} components in {gram.dtype}, "
+            "too few for their dtype (see torchrr.nn.regressors.base.gram_route)"
+        )
+        if windows is None:
+            raise ValueError(message + "; pass windows= for the SVDs, or use float64.")
+        warnings.warn(
+            message + ": decomposing the window matrices by their SVDs instead.",
+            StructuredRouteWarning,
+            stacklevel=3,
+        )
+        X, Y = windows()
+        ux, sx, vx, _ = thin_svd(X, "svd", self.rtol)
+        uy, sy, vy, _ = thin_svd(Y, "svd", self.rtol)
+        self._store(sx, vx, sy, vy, ux.mT @ (uy * sy))
+
+    def _store(self, sx: Tensor, vx: Tensor, sy: Tensor, vy: Tensor, c: Tensor) -> None:
+        k = min(sx.numel(), sy.numel())
+        sx, vx, sy, vy, c = sx[:k], vx[:, :k], sy[:k], vy[:, :k], c[:k, :k]
         a = vx / sx
-        c = ux.mT @ (uy * sy)
         self.singular_values_ = sx
         self.singular_values_y_ = sy
         self.weights_ = torch.cat([a, a @ torch.triu(c, diagonal=1)], dim=1)
