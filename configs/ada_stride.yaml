@@ -59,9 +59,14 @@ full_note: >
   Rate and windows as Tables 5.14-5.15: 1 kHz, so the strides of 1 to 64 samples are the
   dissertation's; 25 window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1
   latent grid, decomposed by the structured route (products of every stride from the
-  polyphase components, no window matrix). Road as in the default. The APRBS drives are sampled through the anti-aliasing filter and the training
-  record is windowed as recorded (padded: [val, test]), as in the default. Cost: 14
-  cases of the size of max_overlap_nonlinear --full; not run.
+  polyphase components, no window matrix) with the cutoff rtol = 1e-5. Road as in the
+  default. The APRBS drives are sampled through the anti-aliasing filter and the training
+  record is windowed as recorded (padded: [val, test]), as in the default. 14 cases, each
+  about the size of max_overlap_nonlinear --full.
 full:
   rig: {fs: 1000.0}
-  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}
+  grid:
+    window_lengths: {start: 0.1, stop: 6.0, num: 25}
+    decomposition: structured
+    regressors:
+      - {class_path: sbtr, init_args: {rtol: 1.0e-5}}

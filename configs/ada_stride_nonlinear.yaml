@@ -51,17 +51,21 @@ quick:
 full_note: >
   Rate and windows as Tables 5.14-5.15: 1 kHz, strides of 1 to 64 samples (1 to 64 ms), 25
   window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1 latent grid,
-  decomposed by the structured route. Road as in the default. Unlike the default, the APRBS
-  drives are sampled through the anti-aliasing filter and the training record is windowed
-  as recorded (padded: [val, test]), the chapter-5 fixes. Cost: seven cases of the size of
-  max_overlap_nonlinear --full; not run.
+  decomposed by the structured route with the cutoff rtol = 1e-5. Road as in the default.
+  Unlike the default, the APRBS drives are sampled through the anti-aliasing filter and the
+  training record is windowed as recorded (padded: [val, test]), the chapter-5 fixes. Seven
+  cases, each about the size of max_overlap_nonlinear --full.
 full:
   rig: {fs: 1000.0}
   signals:
     padded: [val, test]
     train: {antialias: true}
     val: {antialias: true}
-  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}
+  grid:
+    window_lengths: {start: 0.1, stop: 6.0, num: 25}
+    decomposition: structured
+    regressors:
+      - {class_path: sbtr, init_args: {rtol: 1.0e-5}}
   cases:
     - {name: nonlinear s=1 ms, grid: {strides: [1]}}
     - {name: nonlinear s=2 ms, grid: {strides: [2]}}

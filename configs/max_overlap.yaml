@@ -46,10 +46,15 @@ quick:
 full_note: >
   Rate and windows as Tables 5.10-5.11: 1 kHz, 25 window lengths in [0.1, 6] s (p up to
   12000), SBTR along the eq. 5.1 latent grid, decomposed by the structured route (eigh of
-  X'X and Y'Y, no window matrix). Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m
-  (25 Hz), as in the default. The APRBS drives are sampled through the anti-aliasing filter and the training
-  record is windowed as recorded (padded: [val, test]), as in the default. Cost: six cases, each about as long as the
-  1 kHz SBTR case of max_overlap_nonlinear --full; not run.
+  X'X and Y'Y, no window matrix) with the singular-value cutoff rtol = 1e-5 of
+  max_overlap_nonlinear. Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz),
+  as in the default. The APRBS drives are sampled through the anti-aliasing filter and the
+  training record is windowed as recorded (padded: [val, test]), as in the default. Six
+  cases, each about the size of max_overlap_nonlinear --full.
 full:
   rig: {fs: 1000.0}
-  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}
+  grid:
+    window_lengths: {start: 0.1, stop: 6.0, num: 25}
+    decomposition: structured
+    regressors:
+      - {class_path: sbtr, init_args: {rtol: 1.0e-5}}

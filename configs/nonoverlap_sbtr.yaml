@@ -43,8 +43,9 @@ quick:
   grid: {window_lengths: [0.2, 0.5]}
 full_note: >
   Rate as Tables 5.3-5.4: 1 kHz; the 25 window lengths and the eq. 5.1 grid are those of the
-  default. Non-overlapping windows are few (26 to 263 on the training record), so the SVD of
-  the window matrix stays cheap at this rate. Road as in the default. The APRBS drives are sampled through the anti-aliasing filter and the training
-  record is windowed as recorded (padded: [val, test]), as in the default.
+  default. Non-overlapping windows are few (4 to 263 on the training record), so the SVD of
+  the window matrix stays cheap at this rate. Road as in the default. The APRBS drives are
+  sampled through the anti-aliasing filter and the training record is windowed as recorded
+  (padded: [val, test]), as in the default.
 full:
   rig: {fs: 1000.0}

@@ -12,7 +12,7 @@ from conftest import smooth_noise
 from test_structured import band_limited, rel
 
 from torchrr import ReconstructionPath
-from torchrr.nn.regressors import PCR, Ridge
+from torchrr.nn.regressors import PCR, SBTR, Ridge
 from torchrr.nn.regressors.base import (
     GRAM_RESOLUTION,
     StructuredRouteWarning,
@@ -27,14 +27,16 @@ F64 = torch.float64
 ROUTES = ("svd", "gram", "structured")
 
 
-def numpy_rank(path: ReconstructionPath, u, z, rtol: float) -> int:
-    """Singular values of the z-scored windows above ``rtol * s_max``, by numpy's SVD."""
-    X, _ = path.training_windows(u, z)
-    s = np.linalg.svd(path.x_scaler(X).numpy(), compute_uv=False)
+def numpy_rank(path: ReconstructionPath, u, z, rtol: float, target: bool = False) -> int:
+    """Singular values of the z-scored windows (of the drive for ``target``) above
+    ``rtol * s_max``, by numpy's SVD."""
+    X, Y = path.training_windows(u, z)
+    W = path.y_scaler(Y) if target else path.x_scaler(X)
+    s = np.linalg.svd(W.numpy(), compute_uv=False)
     return int((s > rtol * s[0]).sum())
 
 
-@pytest.mark.parametrize("regressor", [PCR, Ridge])
+@pytest.mark.parametrize("regressor", [PCR, Ridge, SBTR])
 def test_rtol_gives_every_route_the_same_components(regressor):
     # Exact band-limited windows: the SVD resolves 51 components, the Gram 44 (its
     # resolution is s_max * 1.3e-7); with rtol = 1e-5 all three routes keep numpy's count.
@@ -46,9 +48,11 @@ def test_rtol_gives_every_route_the_same_components(regressor):
         ReconstructionPath(40, regressor(decomposition=d, rtol=1e-5)).fit(u, z) for d in ROUTES
     ]
     expected = numpy_rank(paths[0], u, z, 1e-5)
+    if regressor is SBTR:  # min(rank X, rank Y)
+        expected = min(expected, numpy_rank(paths[0], u, z, 1e-5, target=True))
     assert [p.max_components for p in paths] == [expected] * 3
     grids = [p.default_grid() for p in paths]
-    if regressor is PCR:
+    if regressor is not Ridge:
         assert grids[0] == grids[1] == grids[2]
     else:  # the same s_min: constants equal to the Gram route's relative error there
         for g in grids[1:]:
@@ -78,6 +82,8 @@ def test_gram_route_and_retained_rank_with_rtol():
     assert gram_route(60, (500, 100), F64, rtol=resolution / 2) == "svd"
     assert gram_route(60, (500, 100), F64) == "eigh"  # resolution below GRAM_RESOLUTION
     assert gram_route(60, (500, 100), torch.float32, rtol=GRAM_RESOLUTION) == "svd"
+    assert gram_route(99, (500, 100), F64, rtol=0.0) == "svd"  # all the SVD resolves
+    assert gram_route(100, (500, 100), F64, rtol=0.0) == "eigh"
     s = torch.tensor([4.0, 2.0, 1e-3, 1e-7], dtype=F64)
     assert [retained_rank(s, r) for r in (None, 0.0, 1e-4, 0.4, 0.5)] == [4, 4, 3, 2, 1]
     assert retained_rank(s[:0], 0.1) == 0
@@ -94,11 +100,41 @@ def test_rtol_is_checked_and_is_a_parameter():
     est = PCR(3, "structured", rtol=1e-5)
     assert est.get_params()["rtol"] == 1e-5
     assert clone(est).rtol == 1e-5 and est.path().rtol == 1e-5
+    assert SBTR(2, rtol=1e-4).path().rtol == 1e-4
     assert repr(est) == "PCR(n_components=3, decomposition='structured', rtol=1e-05)"
     assert repr(Ridge(0.5, rtol=1e-6)) == "Ridge(alpha=0.5, rtol=1e-06)"
+    assert est.set_params(rtol=1e-3).rtol == 1e-3
+    with pytest.raises(ValueError, match="rtol"):
+        est.set_params(rtol=2.0)
+    assert est.rtol == 1e-3  # refused before anything changed
     a = ReconstructionPath(10, Ridge(rtol=1e-5))
     assert a.decomposition_key != ReconstructionPath(10, Ridge()).decomposition_key
     assert a.decomposition_key == ReconstructionPath(10, PCR(rtol=1e-5)).decomposition_key
+
+
+def test_gram_decomposition_with_rtol_below_its_resolution_takes_the_svd():
+    u, z = band_limited(700, seed=0)
+    path = ReconstructionPath(40, Ridge(decomposition="gram", rtol=1e-9))
+    with pytest.warns(StructuredRouteWarning, match="rtol=1e-09"):
+        path.fit(u, z)
+    svd = ReconstructionPath(40, Ridge(rtol=1e-9)).fit(u, z)
+    assert path.max_components == svd.max_components == numpy_rank(svd, u, z, 1e-9)
+
+
+def test_adopt_and_regressors_keep_the_cutoff():
+    u, z = band_limited(500, seed=2)
+    ridge = ReconstructionPath(30, Ridge(rtol=1e-4)).fit(u, z)
+    with pytest.raises(ValueError, match="same decomposition and rtol"):
+        PCR().path().adopt(ridge.path)
+    pcr = ReconstructionPath(30, PCR(rtol=1e-4)).fit_like(ridge)
+    assert pcr.max_components == ridge.max_components
+    fitted = pcr.path.regressor(3)
+    assert (fitted.n_components, fitted.rtol) == (3, 1e-4)
+    for est in (Ridge(0.1, rtol=1e-4), SBTR(3, rtol=1e-4)):
+        state = ReconstructionPath(30, est).fit(u, z).state_dict()
+        fresh = ReconstructionPath(30, clone(est))
+        fresh.load_state_dict(state)
+        assert fresh.max_components == ReconstructionPath(30, est).fit(u, z).max_components
 
 
 def test_estimator_truncates_like_its_path():

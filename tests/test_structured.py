@@ -353,10 +353,23 @@ def test_structured_sbtr_errors_and_fallback():
     with pytest.raises(TypeError, match="target_gram"):
         path.fit_gram(g, g[:, :2], 10)
     rp = ReconstructionPath(20, SBTR(decomposition="structured"))
-    with pytest.warns(StructuredRouteWarning, match="SVDs"):
+    with pytest.warns(StructuredRouteWarning, match=r"X'X \(40 columns\).*SVDs"):
         rp.fit(u.float(), z.float())  # float32, rank-deficient: the SVDs of the windows
     ref = ReconstructionPath(20, "sbtr").fit(u.float(), z.float())
     assert rp.max_components == ref.max_components
+    grid = ref.default_grid()
+    assert rel(rp.reconstruct_path(z.float(), grid), ref.reconstruct_path(z.float(), grid)) <= 1e-5
+    # only Y'Y short of the cutoff asked for: X'X is resolved whole (a noisy response)
+    _, zn = band_limited(300, seed=3, noise=1e-2)
+    only_y = ReconstructionPath(20, SBTR(decomposition="structured", rtol=1e-9))
+    with pytest.warns(
+        StructuredRouteWarning, match=r"^Of the Gram matrices of the \d+ windows, Y'Y"
+    ):
+        only_y.fit(u, zn)
+    exact = ReconstructionPath(20, SBTR(rtol=1e-9)).fit(u, zn)
+    assert only_y.max_components == exact.max_components
+    grid = exact.default_grid()
+    assert rel(only_y.reconstruct_path(zn, grid), exact.reconstruct_path(zn, grid)) <= 1e-12
     bad = torch.eye(3, dtype=torch.float32)
     bad[2, 2] = 1e-12
     with pytest.raises(ValueError, match="windows="):

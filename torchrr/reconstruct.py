@@ -249,10 +249,11 @@ class _WindowedPipeline(Params, nn.Module):
             Xs, Ys = self._scaled_training_windows(u, z)
             return Xs.detach(), Ys.detach()
 
-        extra = {}
+        extra: dict[str, Tensor] = {}
         if getattr(model, "uses_target_gram", False):  # SBTR decomposes Y as well
+            # the same eps as the first call, whose Y statistics the scaler holds
             target = window_moments(
-                us, None, self.spec.size, self.spec.stride, eps=self.y_scaler.eps
+                us, None, self.spec.size, self.spec.stride, eps=self.x_scaler.eps
             )
             extra["target_gram"] = target.gram.to(dtype)
         model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows, **extra)
@@ -434,7 +435,7 @@ class ReconstructionPath(_WindowedPipeline):
     def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once.
 
-        With ``decomposition="structured"`` (PCR, Ridge) the path is fitted by ``fit_gram``
+        With ``decomposition="structured"`` (PCR, Ridge, SBTR) the path is fitted by ``fit_gram``
         from products computed on the signals, and no window matrix is formed.
         """
         if self._fit_structured(self.path, u, z):

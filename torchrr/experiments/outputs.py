@@ -143,7 +143,8 @@ def markdown(doc: Mapping[str, Any], config: Mapping[str, Any]) -> str:
     lines += ["## Chosen hyper-parameters", "", hyper_table(doc), ""]
     lines += ["## Settings", ""]
     if doc["reduced"]:
-        lines += [f"Reduced from the dissertation: {doc['reduced'].strip()}", ""]
+        label = "Scale (--full)" if doc.get("full") else "Reduced from the dissertation"
+        lines += [f"{label}: {doc['reduced'].strip()}", ""]
     first = next(iter(doc["settings"].values()))
     rig = first["rig"]
     lines += [

@@ -12,6 +12,7 @@ there is no intercept.
 from __future__ import annotations
 
 import numbers
+import warnings
 from typing import Any, ClassVar
 
 import torch
@@ -184,7 +185,7 @@ def gram_svd_flipped(a: Tensor) -> tuple[Tensor, Tensor, Tensor, int]:
 
 def gram_eigh_flipped(
     gram: Tensor, n: int, rtol: float | None = None
-) -> tuple[Tensor, Tensor, int, str]:
+) -> tuple[Tensor, Tensor, int, str, int]:
     """Singular values and right singular vectors of X from ``gram = X'X`` alone.
 
     ``X'X = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)`` in descending
@@ -199,8 +200,9 @@ def gram_eigh_flipped(
             route's test (:func:`gram_route`). The factors are truncated to it.
 
     Returns:
-        ``s (k,)``, ``V (p, k)``, ``k`` and the route :func:`gram_route` chose for this
-        spectrum (``"eigh"`` or ``"svd"``).
+        ``s (k,)``, ``V (p, k)``, ``k``, the route :func:`gram_route` chose for this
+        spectrum (``"eigh"`` or ``"svd"``) and the number of components the Gram resolved
+        (``k`` or more: ``rtol`` may cut further).
 
     Shape:
         - gram: ``(p, p)``.
@@ -210,12 +212,12 @@ def gram_eigh_flipped(
     evals, vecs = evals.flip(0), vecs.flip(1)
     s = evals.clamp_min(0).sqrt()
     if p == 0 or float(s[0]) == 0.0:
-        return s[:0], vecs[:, :0], 0, "eigh"
-    rank = int((s > gram_rank_tol(float(s[0]), (n, p), gram.dtype)).sum())
-    route = gram_route(rank, (n, p), gram.dtype, rtol)
-    rank = retained_rank(s[:rank], rtol)
+        return s[:0], vecs[:, :0], 0, "eigh", 0
+    resolved = int((s > gram_rank_tol(float(s[0]), (n, p), gram.dtype)).sum())
+    route = gram_route(resolved, (n, p), gram.dtype, rtol)
+    rank = retained_rank(s[:resolved], rtol)
     v = vecs[:, :rank]
-    return s[:rank], v * _flip_signs(v), rank, route
+    return s[:rank], v * _flip_signs(v), rank, route, resolved
 
 
 def gram_route(
@@ -266,13 +268,33 @@ def gram_route(
 
 
 def decomposition_repr(decomposition: str, rtol: float | None) -> str:
-    """The ``extra_repr`` part of the decomposition options that differ from the defaults."""
+    """The ``extra_repr`` part of the decomposition options that differ from the defaults.
+
+    Args:
+        decomposition: the ``decomposition=`` argument (``"svd"`` is the default).
+        rtol: the ``rtol=`` argument (``None`` is the default).
+
+    Returns:
+        ``"decomposition='gram', rtol=1e-05"``-like text, empty for the defaults.
+    """
     parts = [] if decomposition == "svd" else [f"decomposition={decomposition!r}"]
     return ", ".join(parts + ([] if rtol is None else [f"rtol={rtol:g}"]))
 
 
 def check_rtol(value: Any) -> float | None:
-    """Validate an ``rtol=`` argument: ``None`` or a real number in ``[0, 1)``."""
+    """Validate an ``rtol=`` argument: ``None`` or a real number in ``[0, 1)``.
+
+    ``0`` keeps every component the SVD of X resolves, so a structured fit then decomposes
+    X by its SVD whenever the Gram dropped any (:func:`gram_route`); ``None`` lets each route
+    keep what it resolves.
+
+    Returns:
+        ``value`` as a float, or ``None``.
+
+    Raises:
+        TypeError: for a non-number (booleans included).
+        ValueError: outside ``[0, 1)`` or NaN.
+    """
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -291,6 +313,13 @@ def retained_rank(s: Tensor, rtol: float | None) -> int:
     :func:`matrix_rank_tol`, the Gram route down to :func:`gram_rank_tol`, so their ranks,
     and the grids spaced by them (eq. 5.1, section 7.1), differ. With one ``rtol`` above
     both, they keep the same components.
+
+    Args:
+        s: singular values in descending order ``(K,)``.
+        rtol: the relative cutoff, or ``None``.
+
+    Returns:
+        The number of leading entries of ``s`` above ``rtol * s[0]``.
     """
     if rtol is None or s.numel() == 0:
         return int(s.numel())
@@ -339,14 +368,26 @@ def thin_svd(
             eps)``). ``"structured"`` needs the Gram matrix, not X: the paths take it by
             ``fit_gram`` (here it falls back to ``"svd"``, as an explicit X is at hand).
         rtol: also drop the singular values at or below ``rtol * s_max``
-            (:func:`retained_rank`).
+            (:func:`retained_rank`). With ``"gram"``, an ``rtol`` below the Gram's
+            resolution (see :func:`gram_route`) takes the SVD instead, with a
+            :class:`StructuredRouteWarning`, so that every route keeps the same components.
 
     Shape:
         - a: ``(n, p)``.
         - output: ``U (n, k)``, ``s (k,)``, ``V (p, k)`` and ``k``.
     """
     if check_decomposition(decomposition) == "gram":
-        u, s, v, _ = gram_svd_flipped(a)
+        u, s, v, resolved = gram_svd_flipped(a)
+        if rtol is not None and gram_route(resolved, tuple(a.shape), a.dtype, rtol) == "svd":
+            # The Gram may have dropped components above rtol * s_max: X is at hand.
+            warnings.warn(
+                f"The Gram matrix of the {tuple(a.shape)} matrix resolves {resolved} "
+                f"components in {a.dtype}, fewer than rtol={rtol:g} asks for: decomposing it "
+                "by its SVD instead.",
+                StructuredRouteWarning,
+                stacklevel=3,
+            )
+            u, s, v, _ = svd_flipped(a)
     else:
         u, s, v, _ = svd_flipped(a)
     k = retained_rank(s, rtol)

@@ -230,10 +230,13 @@ class DecompositionOption:
             forms ``X'X`` and ``X'Y`` from the given windows).
         rtol: keep only the singular values above ``rtol * s_max``
             (:func:`~.base.retained_rank`); ``None`` (default) keeps every one the route
-            resolves. One ``rtol`` at or above the Gram route's resolution (e.g.
-            :data:`~.base.GRAM_RESOLUTION`) gives every route the same components, hence the
-            same ``L_max`` and grids; below it, a structured fit that dropped components
-            decomposes X by its SVD instead (:func:`~.base.gram_route`).
+            resolves. One ``rtol`` at or above the Gram route's resolution
+            ``sqrt(min(n, p) eps)`` gives every route the same components, hence the same
+            ``L_max`` and grids (in float64, :data:`~.base.GRAM_RESOLUTION` is above it for
+            ``min(n, p) < 4.5e5``); below it, a Gram or structured fit that dropped
+            components decomposes X by its SVD instead (:func:`~.base.gram_route`), so in
+            float32 a cutoff of ``1e-5`` always takes the SVD. ``0`` keeps what the SVD
+            resolves (see :func:`~.base.check_rtol`).
     """
 
     _fitted_buffers: ClassVar[tuple[str, ...]] = (
@@ -305,17 +308,17 @@ class DecompositionOption:
         n: int,
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
     ) -> None:
-        s, v, rank, route = gram_eigh_flipped(gram, n, self.rtol)
+        s, v, rank, route, resolved = gram_eigh_flipped(gram, n, self.rtol)
         p = gram.shape[0]
         if route == "eigh":
             self._store(s, v, (v.mT @ cross) / s[:, None])
-            dropped = rank < min(n, p) and rank > 0
+            dropped = resolved < min(n, p) and rank > 0
             cutoff = gram_rank_tol(float(s[0]), (n, p), gram.dtype) if dropped else 0.0
             self.gram_cutoff_ = gram.new_tensor(cutoff)
             return
         bound = "GRAM_RESOLUTION" if self.rtol is None else f"rtol={self.rtol:g}"
         message = (
-            f"The Gram matrix of the {n} x {p} windows resolves {rank} of {min(n, p)} "
+            f"The Gram matrix of the {n} x {p} windows resolves {resolved} of {min(n, p)} "
             f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
             f"{bound} (see torchrr.nn.regressors.base.gram_route)"
         )
@@ -342,6 +345,12 @@ class DecompositionOption:
         """
         if not isinstance(source, DecompositionOption):
             raise TypeError(f"adopt takes a fitted PCR or Ridge path, got {type(source).__name__}.")
+        mine, theirs = (self.decomposition, self.rtol), (source.decomposition, source.rtol)
+        if mine != theirs:
+            raise ValueError(
+                f"adopt needs the same decomposition and rtol, got {mine} here and {theirs} "
+                "in the source."
+            )
         check_fitted(source, "singular_values_", "weights_", "loadings_")
         s = source.singular_values_.clone()
         self._store(s, source._vectors(), source.loadings_.clone())

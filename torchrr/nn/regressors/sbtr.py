@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from typing import ClassVar
 
 import torch
 from torch import Tensor
@@ -48,7 +49,7 @@ class SBTR(LatentRegressor):
     """
 
     #: ``fit_gram`` takes ``Y'Y`` too (the pipelines compute it from the drives).
-    uses_target_gram = True
+    uses_target_gram: ClassVar[bool] = True
 
     def __init__(
         self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
@@ -77,7 +78,13 @@ class SBTR(LatentRegressor):
         return self
 
     def fit_gram(
-        self, gram: Tensor, cross: Tensor, n: int, *, target_gram: Tensor, windows=None
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        *,
+        target_gram: Tensor,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
     ) -> SBTR:
         """Fit ``coef_`` from ``X'X``, ``X'Y`` and ``Y'Y`` of ``n`` windows (see
         :meth:`SBTRPath.fit_gram`)."""
@@ -106,7 +113,8 @@ class SBTRPath(LatentPath):
 
     Buffers: ``singular_values_`` of X ``(K,)``, ``singular_values_y_`` of Y ``(K,)``,
     ``weights_ = [A, A triu(C, 1)]`` ``(p, 2K)``, ``loadings_ = [tril(C) V_y', V_y']``
-    ``(2K, r)``, K = min(rank X, rank Y).
+    ``(2K, r)``, K = min(rank X, rank Y) (the ranks the decomposition resolves, cut at
+    ``rtol`` when it is set).
 
     Args:
         decomposition: as for :class:`SBTR`.
@@ -114,7 +122,7 @@ class SBTRPath(LatentPath):
     """
 
     estimator = SBTR
-    uses_target_gram = True
+    uses_target_gram: ClassVar[bool] = True
     _fitted_buffers = (*LatentPath._fitted_buffers, "singular_values_y_")
 
     def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
@@ -174,15 +182,24 @@ class SBTRPath(LatentPath):
         n: int,
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
     ) -> None:
-        sx, vx, rx, route_x = gram_eigh_flipped(gram, n, self.rtol)
-        sy, vy, ry, route_y = gram_eigh_flipped(target_gram, n, self.rtol)
+        sx, vx, _, route_x, rx = gram_eigh_flipped(gram, n, self.rtol)
+        sy, vy, _, route_y, ry = gram_eigh_flipped(target_gram, n, self.rtol)
         if route_x == route_y == "eigh":
             self._store(sx, vx, sy, vy, (vx.mT @ cross @ vy) / sx[:, None])
             return
+        bound = "GRAM_RESOLUTION" if self.rtol is None else f"rtol={self.rtol:g}"
+        failed = " and ".join(
+            f"{side} ({cols} columns) resolves {k}"
+            for side, cols, k, route in (
+                ("X'X", gram.shape[0], rx, route_x),
+                ("Y'Y", target_gram.shape[0], ry, route_y),
+            )
+            if route == "svd"
+        )
         message = (
-            f"The Gram matrices of the {n} windows (X: {gram.shape[0]} columns, Y: "
-            f"{target_gram.shape[0]}) resolve {rx} and {ry} components in {gram.dtype}, "
-            "too few for their dtype (see torchrr.nn.regressors.base.gram_route)"
+            f"Of the Gram matrices of the {n} windows, {failed} components in {gram.dtype}, "
+            f"and the resolution sqrt(min(n, p) eps) is above {bound} (see "
+            "torchrr.nn.regressors.base.gram_route)"
         )
         if windows is None:
             raise ValueError(message + "; pass windows= for the SVDs, or use float64.")
