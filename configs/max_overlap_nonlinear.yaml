@@ -1,13 +1,14 @@
 # Stride-1 ADA on the nonlinear quarter car at the dissertation's 1 kHz (section 5.5).
 name: max_overlap_nonlinear
-title: ADA at maximum overlap on the nonlinear car at 1 kHz, PCR and Ridge paths (Table 5.15, stride 1)
+title: ADA at maximum overlap on the nonlinear car at 1 kHz (Table 5.15, stride 1)
 reference: Section 5.5, Tables 5.14, 5.15 and 5.16 (nonlinear case, stride 1)
 description: >
   Nonlinear car (k_NL = 1.28e7 N/m^3, k_R = 80e3 N/m), sprung acceleration + spring
   deflection, ADA at stride 1. PCR along the eq. 5.1 latent grid and Ridge along section
   7.1's 30 constants, both taken from one structured decomposition per window length (the
   Gram matrix and cross-products from the signals, then eigh). Window length, regressor and
-  regularisation chosen by validation spring-deflection MFFE.
+  regularisation chosen by validation spring-deflection MFFE. With --full: SBTR over
+  Table 5.14's window grid, by the same structured route.
 reduced: >
   Not in rate: 1 kHz. Window lengths: 25 in [0.1, 4] s, against Table 5.14's 25 in [0.1, 6] s
   (the dissertation chose 5.51 s, Table 5.16): windows above 4 s (p above 8000) would take

@@ -62,9 +62,9 @@ def main() -> None:
     fir, overlap = "configs/fir_comparison.yaml", "configs/max_overlap_nonlinear.yaml"
     ridge = Ridge(decomposition="gram")
     scored(fir, "nonlinear ADA-RR", 12.0 + 2 / 350.0, 2245, ridge, 0.008141, full=True)
-    pcr = PCR(decomposition="structured")
-    scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 554)
-    scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 554, linear=True, refit=False)
+    pcr = PCR(decomposition="structured", rtol=1e-5)
+    scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549)
+    scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549, linear=True, refit=False)
 
 
 if __name__ == "__main__":

@@ -170,20 +170,22 @@ def test_gram_decomposition_matches_svd(mimo_rig, mimo_sets):
         window_sizes=[10],
         regressors=("ridge", "sbtr"),
         alpha_grid=[1e-6, 1e-3, 0.1, 0.3, 1.0, 3.0, 10.0],
+        latent_grid=[1, 2, 3],
         verbose=False,
     )
     svd = grid_search(mimo_rig, refit=False, **kw)
     gram = grid_search(mimo_rig, refit=False, decomposition="gram", **kw)
-    # SBTR has no Gram route and keeps its SVD. The Gram route drops directions below
-    # s_max * sqrt(p * eps), so only cells regularised well above that level must agree.
+    # The Gram route drops directions below s_max * sqrt(p * eps), so only cells regularised
+    # well above that level must agree: ridge constants from 0.1, SBTR's leading latent
+    # variables.
     compared = 0
     for a, b in zip(svd.table, gram.table, strict=True):
         assert (a["regressor"], a["value"]) == (b["regressor"], b["value"])
-        if a["regressor"] == "SBTR" or a["value"] < 0.1:
+        if a["regressor"] == "Ridge" and a["value"] < 0.1:
             continue
         assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
         compared += 1
-    assert compared == 5
+    assert compared == 8
 
 
 def test_latent_grid_values_are_checked(mimo_rig, mimo_sets):
