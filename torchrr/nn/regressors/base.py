@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numbers
 import warnings
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import torch
@@ -32,6 +33,7 @@ __all__ = [
     "GRAM_RESOLUTION",
     "LatentRankError",
     "LatentRegressor",
+    "LatentSVDRegressor",
     "LinearRegressor",
     "StructuredRouteWarning",
     "check_n_components",
@@ -45,6 +47,7 @@ __all__ = [
     "matrix_rank_tol",
     "retained_rank",
     "ridge_filters",
+    "svd_fallback_windows",
     "svd_flipped",
     "thin_svd",
 ]
@@ -281,6 +284,30 @@ def decomposition_repr(decomposition: str, rtol: float | None) -> str:
     return ", ".join(parts + ([] if rtol is None else [f"rtol={rtol:g}"]))
 
 
+def svd_fallback_windows(
+    message: str, windows: Callable[[], tuple[Tensor, Tensor]] | None, what: str
+) -> tuple[Tensor, Tensor]:
+    """The windows a structured fit decomposes instead, when :func:`gram_route` refused its
+    Gram matrix: warn (:class:`StructuredRouteWarning`) and return ``windows()``.
+
+    Args:
+        message: why the Gram route was refused.
+        windows: returns ``(X, Y)``, or ``None``.
+        what: the decomposition taken instead, e.g. ``"SVD of X"``.
+
+    Raises:
+        ValueError: without ``windows``.
+    """
+    if windows is None:
+        raise ValueError(f"{message}; pass windows= for the {what}, or use float64.")
+    warnings.warn(
+        f"{message}: decomposing the windows by the {what} instead.",
+        StructuredRouteWarning,
+        stacklevel=4,
+    )
+    return windows()
+
+
 def check_rtol(value: Any) -> float | None:
     """Validate an ``rtol=`` argument: ``None`` or a real number in ``[0, 1)``.
 
@@ -515,3 +542,25 @@ class LatentRegressor(LinearRegressor):
 
     def extra_repr(self) -> str:
         return f"n_components={self.n_components}"
+
+
+class LatentSVDRegressor(LatentRegressor):
+    """Base of the latent-variable regressors built on thin SVDs (PCR, SBTR).
+
+    Args:
+        n_components: ``L >= 1``; checked against the available rank at ``fit``.
+        decomposition: how the SVDs are computed (see :func:`thin_svd` and
+            :class:`~.paths.DecompositionOption`).
+        rtol: the relative singular-value cutoff (see :func:`retained_rank`).
+    """
+
+    def __init__(
+        self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
+        super().__init__(n_components)
+        self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
+
+    def extra_repr(self) -> str:
+        extra = decomposition_repr(self.decomposition, self.rtol)
+        return super().extra_repr() + (f", {extra}" if extra else "")

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 
@@ -44,7 +43,6 @@ from torchrr._checks import (
 from torchrr.nn.regressors.base import (
     FittedModule,
     LinearRegressor,
-    StructuredRouteWarning,
     check_decomposition,
     check_rtol,
     check_xy,
@@ -52,6 +50,7 @@ from torchrr.nn.regressors.base import (
     gram_eigh_flipped,
     gram_rank_tol,
     ridge_filters,
+    svd_fallback_windows,
     thin_svd,
 )
 from torchrr.params import Params
@@ -322,14 +321,7 @@ class DecompositionOption:
             f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
             f"{bound} (see torchrr.nn.regressors.base.gram_route)"
         )
-        if windows is None:
-            raise ValueError(message + "; pass windows= for the SVD of X, or use float64.")
-        warnings.warn(
-            message + ": decomposing the window matrix by its SVD instead.",
-            StructuredRouteWarning,
-            stacklevel=3,
-        )
-        X, Y = windows()
+        X, Y = svd_fallback_windows(message, windows, "SVD of X")
         u, s, v, _ = thin_svd(X, "svd", self.rtol)
         self._store(s, v, u.mT @ Y)
 

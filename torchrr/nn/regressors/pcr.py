@@ -6,12 +6,9 @@ from torch import Tensor
 
 from torchrr._checks import check_fitted
 from torchrr.nn.regressors.base import (
-    LatentRegressor,
-    check_decomposition,
+    LatentSVDRegressor,
     check_n_components,
-    check_rtol,
     check_xy,
-    decomposition_repr,
     thin_svd,
 )
 from torchrr.nn.regressors.paths import DecompositionOption, LatentPath
@@ -19,7 +16,7 @@ from torchrr.nn.regressors.paths import DecompositionOption, LatentPath
 __all__ = ["PCR", "PCRPath"]
 
 
-class PCR(LatentRegressor):
+class PCR(LatentSVDRegressor):
     """PCR: regress Y on the first L principal-component scores of X (eqs. 3.15-3.19).
 
     ``coef_ = V_L S_L^-1 U_L' Y`` from the thin SVD ``X = U S V'`` (eq. 3.19). With
@@ -50,17 +47,6 @@ class PCR(LatentRegressor):
         >>> PCR(4).fit(X, Y)(X).shape
         torch.Size([50, 3])
     """
-
-    def __init__(
-        self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
-    ) -> None:
-        super().__init__(n_components)
-        self.decomposition = check_decomposition(decomposition)
-        self.rtol = check_rtol(rtol)
-
-    def extra_repr(self) -> str:
-        extra = decomposition_repr(self.decomposition, self.rtol)
-        return super().extra_repr() + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> PCR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""

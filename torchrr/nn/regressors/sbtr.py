@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from typing import ClassVar
 
@@ -11,14 +10,14 @@ from torch import Tensor
 
 from torchrr._checks import check_int, check_same_dtype_device, check_tensor
 from torchrr.nn.regressors.base import (
-    LatentRegressor,
-    StructuredRouteWarning,
+    LatentSVDRegressor,
     check_decomposition,
     check_n_components,
     check_rtol,
     check_xy,
     decomposition_repr,
     gram_eigh_flipped,
+    svd_fallback_windows,
     thin_svd,
 )
 from torchrr.nn.regressors.paths import LatentPath
@@ -26,7 +25,7 @@ from torchrr.nn.regressors.paths import LatentPath
 __all__ = ["SBTR", "SBTRPath"]
 
 
-class SBTR(LatentRegressor):
+class SBTR(LatentSVDRegressor):
     """SBTR: map the first L scores of X onto the first L scores of Y (eqs. 3.28-3.35).
 
     ``coef_ = V_x,L S_x,L^-1 U_x,L' U_y,L S_y,L V_y,L'`` (eq. 3.35) with independent thin
@@ -50,17 +49,6 @@ class SBTR(LatentRegressor):
 
     #: ``fit_gram`` takes ``Y'Y`` too (the pipelines compute it from the drives).
     uses_target_gram: ClassVar[bool] = True
-
-    def __init__(
-        self, n_components: int = 1, decomposition: str = "svd", rtol: float | None = None
-    ) -> None:
-        super().__init__(n_components)
-        self.decomposition = check_decomposition(decomposition)
-        self.rtol = check_rtol(rtol)
-
-    def extra_repr(self) -> str:
-        extra = decomposition_repr(self.decomposition, self.rtol)
-        return super().extra_repr() + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> SBTR:
         """Fit ``coef_`` (p, r) from X (n, p) and Y (n, r)."""
@@ -201,14 +189,7 @@ class SBTRPath(LatentPath):
             f"and the resolution sqrt(min(n, p) eps) is above {bound} (see "
             "torchrr.nn.regressors.base.gram_route)"
         )
-        if windows is None:
-            raise ValueError(message + "; pass windows= for the SVDs, or use float64.")
-        warnings.warn(
-            message + ": decomposing the window matrices by their SVDs instead.",
-            StructuredRouteWarning,
-            stacklevel=3,
-        )
-        X, Y = windows()
+        X, Y = svd_fallback_windows(message, windows, "SVDs of X and Y")
         ux, sx, vx, _ = thin_svd(X, "svd", self.rtol)
         uy, sy, vy, _ = thin_svd(Y, "svd", self.rtol)
         self._store(sx, vx, sy, vy, ux.mT @ (uy * sy))
