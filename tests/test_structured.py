@@ -33,7 +33,7 @@ def reference_moments(z, u, size, stride):
     mx, sx = zscore_stats(X)
     my, sy = zscore_stats(Y)
     Xs, Ys = (X - mx) / sx, (Y - my) / sy
-    return X.shape[0], mx, sx, Xs.mT @ Xs, my, sy, Xs.mT @ Ys
+    return X.shape[0], mx, sx, Xs.mT @ Xs, my, sy, Xs.mT @ Ys, Ys.mT @ Ys
 
 
 @settings(max_examples=40, deadline=None)
@@ -61,7 +61,7 @@ def test_window_moments_equal_unfold(size, stride, o, q, extra, offset, method, 
         with pytest.raises(ValueError, match=str(err)[:20]):
             window_moments(z, u, size, stride, method=method)
         return
-    mom = window_moments(z, u, size, stride, method=method)
+    mom = window_moments(z, u, size, stride, method=method, target_gram=True)
     assert mom.n == ref[0]
     # The products are centred by the channel means, then by the column means: rounding
     # grows as (channel spread / column std)^2, about 1 for long recordings, large for a
@@ -71,7 +71,8 @@ def test_window_moments_equal_unfold(size, stride, o, q, extra, offset, method, 
         float(((W - W.mean()).pow(2).mean(0).sqrt() / sd).amax())
         for W, sd in ((X, ref[2]), (Y, ref[5]))
     ]
-    tol = 1e-13 * max(1.0, spread[0] ** 2, spread[0] * spread[1])
+    tol = 1e-13 * max(1.0, spread[0] ** 2, spread[0] * spread[1], spread[1] ** 2)
+    assert len(mom) == len(ref)
     for got, want in zip(mom[1:], ref[1:]):
         assert float((got - want).abs().max()) <= tol * max(1.0, float(want.abs().max()))
 
@@ -99,6 +100,8 @@ def test_window_moments_errors():
         window_moments(z, [torch.randn(1, 31, dtype=F64)], 5)
     with pytest.raises(ValueError, match="method"):
         window_moments(z, None, 5, method="qr")
+    with pytest.raises(ValueError, match="target_gram needs the drives"):
+        window_moments(z, None, 5, target_gram=True)
 
 
 def band_limited(m: int, seed: int, noise: float = 0.0):

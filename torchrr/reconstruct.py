@@ -240,7 +240,10 @@ class _WindowedPipeline(Params, nn.Module):
         if not structured or self.spec.predicts_centre or not hasattr(model, "fit_gram"):
             return False
         us, zs = recording_pairs(u, z)
-        mom = window_moments(zs, us, self.spec.size, self.spec.stride, eps=self.x_scaler.eps)
+        target_gram = getattr(model, "uses_target_gram", False)  # SBTR decomposes Y as well
+        mom = window_moments(
+            zs, us, self.spec.size, self.spec.stride, eps=self.x_scaler.eps, target_gram=target_gram
+        )
         dtype = _checks.check_dtype(self._work_dtype(zs[0].dtype), "The map's parameter dtype")
         self.x_scaler.mean_, self.x_scaler.std_ = mom.x_mean.to(dtype), mom.x_std.to(dtype)
         self.y_scaler.mean_, self.y_scaler.std_ = mom.y_mean.to(dtype), mom.y_std.to(dtype)
@@ -249,13 +252,7 @@ class _WindowedPipeline(Params, nn.Module):
             Xs, Ys = self._scaled_training_windows(u, z)
             return Xs.detach(), Ys.detach()
 
-        extra: dict[str, Tensor] = {}
-        if getattr(model, "uses_target_gram", False):  # SBTR decomposes Y as well
-            # the same eps as the first call, whose Y statistics the scaler holds
-            target = window_moments(
-                us, None, self.spec.size, self.spec.stride, eps=self.x_scaler.eps
-            )
-            extra["target_gram"] = target.gram.to(dtype)
+        extra = {"target_gram": mom.target_gram.to(dtype)} if target_gram else {}
         model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows, **extra)
         return True
 

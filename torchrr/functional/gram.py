@@ -65,6 +65,8 @@ class WindowMoments(NamedTuple):
         gram: ``X_s'X_s`` ``(o*s, o*s)`` of the z-scored windows.
         y_mean, y_std: ``(q*s,)`` for ``Y``; ``None`` without drives.
         cross: ``X_s'Y_s`` ``(o*s, q*s)``; ``None`` without drives.
+        target_gram: ``Y_s'Y_s`` ``(q*s, q*s)`` when asked for (``target_gram=True``), else
+            ``None``.
     """
 
     n: int
@@ -74,6 +76,7 @@ class WindowMoments(NamedTuple):
     y_mean: Tensor | None = None
     y_std: Tensor | None = None
     cross: Tensor | None = None
+    target_gram: Tensor | None = None
 
 
 def window_moments(
@@ -84,6 +87,7 @@ def window_moments(
     *,
     eps: float | None = None,
     method: str = "auto",
+    target_gram: bool = False,
 ) -> WindowMoments:
     """Column statistics, ``X_s'X_s`` and ``X_s'Y_s`` of z-scored windows, without windows.
 
@@ -99,13 +103,15 @@ def window_moments(
         eps: tolerance of a constant column, as :func:`~torchrr.functional.zscore_stats`.
         method: ``"auto"``, ``"correlation"`` (FFT correlations and the recursion) or
             ``"direct"`` (chunked window products).
+        target_gram: also ``Y_s'Y_s`` of the drive windows (SBTR decomposes ``Y`` too).
 
     Returns:
         A :class:`WindowMoments`.
 
     Shape:
         - z: ``(o, m_i)`` per recording; u: ``(q, m_i)``.
-        - gram: ``(o*s, o*s)``; cross: ``(o*s, q*s)``; means and scales ``(o*s,)``, ``(q*s,)``.
+        - gram: ``(o*s, o*s)``; cross: ``(o*s, q*s)``; target_gram: ``(q*s, q*s)``; means and
+          scales ``(o*s,)``, ``(q*s,)``.
 
     Example:
         >>> z = [torch.randn(2, 300, dtype=torch.float64)]
@@ -130,6 +136,8 @@ def window_moments(
     # Exact shift by each channel's mean: centred products do not change.
     zc, zmean, zstd = _shifted_stats(zs, size, stride, counts, eps)
     if us is None:
+        if target_gram:
+            raise ValueError("target_gram needs the drives u.")
         gram = _products(zc, zc, size, stride, counts, method)
         return WindowMoments(n, zmean[1], zstd, _standardize(gram, n, zmean, zstd, zmean, zstd))
     uc, umean, ustd = _shifted_stats(us, size, stride, counts, eps)
@@ -139,7 +147,11 @@ def window_moments(
     gram = _standardize(prod[:, :p], n, zmean, zstd, zmean, zstd)
     cross = _standardize(prod[:, p:], n, zmean, zstd, umean, ustd)
     del prod
-    return WindowMoments(n, zmean[1], zstd, gram, umean[1], ustd, cross)
+    target = None
+    if target_gram:
+        target = _products(uc, uc, size, stride, counts, method)
+        target = _standardize(target, n, umean, ustd, umean, ustd)
+    return WindowMoments(n, zmean[1], zstd, gram, umean[1], ustd, cross, target)
 
 
 def _check_recordings(x: Sequence[Tensor], name: str, size: int) -> list[Tensor]:

@@ -58,6 +58,7 @@ from torchrr.params import Params
 __all__ = [
     "AlphaPath",
     "DecompositionOption",
+    "DecompositionParams",
     "LatentPath",
     "RegularisationPath",
     "alpha_grid",
@@ -210,7 +211,20 @@ class AlphaPath(RegularisationPath):
         return ridge_filters(s[None, :], alphas[:, None])
 
 
-class DecompositionOption:
+class DecompositionParams:
+    """Mixin of the paths that take ``decomposition`` and ``rtol`` (PCR, Ridge, SBTR); see
+    :class:`DecompositionOption` for their meaning."""
+
+    def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
+        super().__init__()
+        self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
+
+    def extra_repr(self) -> str:
+        return decomposition_repr(self.decomposition, self.rtol)
+
+
+class DecompositionOption(DecompositionParams):
     """Mixin of the paths whose one decomposition is a thin SVD of X (PCR and Ridge).
 
     Besides ``fit(X, Y)``, these paths take the products of the z-scored windows alone:
@@ -245,14 +259,6 @@ class DecompositionOption:
         "gram_cutoff_",
     )
     gram_cutoff_: Tensor | None
-
-    def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
-        super().__init__()
-        self.decomposition = check_decomposition(decomposition)
-        self.rtol = check_rtol(rtol)
-
-    def extra_repr(self) -> str:
-        return decomposition_repr(self.decomposition, self.rtol)
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
         if self.decomposition == "structured":

@@ -11,16 +11,13 @@ from torch import Tensor
 from torchrr._checks import check_int, check_same_dtype_device, check_tensor
 from torchrr.nn.regressors.base import (
     LatentSVDRegressor,
-    check_decomposition,
     check_n_components,
-    check_rtol,
     check_xy,
-    decomposition_repr,
     gram_eigh_flipped,
     svd_fallback_windows,
     thin_svd,
 )
-from torchrr.nn.regressors.paths import LatentPath
+from torchrr.nn.regressors.paths import DecompositionParams, LatentPath
 
 __all__ = ["SBTR", "SBTRPath"]
 
@@ -89,7 +86,7 @@ class SBTR(LatentSVDRegressor):
         return SBTRPath
 
 
-class SBTRPath(LatentPath):
+class SBTRPath(DecompositionParams, LatentPath):
     """SBTR for a whole grid of L from one SVD each of X and Y (see :mod:`~.paths`).
 
     With ``a_i = v_x,i / s_x,i`` and ``C = U_x'U_y S_y``, eq. 3.35 is
@@ -112,14 +109,6 @@ class SBTRPath(LatentPath):
     estimator = SBTR
     uses_target_gram: ClassVar[bool] = True
     _fitted_buffers = (*LatentPath._fitted_buffers, "singular_values_y_")
-
-    def __init__(self, decomposition: str = "svd", rtol: float | None = None) -> None:
-        super().__init__()
-        self.decomposition = check_decomposition(decomposition)
-        self.rtol = check_rtol(rtol)
-
-    def extra_repr(self) -> str:
-        return decomposition_repr(self.decomposition, self.rtol)
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
         if self.decomposition == "structured":
