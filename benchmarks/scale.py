@@ -9,8 +9,10 @@ decomposition) by:
 
 - ``svd``: the library's default, LAPACK SVD of the window matrix X;
 - ``gram``: eigh of X'X, with X formed;
-- ``structured``: X'X and X'Y from FFT correlations of the signals and eigh
-  (``torchrr.functional.window_moments``); X is never formed;
+- ``structured``: X'X and X'Y from FFT correlations of the signals, then the pivoted Cholesky
+  factor of X'X and eigh of its ``r x r`` Gram where that is as accurate as eigh of X'X
+  (``torchrr.functional.gram_eigh``), else eigh (``torchrr.functional.window_moments``);
+  X is never formed;
 - ``numpy``: the library's windows and z-scores, then ``numpy.linalg.svd`` of X and U'Y;
 - sklearn ``RidgeCV`` is left out when scikit-learn is not installed (it is not a
   dependency).
@@ -110,14 +112,23 @@ def fit_route(route: str, size: int, data: dict, grid: list[float] | None):
 
 
 def structured_breakdown(size: int, data: dict) -> dict:
-    """Time of the window moments alone, and of eigh on their Gram."""
-    from torchrr.functional import window_moments
+    """Time of the window moments alone, of eigh on their Gram, and of the decomposition the
+    structured route takes (``gram_eigh``: the pivoted Cholesky factor where it is accurate)."""
+    from torchrr.functional import gram_eigh, window_moments
 
     t0 = time.perf_counter()
     mom = window_moments(list(data["z"]), list(data["u"]), size)
     t1 = time.perf_counter()
     torch.linalg.eigh(mom.gram)
-    return {"moments_s": t1 - t0, "eigh_s": time.perf_counter() - t1}
+    t2 = time.perf_counter()
+    floor = min(mom.gram.shape[0], mom.n) * torch.finfo(mom.gram.dtype).eps
+    evals, _ = gram_eigh(mom.gram, floor, floor)
+    return {
+        "moments_s": t1 - t0,
+        "eigh_s": t2 - t1,
+        "gram_eigh_s": time.perf_counter() - t2,
+        "pivoted_rank": int(evals.numel()),
+    }
 
 
 def child(route: str, size: int, data_file: str, out_file: str, grid_file: str) -> None:
@@ -345,7 +356,9 @@ def main() -> None:
                 st = res["structured"]
                 print(
                     f"{'':>12} structured: window moments {st['moments_s']:.2f} s, eigh "
-                    f"{st['eigh_s']:.2f} s (timed again, apart)\n"
+                    f"{st['eigh_s']:.2f} s, gram_eigh {st['gram_eigh_s']:.2f} s (rank "
+                    f"{st['pivoted_rank']} of {2 * size}; "
+                    f"{st['eigh_s'] / st['gram_eigh_s']:.1f}x; timed again, apart)\n"
                 )
 
 

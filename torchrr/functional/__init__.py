@@ -8,6 +8,7 @@ from torchrr.functional.ada_fir import ada_fir_taps, ada_path_fir, ada_path_fir_
 from torchrr.functional.gram import WindowMoments, window_moments
 from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
 from torchrr.functional.metrics import constant_channels, mffe
+from torchrr.functional.psd_eigh import gram_eigh
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.spec import TARGETS, WindowSpec
 from torchrr.functional.windows import (
@@ -32,6 +33,7 @@ __all__ = [
     "ada_path_fir_is_cheaper",
     "constant_channels",
     "coverage",
+    "gram_eigh",
     "merge",
     "mffe",
     "n_windows",

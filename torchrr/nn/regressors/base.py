@@ -25,6 +25,7 @@ from torchrr._checks import (
     check_same_dtype_device,
     check_tensor,
 )
+from torchrr.functional import psd_eigh
 from torchrr.params import Params
 
 __all__ = [
@@ -211,8 +212,9 @@ def gram_eigh_flipped(
         - gram: ``(p, p)``.
     """
     p = gram.shape[0]
-    evals, vecs = torch.linalg.eigh(gram)
-    evals, vecs = evals.flip(0), vecs.flip(1)
+    noise_floor = min(n, p) * torch.finfo(gram.dtype).eps  # gram_rank_tol, squared
+    vector_floor = max(noise_floor, 0.0 if rtol is None else rtol**2)
+    evals, vecs = psd_eigh.gram_eigh(gram, noise_floor, vector_floor)
     s = evals.clamp_min(0).sqrt()
     if p == 0 or float(s[0]) == 0.0:
         return s[:0], vecs[:, :0], 0, "eigh", 0
