@@ -20,10 +20,10 @@ whose tail is spread evenly over many coordinates defeats the pivoting (its Schu
 keeps a large norm while every diagonal entry is small) and is refused by that check.
 
 Measured on the nonlinear quarter car at 1 kHz (one thread, ``benchmarks/scale.py``): rank
-``r`` about 0.67-0.73 p, ``||S||_2`` 0.24-0.37 of the resolution, and 1.5x (p = 4000) to 1.9x
-(p = 8000) faster than ``eigh``; with two worker processes on two cores, eigh's memory-bound
-tridiagonalisation slowed both while the factorisation does not, and the 1 kHz study's fits
-took 2.4x less time.
+``r`` 0.67-0.73 p, ``||S||_2`` 0.24-0.37 of the resolution, and 1.5x (p = 4000) to 1.8-2.1x
+(p = 6000-8000) faster than ``eigh``. With two worker processes on two cores, eigh's
+memory-bound tridiagonalisation slowed both while the factorisation does not: the 1 kHz
+study's fits took 315 s instead of 730 s (``benchmarks/scale.py --study``).
 """
 
 from __future__ import annotations

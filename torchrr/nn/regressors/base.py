@@ -192,8 +192,12 @@ def gram_eigh_flipped(
 ) -> tuple[Tensor, Tensor, int, str, int]:
     """Singular values and right singular vectors of X from ``gram = X'X`` alone.
 
-    ``X'X = V diag(lambda) V'`` (``torch.linalg.eigh``), ``s = sqrt(lambda)`` in descending
-    order, truncated to the rank that :func:`gram_rank_tol` resolves. Signs make the entry of
+    ``X'X = V diag(lambda) V'``, ``s = sqrt(lambda)`` in descending order, truncated to the
+    rank that :func:`gram_rank_tol` resolves. The eigenpairs come from
+    :func:`torchrr.functional.gram_eigh`: eigh of the ``r x r`` Gram of the pivoted Cholesky
+    factor where its Schur complement lies below that resolution (numerically rank-deficient
+    float64 Gram matrices on the CPU), else ``torch.linalg.eigh``; only the eigenvectors
+    kept are formed. Signs make the entry of
     largest magnitude of every column of ``V`` positive (``U`` is never formed, so this is not
     :func:`svd_flipped`'s U-based rule; products ``V f(s) U'Y`` do not depend on signs).
 
