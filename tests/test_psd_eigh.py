@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse.linalg
 import torch
 from test_structured import rel
 
@@ -117,3 +118,16 @@ def test_structured_path_by_the_pivoted_route_matches_svd(windows, monkeypatch, 
     if regressor is Ridge:
         assert np.allclose(pivoted.default_grid(), grid, rtol=1e-3, atol=0)
     assert rel(pivoted.reconstruct_path(zv, grid), svd.reconstruct_path(zv, grid)) <= 1e-3
+
+
+def test_a_lanczos_failure_takes_eigh(windows, monkeypatch):
+    x = windows[2]
+    gram = x.mT @ x
+
+    def no_convergence(*args, **kwargs):
+        raise scipy.sparse.linalg.ArpackNoConvergence("no convergence", np.zeros(0), None)
+
+    monkeypatch.setattr(scipy.sparse.linalg, "eigsh", no_convergence)
+    evals, vecs = gram_eigh(gram, min(x.shape) * torch.finfo(F64).eps, 1e-10)
+    ref_evals, ref_vecs = torch.linalg.eigh(gram)
+    assert torch.equal(evals, ref_evals.flip(0)) and torch.equal(vecs, ref_vecs.flip(1))

@@ -124,7 +124,10 @@ def gram_eigh(gram: Tensor, noise_floor: float, vector_floor: float) -> tuple[Te
     dense = gram.detach().contiguous().numpy()
     # scipy's BLAS would otherwise start one thread per core inside each worker process.
     with threadpool_limits(limits=torch.get_num_threads(), user_api="blas"):
-        found = _pivoted_factor(dense, noise_floor)
+        try:
+            found = _pivoted_factor(dense, noise_floor)
+        except scipy.sparse.linalg.ArpackError:  # Lanczos did not converge: no check, no route
+            found = None
     if found is None:
         return _descending_eigh(gram)
     upper, piv = found
