@@ -157,3 +157,27 @@ def test_recordings_must_share_dtype(mimo_data):
         rec.fit([u[:1], u[1:].float()], [z[:1], z[1:].float()])
     with pytest.raises(TypeError, match="fill"):
         ResponseReconstructor(12, Ridge(alpha=0.1), fill="3")
+
+
+def test_nonoverlapping_windows_need_the_cars_states_beyond_sbtrs_cap():
+    """A window of the linear car's displacements also carries the car's four states at its
+    start: the response windows have rank s + 4, PCR with all of them inverts the car exactly,
+    and SBTR (L_x = L_y, capped at the drive windows' rank s) cannot (docs/results.md,
+    Tables 5.3-5.4)."""
+    from torchrr.nn import SBTR
+    from torchrr.rig import QuarterCar, QuarterCarParams
+    from torchrr.signals import aprbs
+
+    fs, size = 50.0, 17
+    rig = QuarterCar(QuarterCarParams().linear(), sensors=("sprung_disp", "unsprung_disp"), fs=fs)
+    u = aprbs(26.3, fs, antialias=True, seed=0)
+    u_test = aprbs(15.9, fs, antialias=True, seed=1)
+    z, z_test = rig(u), rig(u_test)
+    pcr = ReconstructionPath(size, PCR(), merge="none").fit(u, z)
+    sbtr = ReconstructionPath(size, SBTR(), merge="none").fit(u, z)
+    assert (pcr.max_components, sbtr.max_components) == (size + 4, size)
+    covered = torch.arange(u_test.shape[-1]) < (u_test.shape[-1] // size) * size
+    exact = mffe(z_test, rig(pcr.reconstructor(size + 4)(z_test)), covered)
+    capped = mffe(z_test, rig(sbtr.reconstructor(size)(z_test)), covered)
+    assert exact.max() < 1e-6
+    assert capped.min() > 1e4 * exact.max()
