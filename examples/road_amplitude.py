@@ -7,10 +7,11 @@ the study's own test road scaled by k, every other setting unchanged (k = 1 give
 studies' test rows). Our ISO 8608 class C road deflects the spring by about a sixth of the
 Table 5.1 APRBS the maps are fitted on; the cubic spring acts far less there.
 
-The last block repeats the 1 kHz cell on the linear car (fitted on the training record
-alone), on which the amplitude cannot matter.
+A third block repeats the 1 kHz cell on the linear car (fitted on the training record
+alone), on which the amplitude cannot matter. The last three are cells of the 250 Hz stride
+study (``configs/ada_stride_nonlinear.yaml``, strides of 4, 16 and 64 ms).
 
-Run: ``python examples/road_amplitude.py`` (about 4 minutes on 2 cores).
+Run: ``python examples/road_amplitude.py`` (about 7 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -22,13 +23,15 @@ import torch
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
 from torchrr.experiments.runner import build_systems, simulate_sets
-from torchrr.nn import PCR, Ridge
+from torchrr.nn import PCR, SBTR, Ridge
 from torchrr.scoring import evaluate
 
 SCALES = (1.0, 2.0, 4.0, 7.0)
 
 
-def scored(config, case, dead, size, regressor, value, *, full=False, linear=None, refit=True):
+def scored(
+    config, case, dead, size, regressor, value, *, stride=1, full=False, linear=None, refit=True
+):
     cfg = load_config(config, full=full)
     run = dict(cfg["runs"][case])
     if linear is not None:
@@ -38,9 +41,10 @@ def scored(config, case, dead, size, regressor, value, *, full=False, linear=Non
     train, val, test = sets["train"], sets["val"], sets["test"]
     u_fit = [train["u"], val["u"]] if refit else train["u"]
     z_fit = [train["z"], val["z"]] if refit else train["z"]
-    path = ReconstructionPath(size, regressor).fit(u_fit, z_fit)
+    path = ReconstructionPath(size, regressor, stride=stride).fit(u_fit, z_fit)
     model = path.reconstructor(value)
-    print(f"{case} (linear car: {run['rig']['linear']}), {'train+val' if refit else 'train'} fit")
+    fit = "train+val" if refit else "train"
+    print(f"{case} (linear car: {run['rig']['linear']}), stride {stride}, {fit} fit")
     deflection = float(train["z"][0, 1].abs().max())
     print(f"  training APRBS: max |spring_defl| {deflection:.3f} m")
     for k in SCALES:
@@ -65,6 +69,12 @@ def main() -> None:
     pcr = PCR(decomposition="structured", rtol=1e-5)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549, linear=True, refit=False)
+    # The 250 Hz stride study (configs/ada_stride_nonlinear.yaml): strides of 4, 16, 64 ms.
+    stride = "configs/ada_stride_nonlinear.yaml"
+    dead = 6.0 + 2 / 250.0
+    scored(stride, "nonlinear s=4 ms", dead, 1167, SBTR(), 1167)
+    scored(stride, "nonlinear s=16 ms", dead, 1167, SBTR(), 928, stride=4)
+    scored(stride, "nonlinear s=64 ms", dead, 500, SBTR(), 295, stride=16)
 
 
 if __name__ == "__main__":
