@@ -80,20 +80,25 @@ def report(results: dict, label: str) -> None:
         print(f"  {name:22s} {what} = {value:<10.4g} (of {best['max_components']}): {scores}")
 
 
+def both_runs(rate: float, folder: Path) -> tuple[dict, dict]:
+    """The study's results with the shipped cutoff and with every singular value kept."""
+    config = config_at(rate, folder)
+    shipped = run_study(config, out=folder / "shipped")
+    # Every singular value of X kept: the cutoff that matrix_rank uses, set to zero.
+    with mock.patch("torchrr.nn.regressors.base.matrix_rank_tol", lambda s, shape: 0.0):
+        every = run_study(config, out=folder / "every")
+    return shipped, every
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rate", type=float, default=50.0, help="rig and model rate [Hz]")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        config = config_at(args.rate, folder)
-        shipped = run_study(config, out=folder / "shipped")
-        report(shipped, f"{args.rate:g} Hz, numerical-rank cutoff (as shipped)")
-        # Every singular value of X kept: the cutoff that matrix_rank uses, set to zero.
-        with mock.patch("torchrr.nn.regressors.base.matrix_rank_tol", lambda s, shape: 0.0):
-            every = run_study(config, out=folder / "every")
-        report(every, f"{args.rate:g} Hz, every singular value kept")
+        shipped, every = both_runs(args.rate, Path(tmp))
+    report(shipped, f"{args.rate:g} Hz, numerical-rank cutoff (as shipped)")
+    report(every, f"{args.rate:g} Hz, every singular value kept")
 
 
 if __name__ == "__main__":

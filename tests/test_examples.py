@@ -1,0 +1,60 @@
+"""The isolating experiments of docs/results.md, run as the examples run them."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def example(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def at_root(monkeypatch):
+    # The examples read configs/ relative to the repository root, as the README runs them.
+    monkeypatch.chdir(ROOT)
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_mismatch_blow_up_needs_the_directions_below_the_rank(at_root, tmp_path):
+    """Table 7.8's pattern: with every singular value kept, Lab. validation picks more latent
+    variables than the lab data's rank and the field test explodes, for PCR and RR at
+    m > 0 only; the shipped cutoff, SBTR and Real. validation stay at a few percent."""
+    shipped, every = example("mismatch_rank_cutoff").both_runs(50.0, tmp_path)
+
+    def test_defl(results, name):
+        return results["cases"][name]["mffe"]["test"]["spring_defl"]
+
+    for m in (2, 5, 10, 20):
+        for regressor in ("PCR", "RR"):
+            name = f"linear m={m} Lab. {regressor}"
+            assert test_defl(shipped, name) < 10.0
+            assert test_defl(every, name) > 1e4
+    for name in ("linear m=0 Lab. PCR", "linear m=5 Lab. SBTR", "linear m=5 Real. PCR"):
+        assert test_defl(every, name) < 10.0
+    latent = every["cases"]["linear m=5 Lab. PCR"]["best"][0]["value"]
+    assert latent > 275 + 4  # beyond s_w + 4 of the exact lab data
+
+
+def test_nonoverlap_latent_cap_inverts_with_every_latent_variable(at_root, capsys):
+    threads = torch.get_num_threads()
+    try:
+        example("nonoverlap_latent_cap").main()
+    finally:
+        torch.set_num_threads(threads)
+    lines = [line for line in capsys.readouterr().out.splitlines() if "every latent" in line]
+    assert len(lines) == 3
+    for line in lines:
+        scores = [float(v) for v in line.split(":")[-1].split("/")]
+        assert max(scores) < 1e-6
