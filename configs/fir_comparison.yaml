@@ -50,8 +50,9 @@ quick:
   figures: {zoom: null}
 full_note: >
   Rates and windows as Table 7.11: 250 Hz (linear) / 350 Hz (nonlinear), 50 window lengths
-  in [0.1, 12] s. ADA-RR decomposes by the Gram route (eigh of the smaller of X'X and XX';
-  at 350 Hz the longest windows have fewer rows than columns). Road: ISO 8608 class C at
+  in [0.1, 12] s. The FIR models decompose by the structured route (eigh of the standard
+  form's Gram G^-T X'X G^-1, computed from the signals); ADA-RR by the Gram route (eigh of
+  the smaller of X'X and XX'; at 350 Hz the longest windows have fewer rows than columns). Road: ISO 8608 class C at
   10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default (Table 5.2's parameters are not
   in the text). The APRBS drives are sampled through the anti-aliasing filter and the
   training record is windowed as recorded (padded: [val, test]).
@@ -61,7 +62,7 @@ full:
     padded: [val, test]
     train: {antialias: true}
     val: {antialias: true}
-  grid: {window_lengths: {start: 0.1, stop: 12.0, num: 50}}
+  grid: {window_lengths: {start: 0.1, stop: 12.0, num: 50}, decomposition: structured}
   cases:
     - {name: linear FIR-RR, grid: {regressors: [fir_ridge]}}
     - {name: linear FIR-T, grid: {regressors: [fir_triangular]}}

@@ -166,6 +166,10 @@ def test_fir_path_entries(penalty):
     sub = grid[::7]
     flat = x.reshape(-1, O * s)
     pred = path.predict(flat, sub)
+    # predict forms the p x q maps first here (few targets); the scores route agrees.
+    scores = flat @ path.weights_
+    by_scores = torch.stack([(scores * f) @ path.loadings_ for f in path.filters(sub)])
+    assert rel(pred, by_scores) <= 1e-12
     for i, a in enumerate(sub):
         est = FIR(a, penalty).fit(x, y)
         assert rel(pred[i], est(flat)) <= 1e-9

@@ -377,3 +377,55 @@ def test_structured_sbtr_errors_and_fallback():
     bad[2, 2] = 1e-12
     with pytest.raises(ValueError, match="windows="):
         path.fit_gram(bad, bad[:, :1], 50, target_gram=bad[:1, :1])
+
+
+@pytest.mark.parametrize("regressor", ["fir_ridge", "fir_triangular", "fir_difference_triangular"])
+@pytest.mark.parametrize("stride", [1, 3])
+def test_structured_fir_matches_the_svd(regressor, stride):
+    # Full-rank windows (noise 1e-3): the standard form's Gram resolves every component,
+    # so the centre-target path is the SVD's up to rounding (measured 1e-14 ... 3e-11).
+    u, z = band_limited(600, seed=4, noise=1e-3)
+    _, zv = band_limited(300, seed=5, noise=1e-3)
+    svd = ReconstructionPath(21, regressor, stride=stride).fit(u, z)
+    structured = ReconstructionPath(
+        21, {"class_path": regressor, "init_args": {"decomposition": "structured"}}, stride=stride
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StructuredRouteWarning)
+        structured.fit(u, z)
+    for scaler in ("x_scaler", "y_scaler"):
+        for key in ("mean_", "std_"):
+            a = getattr(getattr(structured, scaler), key)
+            assert a.shape == getattr(getattr(svd, scaler), key).shape
+            assert rel(a, getattr(getattr(svd, scaler), key)) <= 1e-12
+    assert structured.max_components == svd.max_components
+    grid = svd.default_grid()
+    for r, g_ in zip(svd.reconstruct_path(zv, grid), structured.reconstruct_path(zv, grid)):
+        assert rel(g_, r) <= 1e-8
+    one = ResponseReconstructor(21, structured.regressor.set_params(alpha=grid[5]), stride=stride)
+    ref = ResponseReconstructor(21, svd.regressor.set_params(alpha=grid[5]), stride=stride)
+    assert rel(one.fit(u, z)(zv), ref.fit(u, z)(zv)) <= 1e-8
+
+
+def test_structured_fir_errors_and_fallback():
+    from torchrr.nn.regressors import FIRTriangular
+
+    path = FIRTriangular(decomposition="structured").path()
+    g = torch.eye(6, dtype=F64)
+    with pytest.raises(ValueError, match="multiple of channels=4"):
+        path.fit_gram(g, g[:, :1], 10, channels=4)
+    with pytest.raises(ValueError, match="decomposition"):
+        FIRTriangular(decomposition="qr")
+    # float32 windows of rank-deficient data: warned, then the SVD of the standard form.
+    u, z = band_limited(400, seed=3)
+    u, z = u.float(), z.float()
+    rp = ReconstructionPath(15, FIRTriangular(decomposition="structured"))
+    with pytest.warns(StructuredRouteWarning, match="standard-form"):
+        rp.fit(u, z)
+    ref = ReconstructionPath(15, "fir_triangular").fit(u, z)
+    grid = ref.default_grid()[-10:]
+    assert rel(rp.reconstruct_path(z, grid), ref.reconstruct_path(z, grid)) <= 1e-4
+    bad = torch.eye(3, dtype=torch.float32)
+    bad[2, 2] = 1e-12
+    with pytest.raises(ValueError, match="windows="):
+        path.fit_gram(bad, bad[:, :1], 50)

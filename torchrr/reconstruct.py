@@ -237,23 +237,32 @@ class _WindowedPipeline(Params, nn.Module):
         :func:`~torchrr.nn.regressors.base.gram_route`).
         """
         structured = getattr(model, "decomposition", None) == "structured"
-        if not structured or self.spec.predicts_centre or not hasattr(model, "fit_gram"):
+        if not structured or not hasattr(model, "fit_gram"):
             return False
         us, zs = recording_pairs(u, z)
         target_gram = getattr(model, "uses_target_gram", False)  # SBTR decomposes Y as well
+        size = self.spec.size
         mom = window_moments(
-            zs, us, self.spec.size, self.spec.stride, eps=self.x_scaler.eps, target_gram=target_gram
+            zs, us, size, self.spec.stride, eps=self.x_scaler.eps, target_gram=target_gram
         )
         dtype = _checks.check_dtype(self._work_dtype(zs[0].dtype), "The map's parameter dtype")
+        y_mean, y_std, cross = mom.y_mean, mom.y_std, mom.cross
+        extra: dict[str, Any] = {}
+        if self.spec.predicts_centre:
+            # The centre target of each drive channel is one column of its drive window.
+            centre = torch.arange(us[0].shape[0], device=cross.device) * size + size // 2
+            y_mean, y_std, cross = y_mean[centre], y_std[centre], cross[:, centre]
+            extra["channels"] = zs[0].shape[0]
         self.x_scaler.mean_, self.x_scaler.std_ = mom.x_mean.to(dtype), mom.x_std.to(dtype)
-        self.y_scaler.mean_, self.y_scaler.std_ = mom.y_mean.to(dtype), mom.y_std.to(dtype)
+        self.y_scaler.mean_, self.y_scaler.std_ = y_mean.to(dtype), y_std.to(dtype)
 
         def windows() -> tuple[Tensor, Tensor]:
             Xs, Ys = self._scaled_training_windows(u, z)
-            return Xs.detach(), Ys.detach()
+            return self._fit_layout(Xs.detach()), Ys.detach()
 
-        extra = {"target_gram": mom.target_gram.to(dtype)} if target_gram else {}
-        model.fit_gram(mom.gram.to(dtype), mom.cross.to(dtype), mom.n, windows=windows, **extra)
+        if target_gram:
+            extra["target_gram"] = mom.target_gram.to(dtype)
+        model.fit_gram(mom.gram.to(dtype), cross.to(dtype), mom.n, windows=windows, **extra)
         return True
 
     def _fit_layout(self, X: Tensor) -> Tensor:
@@ -432,8 +441,8 @@ class ReconstructionPath(_WindowedPipeline):
     def fit(self, u: Recordings, z: Recordings) -> ReconstructionPath:
         """Window, scale and decompose the training recordings once.
 
-        With ``decomposition="structured"`` (PCR, Ridge, SBTR) the path is fitted by ``fit_gram``
-        from products computed on the signals, and no window matrix is formed.
+        With ``decomposition="structured"`` (PCR, Ridge, SBTR, FIR) the path is fitted by
+        ``fit_gram`` from products computed on the signals, and no window matrix is formed.
         """
         if self._fit_structured(self.path, u, z):
             return self
@@ -482,7 +491,8 @@ class ReconstructionPath(_WindowedPipeline):
         Args:
             z: responses ``(B, o, m)``.
             grid: latent-variable counts or ridge constants.
-            chunk: grid values evaluated at once by window merges (bounds memory).
+            chunk: grid values evaluated at once by window merges (bounds memory); centre
+                targets (FIR), one sample per window, take the whole grid at once.
 
         Returns:
             ``(G, B, q, m)`` drives, equal to separately fitted ``ResponseReconstructor``\\ s.
@@ -494,6 +504,8 @@ class ReconstructionPath(_WindowedPipeline):
             return self._ada_from_signal(z, self.path.filters(grid))
         q, m = self.drive_channels, z.shape[-1]
         X = self.x_scaler(unfold(z, self.spec.size, self.spec.stride))
+        if self.spec.predicts_centre:
+            chunk = len(grid)  # one sample per window: the whole grid fits in memory
         out = []
         for start in range(0, len(grid), chunk):
             Y = self.y_scaler.inverse(self.path.predict(X, grid[start : start + chunk]))

@@ -244,7 +244,7 @@ class GridConfig:
         latent_grid: ``eq5.1`` or explicit latent-variable counts.
         alpha_grid: ``dissertation`` or explicit ridge constants.
         rig_batch: candidate drives simulated per rig call.
-        decomposition: PCR, Ridge and SBTR paths only: ``svd``, ``gram``, ``structured`` or
+        decomposition: PCR, Ridge, SBTR and FIR paths only: ``svd``, ``gram``, ``structured`` or
             ``None`` (the regressor's default). ``gram`` eigendecomposes ``X'X``: faster when
             windows far outnumber columns, but it squares the condition number, so singular
             values below about ``1e-8 s_max`` lose their accuracy. ``structured`` does the

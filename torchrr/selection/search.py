@@ -76,7 +76,7 @@ def grid_search(
         verbose: show a progress bar.
         decomposition: ``"svd"``, ``"gram"`` or ``"structured"`` (products from the
             signals, no window matrix) for the regressors that take a ``decomposition``
-            (PCR, Ridge and SBTR); ``None``: their own setting.
+            (PCR, Ridge, SBTR and FIR); ``None``: their own setting.
         error_score: what a cell scores when the rig raises anything but
             :class:`~torchrr.rig.RigDivergedError` on one of its validation drives
             (scikit-learn's convention): a number, by default ``inf``, with a

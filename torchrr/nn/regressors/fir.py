@@ -25,14 +25,31 @@ and one log grid serves all three: the dissertation's alpha is this alpha square
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import torch
 from torch import Tensor
 
-from torchrr._checks import check_choice, check_int, check_positive
-from torchrr.nn.regressors.base import LinearRegressor, check_xy, ridge_filters, svd_flipped
-from torchrr.nn.regressors.paths import AlphaPath
+from torchrr._checks import (
+    check_choice,
+    check_int,
+    check_positive,
+    check_same_dtype_device,
+    check_tensor,
+)
+from torchrr.nn.regressors.base import (
+    LinearRegressor,
+    check_decomposition,
+    check_rtol,
+    check_xy,
+    decomposition_repr,
+    gram_eigh_flipped,
+    ridge_filters,
+    svd_fallback_windows,
+    thin_svd,
+)
+from torchrr.nn.regressors.paths import AlphaPath, DecompositionParams
 
 __all__ = [
     "FIR",
@@ -88,6 +105,13 @@ def lag_blocks(X: Any) -> tuple[Tensor, int]:
     return X, 1
 
 
+def _penalty_inverse(penalty: str, size: int, dtype: torch.dtype, device: Any) -> Tensor:
+    """``G^-1`` (s, s) for one channel's lag axis (G triangular with a positive diagonal)."""
+    g = _penalty_root(penalty, size, dtype, device)
+    eye = torch.eye(size, dtype=dtype, device=device)
+    return torch.linalg.solve_triangular(g, eye, upper=False)
+
+
 def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tensor]:
     """``X G^-1`` per channel block and ``G^-1`` (s, s), turning the penalty into ridge.
 
@@ -96,14 +120,13 @@ def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tens
     """
     n, p = X.shape
     size = p // channels
-    g = _penalty_root(penalty, size, X.dtype, X.device)
-    g_inv = torch.linalg.solve_triangular(
-        g, torch.eye(size, dtype=X.dtype, device=X.device), upper=False
-    )
+    g_inv = _penalty_inverse(penalty, size, X.dtype, X.device)
     return (X.reshape(n, channels, size) @ g_inv).reshape(n, p), g_inv
 
 
-def _standard_svd(X: Any, Y: Tensor, penalty: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+def _standard_svd(
+    X: Any, Y: Tensor, penalty: str, rtol: float | None = None, decomposition: str = "svd"
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     """SVD of the standard-form windows: ``U``, ``s``, ``G^-1 V`` and ``U'Y``.
 
     X is ``(n, o, s)`` (the lag axis apart, so the penalty acts per channel) or ``(n, s)``.
@@ -111,8 +134,48 @@ def _standard_svd(X: Any, Y: Tensor, penalty: str) -> tuple[Tensor, Tensor, Tens
     X, channels = lag_blocks(X)
     X, Y = check_xy(X, Y)
     xt, g_inv = _standard_form(X, penalty, channels)
-    u, s, v, _ = svd_flipped(xt)
+    u, s, v, _ = thin_svd(xt, "gram" if decomposition == "gram" else "svd", rtol)
     return u, s, _back(v, g_inv, channels), u.mT @ Y
+
+
+def _lag_weights(size: int, like: Tensor) -> Tensor:
+    """``sqrt(w_j)`` of eq. 7.12 along one channel's lags."""
+    lags = torch.arange(size, dtype=like.dtype, device=like.device)
+    return (lags - size // 2).abs().add(1).sqrt()
+
+
+def _inverse_root_times(penalty: str, channels: int, m: Tensor, *, both: bool = False) -> Tensor:
+    """``G^-T m`` (and ``G^-T m G^-1`` with ``both``), G block-diagonal over the channels,
+    in O(p^2) from the structure of G instead of dense products.
+
+    G is I (ridge), ``D = diag(sqrt(w))`` (triangular) or ``D A`` with A the first
+    difference (difference-triangular), whose inverse ``A^-1`` is the lower-triangular
+    matrix of ones: ``A^-T m`` sums the rows of ``m`` from each lag to the block's end.
+    """
+    if penalty == "ridge":
+        return m
+    p = m.shape[0]
+    size = p // channels
+
+    def rows(x: Tensor) -> Tensor:  # G^-T x on each channel block of rows
+        blocks = x.reshape(channels, size, -1)
+        if penalty == "difference-triangular":
+            blocks = blocks.flip(1).cumsum(1).flip(1)
+        return (blocks / _lag_weights(size, x)[:, None]).reshape(x.shape)
+
+    out = rows(m)
+    return rows(out.mT).mT if both else out
+
+
+def _inverse_root_apply(penalty: str, channels: int, v: Tensor) -> Tensor:
+    """``G^-1 v`` per channel block of rows (see :func:`_inverse_root_times`)."""
+    if penalty == "ridge":
+        return v
+    size = v.shape[0] // channels
+    blocks = v.reshape(channels, size, -1) / _lag_weights(size, v)[:, None]
+    if penalty == "difference-triangular":
+        blocks = blocks.cumsum(1)
+    return blocks.reshape(v.shape)
 
 
 def _back(v: Tensor, g_inv: Tensor, channels: int) -> Tensor:
@@ -131,28 +194,65 @@ class FIR(LinearRegressor):
     Args:
         alpha: Regularisation constant ``>= 0`` in singular-value units.
         penalty: ``"ridge"``, ``"triangular"`` or ``"difference-triangular"``.
+        decomposition: ``"svd"`` (default) or ``"gram"`` of the standard-form matrix, as for
+            :class:`~.ridge.Ridge`, or ``"structured"``: the eigendecomposition of its Gram
+            ``G^-T X'X G^-1`` from ``X'X`` and ``X'Y`` alone (:meth:`FIRPath.fit_gram`, which
+            the pipelines feed from the signals), with the SVD where
+            :func:`~.base.gram_route` finds it inaccurate.
+        rtol: also drop the singular values of the standard-form matrix at or below
+            ``rtol * s_max`` (see :class:`~.paths.DecompositionOption`).
 
     Shape:
         - fit: X ``(n, o, s)`` windows (or ``(n, s)`` for one channel), Y ``(n, q)`` drives at
           the window centres.
+        - fit_gram: gram ``(o*s, o*s)``, cross ``(o*s, q)``.
         - forward: ``(..., o*s) -> (..., q)``.
     """
 
     regularisation: ClassVar[str] = "alpha"
     target: ClassVar[str] = "centre"
 
-    def __init__(self, alpha: float = 1.0, penalty: str = "ridge") -> None:
+    def __init__(
+        self,
+        alpha: float = 1.0,
+        penalty: str = "ridge",
+        decomposition: str = "svd",
+        rtol: float | None = None,
+    ) -> None:
         super().__init__()
         self.alpha = check_positive(alpha, "alpha", allow_zero=True)
         self.penalty = check_choice(penalty, "penalty", PENALTIES)
+        self.decomposition = check_decomposition(decomposition)
+        self.rtol = check_rtol(rtol)
 
     def extra_repr(self) -> str:
-        return f"alpha={self.alpha:g}, penalty={self.penalty!r}"
+        extra = decomposition_repr(self.decomposition, self.rtol)
+        return f"alpha={self.alpha:g}, penalty={self.penalty!r}" + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> FIR:
         """Fit ``coef_`` (o*s, q) from windows X (n, o, s) and centre targets Y (n, q)."""
-        _, s, weights, loadings = _standard_svd(X, Y, self.penalty)
+        if self.decomposition == "structured":
+            return self._from_path(self.path().fit(X, Y))
+        _, s, weights, loadings = _standard_svd(X, Y, self.penalty, self.rtol, self.decomposition)
         self.coef_ = (weights * ridge_filters(s, self.alpha)) @ loadings
+        return self
+
+    def fit_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        *,
+        channels: int = 1,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+    ) -> FIR:
+        """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
+        :meth:`FIRPath.fit_gram`)."""
+        path = self.path().fit_gram(gram, cross, n, channels=channels, windows=windows)
+        return self._from_path(path)
+
+    def _from_path(self, path: FIRPath) -> FIR:
+        self.coef_ = path.regressor(self.alpha).coef_
         return self
 
     @classmethod
@@ -160,7 +260,7 @@ class FIR(LinearRegressor):
         return FIRPath
 
 
-class FIRPath(AlphaPath):
+class FIRPath(DecompositionParams, AlphaPath):
     """FIR for a whole grid of alpha from one SVD of the standard-form matrix ``X G^-1``.
 
     ``default_grid`` uses that matrix's singular values (section 7.1 range). Window
@@ -169,22 +269,97 @@ class FIRPath(AlphaPath):
     Buffers: ``singular_values_`` ``(K,)``, ``weights_ = G^-1 V`` ``(p, K)``,
     ``loadings_ = U'Y`` ``(K, q)``.
 
+    Args:
+        penalty: as for :class:`FIR`.
+        decomposition: as for :class:`FIR`.
+        rtol: as for :class:`FIR`.
+
     Shape:
         - fit: X ``(n, o, s)`` (or ``(n, s)``), Y ``(n, q)``.
+        - fit_gram: gram ``(o*s, o*s)``, cross ``(o*s, q)``.
     """
 
     estimator = FIR
 
-    def __init__(self, penalty: str = "ridge") -> None:
-        super().__init__()
+    def __init__(
+        self, penalty: str = "ridge", decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
+        super().__init__(decomposition, rtol)
         self.penalty = check_choice(penalty, "penalty", PENALTIES)
 
     def extra_repr(self) -> str:
-        return f"penalty={self.penalty!r}"
+        extra = super().extra_repr()
+        return f"penalty={self.penalty!r}" + (f", {extra}" if extra else "")
 
     def fit(self, X: Tensor, Y: Tensor) -> FIRPath:
         """Decompose the standard-form windows once (X ``(n, o, s)`` or ``(n, s)``)."""
-        _, self.singular_values_, self.weights_, self.loadings_ = _standard_svd(X, Y, self.penalty)
+        if self.decomposition == "structured":
+            flat, channels = lag_blocks(X)
+            flat, Y = check_xy(flat, Y)
+            return self.fit_gram(
+                flat.mT @ flat,
+                flat.mT @ Y,
+                flat.shape[0],
+                channels=channels,
+                windows=lambda: (X, Y),
+            )
+        _, s, weights, loadings = _standard_svd(X, Y, self.penalty, self.rtol, self.decomposition)
+        self.singular_values_, self.weights_, self.loadings_ = s, weights, loadings
+        return self
+
+    def fit_gram(
+        self,
+        gram: Tensor,
+        cross: Tensor,
+        n: int,
+        *,
+        channels: int = 1,
+        windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+    ) -> FIRPath:
+        """Decompose from ``gram = X'X`` and ``cross = X'Y`` of ``n`` windows, never forming X.
+
+        The standard form's Gram is ``G^-T X'X G^-1`` (G per channel block) and its cross
+        product ``G^-T X'Y``; they are decomposed as
+        :meth:`~.paths.DecompositionOption.fit_gram` decomposes ``X'X``, with the SVD of the
+        standard-form windows (``windows()``, which warns) where :func:`~.base.gram_route`
+        refuses the Gram.
+
+        Args:
+            gram: ``X'X`` of the (z-scored) windows, columns channel-major ``(o*s)``.
+            cross: ``X'Y`` with the centre targets.
+            n: the number of windows.
+            channels: ``o``, the response channels (blocks of ``s`` lags).
+            windows: returns ``(X, Y)`` (X ``(n, o, s)`` or ``(n, o*s)``) for the fallback.
+        """
+        check_tensor(gram, "gram", ndim=2)
+        check_tensor(cross, "cross", ndim=2)
+        check_same_dtype_device(("gram", gram), ("cross", cross))
+        channels = check_int(channels, "channels", minimum=1)
+        p = gram.shape[0]
+        if gram.shape[1] != p or cross.shape[0] != p or cross.shape[1] < 1 or p % channels:
+            raise ValueError(
+                f"gram must be (p, p) and cross (p, q) with p a multiple of channels={channels}, "
+                f"got {tuple(gram.shape)} and {tuple(cross.shape)}."
+            )
+        n = check_int(n, "n", minimum=1)
+        gram_std = _inverse_root_times(self.penalty, channels, gram.detach(), both=True)
+        cross_std = _inverse_root_times(self.penalty, channels, cross.detach())
+        s, v, _, route, resolved = gram_eigh_flipped(gram_std, n, self.rtol)
+        if route == "eigh":
+            self.singular_values_ = s
+            self.weights_ = _inverse_root_apply(self.penalty, channels, v)
+            self.loadings_ = (v.mT @ cross_std) / s[:, None]
+            return self
+        message = (
+            f"The standard-form Gram matrix of the {n} x {p} windows resolves {resolved} of "
+            f"{min(n, p)} components in {gram.dtype}, too few for rtol={self.rtol} "
+            "(see torchrr.nn.regressors.base.gram_route)"
+        )
+        X, Y = svd_fallback_windows(message, windows, "SVD of the standard-form windows")
+        if X.ndim == 2:
+            X = X.reshape(X.shape[0], channels, -1)
+        _, s, weights, loadings = _standard_svd(X, Y, self.penalty, self.rtol)
+        self.singular_values_, self.weights_, self.loadings_ = s, weights, loadings
         return self
 
 
@@ -193,12 +368,14 @@ class _FixedPenaltyFIR(FIR):
 
     fixed_penalty: ClassVar[str] = "ridge"
 
-    def __init__(self, alpha: float = 1.0) -> None:
-        super().__init__(alpha, self.fixed_penalty)
+    def __init__(
+        self, alpha: float = 1.0, decomposition: str = "svd", rtol: float | None = None
+    ) -> None:
+        super().__init__(alpha, self.fixed_penalty, decomposition, rtol)
 
     def path(self) -> FIRPath:
         """An unfitted path over alpha for this class's penalty."""
-        return FIRPath(self.fixed_penalty)
+        return FIRPath(self.fixed_penalty, self.decomposition, self.rtol)
 
 
 class FIRRidge(_FixedPenaltyFIR):

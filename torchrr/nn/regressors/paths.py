@@ -138,6 +138,15 @@ class RegularisationPath(Params, FittedModule):
         """
         self._check_x(X)
         f = self.filters(grid)
+        p, k = self.weights_.shape
+        n, r, g = X.numel() // max(p, 1), self.loadings_.shape[1], f.shape[0]
+        if g * (p * k * r + n * p * r) < n * p * k + g * n * k * r:
+            # Few targets (FIR's centre samples): a p x r map per grid value is far cheaper
+            # than the n x K scores.
+            # coef_g = W diag(f_g) L for every g at once, one pass over W and one over X.
+            scaled = (f.mT[:, :, None] * self.loadings_[:, None, :]).reshape(k, g * r)
+            out = X @ (self.weights_ @ scaled)
+            return out.reshape(*X.shape[:-1], g, r).movedim(-2, 0)
         scores = X @ self.weights_
         return torch.stack([(scores * fg) @ self.loadings_ for fg in f])
 
