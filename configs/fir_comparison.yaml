@@ -6,7 +6,8 @@ description: >
   Non-causal FIR inverse models (eq. 7.8) with ridge (eq. 7.15), triangular (eqs.
   7.11-7.12) and difference-triangular (eqs. 7.13-7.14) penalties, against ADA + Ridge at
   stride 1. Sprung acceleration + spring deflection, no noise, default parameters, linear
-  and nonlinear; window length and alpha by the mean validation MFFE of both sensors.
+  and nonlinear; window length and alpha by the validation spring-deflection MFFE
+  (section 5.1's cost for this sensor pair, the runner's default).
   FIR alpha is in singular-value units (torchrr.nn.regressors.fir: the dissertation's alpha
   is its square), so the explicit grid below is the square root of Table 7.11's
   [1e-16, 1e5]: 30 log-spaced values in [1e-8, 10^2.5]. ADA-RR keeps section 7.1's grid.

@@ -7,7 +7,7 @@ description: >
   is perturbed by eqs. 7.1-7.5 with m = 10 %; validation and test targets are recorded on the
   real-world system (Table 2.1 parameters). 5 % Gaussian noise (eq. 5.25) on the recorded
   sensors of all sets. Sprung acceleration + spring deflection; window length and alpha by
-  the mean validation MFFE of both sensors. FIR alpha grid: square root of Table 7.14's
+  the validation spring-deflection MFFE (section 5.1). FIR alpha grid: square root of Table 7.14's
   [1e-16, 1e5] (FIR alpha is in singular-value units); ADA-RR keeps section 7.1's grid.
   Registry names: fir_ridge (FIR-RR), fir_triangular (FIR-T), fir_difference_triangular
   (FIR-DT), ridge (ADA-RR).

@@ -9,7 +9,7 @@ description: >
   "Lab." cases take validation targets from the lab rig, "Real." cases from a separate
   real-world validation recording (sources.val: field). Sprung acceleration + spring
   deflection, ADA at stride 1, fixed window T_w = 5.5 s (Table 7.7), no noise; latent
-  variables or alpha chosen by the mean validation MFFE of both sensors (section 5.1).
+  variables or alpha chosen by the validation spring-deflection MFFE (section 5.1).
   The final model is refit (section 4.4.3) on train + validation for "Lab." cases, as the
   dissertation does, but on the lab training set alone for "Real." cases (refit: train):
   their validation pairs come from the real-world system and would otherwise teach the lab

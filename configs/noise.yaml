@@ -9,7 +9,7 @@ description: >
   three sets; the rig in the validation loop is noise-free. Test MFFE is against the noisy
   recorded targets; the runner's noise_floor (MFFE between clean and noisy test targets) is
   the dissertation's baseline (mean over the repeats). Latent
-  variables or ridge alpha chosen by the mean validation MFFE of both sensors (section 5.1).
+  variables or ridge alpha chosen by the validation spring-deflection MFFE (section 5.1).
   Each case's group is its (rig, eta); P(MFFE < MFFE_SBTR) pairs every case with its
   group's SBTR case (baseline: true) over the repeats. Repeats keep the Table 5.1 APRBS and
   the road fixed and redraw only the measurement noise (reseed: noise, section 7.2).

@@ -6,7 +6,7 @@ description: >
   Quarter car with k_NL = 1.28 x 10^n N/m^3 (eq. 2.3), sprung acceleration + spring
   deflection, ADA at stride 1 (maximum overlap). Window length and latent variables (PCR,
   PLS-SVD, SBTR: eq. 5.1) or ridge alpha (30 log values in [s_min 1e-5, s_max], section 7.1)
-  chosen by the mean validation MFFE of both sensors (section 5.1). The dissertation reports
+  chosen by the validation spring-deflection MFFE (section 5.1). The dissertation reports
   this study only as a figure (Fig. 7.2).
 reduced: >
   Sampling rate 1 kHz -> 50 Hz. n in {4, 6, 8} instead of {4, 5, 6, 7, 8}. Window lengths
