@@ -15,7 +15,8 @@ components. Both runs print the chosen L or alpha and the test MFFE.
 
 Run: ``python examples/mismatch_rank_cutoff.py`` (50 Hz, under a minute) or
 ``python examples/mismatch_rank_cutoff.py --rate 250`` (the dissertation's rate, with the
-road band-limited at its Nyquist rate; about 45 minutes on 2 cores).
+road band-limited at its Nyquist rate). At 250 Hz one pass of the 15 cases took 18 minutes
+on 2 cores beside other jobs; the script makes two passes.
 """
 
 from __future__ import annotations
