@@ -31,13 +31,7 @@ from typing import Any, ClassVar
 import torch
 from torch import Tensor
 
-from torchrr._checks import (
-    check_choice,
-    check_int,
-    check_positive,
-    check_same_dtype_device,
-    check_tensor,
-)
+from torchrr._checks import check_choice, check_int, check_positive
 from torchrr.nn.regressors.base import (
     LinearRegressor,
     check_decomposition,
@@ -49,7 +43,7 @@ from torchrr.nn.regressors.base import (
     svd_fallback_windows,
     thin_svd,
 )
-from torchrr.nn.regressors.paths import AlphaPath, DecompositionParams
+from torchrr.nn.regressors.paths import AlphaPath, DecompositionParams, check_gram_products
 
 __all__ = [
     "FIR",
@@ -65,13 +59,18 @@ __all__ = [
 PENALTIES = ("ridge", "triangular", "difference-triangular")
 
 
+def _lag_weights(size: int, like: Tensor) -> Tensor:
+    """``sqrt(w_j)`` of eq. 7.12 along one channel's lags."""
+    lags = torch.arange(size, dtype=like.dtype, device=like.device)
+    return (lags - size // 2).abs().add(1).sqrt()
+
+
 def _penalty_root(penalty: str, size: int, dtype: torch.dtype, device: Any) -> Tensor:
     """Lower-triangular ``G`` with ``G'G = M`` for one channel's lag axis."""
     eye = torch.eye(size, dtype=dtype, device=device)
     if penalty == "ridge":
         return eye
-    lags = torch.arange(size, dtype=dtype, device=device)
-    sqrt_w = torch.diag((lags - size // 2).abs().add(1).sqrt())
+    sqrt_w = torch.diag(_lag_weights(size, eye))
     if penalty == "triangular":
         return sqrt_w
     diff = eye - torch.diag(torch.ones(size - 1, dtype=dtype, device=device), -1)  # eq. 7.13
@@ -103,45 +102,6 @@ def lag_blocks(X: Any) -> tuple[Tensor, int]:
     if isinstance(X, Tensor) and X.ndim == 3:
         return X.reshape(X.shape[0], -1), X.shape[1]
     return X, 1
-
-
-def _penalty_inverse(penalty: str, size: int, dtype: torch.dtype, device: Any) -> Tensor:
-    """``G^-1`` (s, s) for one channel's lag axis (G triangular with a positive diagonal)."""
-    g = _penalty_root(penalty, size, dtype, device)
-    eye = torch.eye(size, dtype=dtype, device=device)
-    return torch.linalg.solve_triangular(g, eye, upper=False)
-
-
-def _standard_form(X: Tensor, penalty: str, channels: int) -> tuple[Tensor, Tensor]:
-    """``X G^-1`` per channel block and ``G^-1`` (s, s), turning the penalty into ridge.
-
-    With ``beta~ = G beta``, ``||Y - X beta||^2 + alpha^2 ||G beta||^2`` becomes a ridge
-    problem in ``X G^-1``; G is triangular with a positive diagonal, so always invertible.
-    """
-    n, p = X.shape
-    size = p // channels
-    g_inv = _penalty_inverse(penalty, size, X.dtype, X.device)
-    return (X.reshape(n, channels, size) @ g_inv).reshape(n, p), g_inv
-
-
-def _standard_svd(
-    X: Any, Y: Tensor, penalty: str, rtol: float | None = None, decomposition: str = "svd"
-) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """SVD of the standard-form windows: ``U``, ``s``, ``G^-1 V`` and ``U'Y``.
-
-    X is ``(n, o, s)`` (the lag axis apart, so the penalty acts per channel) or ``(n, s)``.
-    """
-    X, channels = lag_blocks(X)
-    X, Y = check_xy(X, Y)
-    xt, g_inv = _standard_form(X, penalty, channels)
-    u, s, v, _ = thin_svd(xt, "gram" if decomposition == "gram" else "svd", rtol)
-    return u, s, _back(v, g_inv, channels), u.mT @ Y
-
-
-def _lag_weights(size: int, like: Tensor) -> Tensor:
-    """``sqrt(w_j)`` of eq. 7.12 along one channel's lags."""
-    lags = torch.arange(size, dtype=like.dtype, device=like.device)
-    return (lags - size // 2).abs().add(1).sqrt()
 
 
 def _inverse_root_times(penalty: str, channels: int, m: Tensor, *, both: bool = False) -> Tensor:
@@ -178,10 +138,20 @@ def _inverse_root_apply(penalty: str, channels: int, v: Tensor) -> Tensor:
     return blocks.reshape(v.shape)
 
 
-def _back(v: Tensor, g_inv: Tensor, channels: int) -> Tensor:
-    """Map standard-form coefficients ``(p, k)`` back: ``G^-1 v`` per channel block."""
-    p, k = v.shape
-    return (g_inv @ v.reshape(channels, p // channels, k)).reshape(p, k)
+def _standard_svd(
+    X: Any, Y: Tensor, penalty: str, rtol: float | None = None, decomposition: str = "svd"
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """SVD of the standard-form windows ``X G^-1``: ``U``, ``s``, ``G^-1 V`` and ``U'Y``.
+
+    With ``beta~ = G beta``, ``||Y - X beta||^2 + alpha^2 ||G beta||^2`` becomes a ridge
+    problem in ``X G^-1``; G is triangular with a positive diagonal, so always invertible.
+    X is ``(n, o, s)`` (the lag axis apart, so the penalty acts per channel) or ``(n, s)``.
+    """
+    X, channels = lag_blocks(X)
+    X, Y = check_xy(X, Y)
+    xt = _inverse_root_times(penalty, channels, X.mT).mT  # X G^-1 = (G^-T X')'
+    u, s, v, _ = thin_svd(xt, "gram" if decomposition == "gram" else "svd", rtol)
+    return u, s, _inverse_root_apply(penalty, channels, v), u.mT @ Y
 
 
 class FIR(LinearRegressor):
@@ -331,17 +301,14 @@ class FIRPath(DecompositionParams, AlphaPath):
             channels: ``o``, the response channels (blocks of ``s`` lags).
             windows: returns ``(X, Y)`` (X ``(n, o, s)`` or ``(n, o*s)``) for the fallback.
         """
-        check_tensor(gram, "gram", ndim=2)
-        check_tensor(cross, "cross", ndim=2)
-        check_same_dtype_device(("gram", gram), ("cross", cross))
+        n = check_gram_products(gram, cross, n)
         channels = check_int(channels, "channels", minimum=1)
         p = gram.shape[0]
-        if gram.shape[1] != p or cross.shape[0] != p or cross.shape[1] < 1 or p % channels:
+        if p % channels:
             raise ValueError(
-                f"gram must be (p, p) and cross (p, q) with p a multiple of channels={channels}, "
-                f"got {tuple(gram.shape)} and {tuple(cross.shape)}."
+                f"gram's p = {p} columns must be a multiple of channels={channels} (blocks of "
+                "lags)."
             )
-        n = check_int(n, "n", minimum=1)
         gram_std = _inverse_root_times(self.penalty, channels, gram.detach(), both=True)
         cross_std = _inverse_root_times(self.penalty, channels, cross.detach())
         s, v, _, route, resolved = gram_eigh_flipped(gram_std, n, self.rtol)

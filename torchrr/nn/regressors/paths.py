@@ -62,6 +62,7 @@ __all__ = [
     "LatentPath",
     "RegularisationPath",
     "alpha_grid",
+    "check_gram_products",
     "latent_grid",
 ]
 
@@ -220,6 +221,21 @@ class AlphaPath(RegularisationPath):
         return ridge_filters(s[None, :], alphas[:, None])
 
 
+def check_gram_products(gram: Any, cross: Any, n: Any) -> int:
+    """Validate ``gram = X'X`` ``(p, p)``, ``cross = X'Y`` ``(p, r)`` and the window count
+    ``n`` of a ``fit_gram``; returns ``n``."""
+    check_tensor(gram, "gram", ndim=2)
+    check_tensor(cross, "cross", ndim=2)
+    check_same_dtype_device(("gram", gram), ("cross", cross))
+    p = gram.shape[0]
+    if gram.shape[1] != p or cross.shape[0] != p or p < 1 or cross.shape[1] < 1:
+        raise ValueError(
+            "gram must be (p, p) and cross (p, r) with p, r >= 1, got "
+            f"{tuple(gram.shape)} and {tuple(cross.shape)}."
+        )
+    return check_int(n, "n", minimum=1)
+
+
 class DecompositionParams:
     """Mixin of the paths that take ``decomposition`` and ``rtol`` (PCR, Ridge, SBTR); see
     :class:`DecompositionOption` for their meaning."""
@@ -302,16 +318,7 @@ class DecompositionOption(DecompositionParams):
         Shape:
             - gram: ``(p, p)``; cross: ``(p, r)``.
         """
-        check_tensor(gram, "gram", ndim=2)
-        check_tensor(cross, "cross", ndim=2)
-        check_same_dtype_device(("gram", gram), ("cross", cross))
-        p = gram.shape[0]
-        if gram.shape[1] != p or cross.shape[0] != p or p < 1 or cross.shape[1] < 1:
-            raise ValueError(
-                "gram must be (p, p) and cross (p, r) with p, r >= 1, got "
-                f"{tuple(gram.shape)} and {tuple(cross.shape)}."
-            )
-        n = check_int(n, "n", minimum=1)
+        n = check_gram_products(gram, cross, n)
         self._decompose_gram(gram.detach(), cross.detach(), n, windows)
         return self
 
