@@ -189,23 +189,35 @@ def simulate_sets(
         ``{set: {"u", "z", "z_clean", "mask"}}``.
     """
     fs = float(run["rig"]["fs"])
-    noise = run["noise"]
     sets: dict[str, dict[str, Tensor]] = {}
-    for i, name in enumerate(cfg.SETS):
+    for name in cfg.SETS:
         u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
         u, mask = pad(u, dead if name in run["signals"]["padded"] else 0.0, fs)
-        source = "lab" if name == "train" else run["sources"][name]
-        physical = systems.lab_physical if source == "lab" else systems.field_physical
-        with torch.no_grad():
-            raw = physical(u)
-        z_clean = systems.chain(raw)
-        z = z_clean
-        if noise["percent"] and name in noise["sets"]:
-            # Noise corrupts the physical sensors, before any integration (section 5.6.1).
-            noisy = add_noise(raw, noise["percent"], seed=int(noise["seed"]) + seed_offset + i)
-            z = systems.chain(noisy)
+        z, z_clean = record_set(run, systems, name, u, seed_offset)
         sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
     return sets
+
+
+def record_set(
+    run: Mapping[str, Any], systems: Systems, name: str, u: Tensor, seed_offset: int = 0
+) -> tuple[Tensor, Tensor]:
+    """The recorded (noisy) and the noise-free targets of set ``name`` for the drive ``u``:
+    played on the system its ``sources`` entry names, with the study's noise.
+
+    Returns:
+        ``(z, z_clean)``; the same tensor twice when the set is recorded without noise.
+    """
+    noise = run["noise"]
+    source = "lab" if name == "train" else run["sources"][name]
+    physical = systems.lab_physical if source == "lab" else systems.field_physical
+    with torch.no_grad():
+        raw = physical(u)
+    z_clean = systems.chain(raw)
+    if not (noise["percent"] and name in noise["sets"]):
+        return z_clean, z_clean
+    # Noise corrupts the physical sensors, before any integration (section 5.6.1).
+    seed = int(noise["seed"]) + seed_offset + cfg.SETS.index(name)
+    return systems.chain(add_noise(raw, noise["percent"], seed=seed)), z_clean
 
 
 def search_case(
