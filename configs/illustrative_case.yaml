@@ -47,3 +47,22 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
   figures: {zoom: null}
+full_note: >
+  Rate and windows as Table 7.14: 350 Hz, 50 window lengths in [0.1, 12] s, one noise
+  realisation. The FIR models decompose by the structured route (eigh of the standard form's
+  Gram from the signals' window moments); ADA-RR by the Gram route, as in
+  configs/fir_comparison.yaml --full. Road: ISO 8608 class C at 10 m/s, band cut at
+  2.5 cycles/m (25 Hz), as in the default. The APRBS drives are sampled through the
+  anti-aliasing filter and the training record is windowed as recorded (padded: [val, test]).
+full:
+  rig: {fs: 350.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid: {window_lengths: {start: 0.1, stop: 12.0, num: 50}, decomposition: structured}
+  cases:
+    - {name: FIR-RR, grid: {regressors: [fir_ridge]}}
+    - {name: FIR-T, grid: {regressors: [fir_triangular]}}
+    - {name: FIR-DT, grid: {regressors: [fir_difference_triangular]}}
+    - {name: ADA-RR, grid: {regressors: [ridge], alpha_grid: dissertation, decomposition: gram}}

@@ -69,3 +69,49 @@ quick:
     val: {duration: 5.0}
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
+full_note: >
+  Rates as Table 7.7: 250 Hz (linear) / 350 Hz (nonlinear), T_w = 5.5 s. Mismatch levels
+  m in {0, 5, 20} % and SBTR, PCR and RR, as in the default (diss.: m in {0, 2, 5, 10, 20} and
+  PLS-SVD too). The nonlinear cases decompose by the structured route (eigh of X'X from the
+  signals' window moments); the linear cases keep the SVD of the window matrix, whose rank
+  cutoff decides Table 7.8's PCR / RR rows (examples/mismatch_rank_cutoff.py). Road: ISO
+  8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. The APRBS
+  drives are sampled through the anti-aliasing filter and the training record is windowed
+  as recorded (padded: [val, test]).
+full:
+  rig: {fs: 250.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  cases:
+    - {name: linear m=0 Lab. SBTR, rig: {linear: true, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
+    - {name: linear m=0 Lab. PCR, rig: {linear: true, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
+    - {name: linear m=0 Lab. RR, rig: {linear: true, mismatch: 0.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
+    - {name: linear m=5 Lab. SBTR, rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
+    - {name: linear m=5 Lab. PCR, rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
+    - {name: linear m=5 Lab. RR, rig: {linear: true, mismatch: 5.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
+    - {name: linear m=5 Real. SBTR, rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+    - {name: linear m=5 Real. PCR, rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+    - {name: linear m=5 Real. RR, rig: {linear: true, mismatch: 5.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
+    - {name: linear m=20 Lab. SBTR, rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr]}}
+    - {name: linear m=20 Lab. PCR, rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr]}}
+    - {name: linear m=20 Lab. RR, rig: {linear: true, mismatch: 20.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge]}}
+    - {name: linear m=20 Real. SBTR, rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr]}}
+    - {name: linear m=20 Real. PCR, rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr]}}
+    - {name: linear m=20 Real. RR, rig: {linear: true, mismatch: 20.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge]}}
+    - {name: nonlinear m=0 Lab. SBTR, rig: {linear: false, mismatch: 0.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr], decomposition: structured}}
+    - {name: nonlinear m=0 Lab. PCR, rig: {linear: false, mismatch: 0.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr], decomposition: structured}}
+    - {name: nonlinear m=0 Lab. RR, rig: {linear: false, mismatch: 0.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge], decomposition: structured}}
+    - {name: nonlinear m=5 Lab. SBTR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr], decomposition: structured}}
+    - {name: nonlinear m=5 Lab. PCR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr], decomposition: structured}}
+    - {name: nonlinear m=5 Lab. RR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge], decomposition: structured}}
+    - {name: nonlinear m=5 Real. SBTR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr], decomposition: structured}}
+    - {name: nonlinear m=5 Real. PCR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr], decomposition: structured}}
+    - {name: nonlinear m=5 Real. RR, rig: {linear: false, mismatch: 5.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge], decomposition: structured}}
+    - {name: nonlinear m=20 Lab. SBTR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [sbtr], decomposition: structured}}
+    - {name: nonlinear m=20 Lab. PCR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [pcr], decomposition: structured}}
+    - {name: nonlinear m=20 Lab. RR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: lab, test: field}, grid: {regressors: [ridge], decomposition: structured}}
+    - {name: nonlinear m=20 Real. SBTR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [sbtr], decomposition: structured}}
+    - {name: nonlinear m=20 Real. PCR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [pcr], decomposition: structured}}
+    - {name: nonlinear m=20 Real. RR, rig: {linear: false, mismatch: 20.0, fs: 350.0}, sources: {val: field, test: field}, refit: train, grid: {regressors: [ridge], decomposition: structured}}

@@ -63,3 +63,43 @@ quick:
     val: {duration: 5.0}
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
+full_note: >
+  Rates as Table 7.2: 250 Hz (linear) / 350 Hz (nonlinear), T_w = 5.5 s. 3 repeats instead
+  of 30 (each redraws the measurement noise only). SBTR, PCR and Ridge decompose by the
+  structured route (eigh of X'X from the signals' window moments; the same chosen cells and
+  test MFFE as the SVD route on the nonlinear eta = 2 cases); PLS-SVD by the SVD of X'Y.
+  Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default
+  (Table 5.2's parameters are not in the text). The APRBS drives are sampled through the
+  anti-aliasing filter and the training record is windowed as recorded (padded: [val, test]).
+full:
+  rig: {fs: 250.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid: {decomposition: structured}
+  cases:
+    - {name: linear eta=2 SBTR, group: linear eta=2, baseline: true, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
+    - {name: linear eta=2 PCR, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
+    - {name: linear eta=2 RR, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
+    - {name: linear eta=2 PLS-SVD, group: linear eta=2, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
+    - {name: linear eta=5 SBTR, group: linear eta=5, baseline: true, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
+    - {name: linear eta=5 PCR, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
+    - {name: linear eta=5 RR, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
+    - {name: linear eta=5 PLS-SVD, group: linear eta=5, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
+    - {name: linear eta=20 SBTR, group: linear eta=20, baseline: true, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
+    - {name: linear eta=20 PCR, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
+    - {name: linear eta=20 RR, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
+    - {name: linear eta=20 PLS-SVD, group: linear eta=20, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}
+    - {name: nonlinear eta=2 SBTR, group: nonlinear eta=2, baseline: true, rig: {linear: false, fs: 350.0}, noise: {percent: 2.0}, grid: {regressors: [sbtr]}}
+    - {name: nonlinear eta=2 PCR, group: nonlinear eta=2, rig: {linear: false, fs: 350.0}, noise: {percent: 2.0}, grid: {regressors: [pcr]}}
+    - {name: nonlinear eta=2 RR, group: nonlinear eta=2, rig: {linear: false, fs: 350.0}, noise: {percent: 2.0}, grid: {regressors: [ridge]}}
+    - {name: nonlinear eta=2 PLS-SVD, group: nonlinear eta=2, rig: {linear: false, fs: 350.0}, noise: {percent: 2.0}, grid: {regressors: [plssvd]}}
+    - {name: nonlinear eta=5 SBTR, group: nonlinear eta=5, baseline: true, rig: {linear: false, fs: 350.0}, noise: {percent: 5.0}, grid: {regressors: [sbtr]}}
+    - {name: nonlinear eta=5 PCR, group: nonlinear eta=5, rig: {linear: false, fs: 350.0}, noise: {percent: 5.0}, grid: {regressors: [pcr]}}
+    - {name: nonlinear eta=5 RR, group: nonlinear eta=5, rig: {linear: false, fs: 350.0}, noise: {percent: 5.0}, grid: {regressors: [ridge]}}
+    - {name: nonlinear eta=5 PLS-SVD, group: nonlinear eta=5, rig: {linear: false, fs: 350.0}, noise: {percent: 5.0}, grid: {regressors: [plssvd]}}
+    - {name: nonlinear eta=20 SBTR, group: nonlinear eta=20, baseline: true, rig: {linear: false, fs: 350.0}, noise: {percent: 20.0}, grid: {regressors: [sbtr]}}
+    - {name: nonlinear eta=20 PCR, group: nonlinear eta=20, rig: {linear: false, fs: 350.0}, noise: {percent: 20.0}, grid: {regressors: [pcr]}}
+    - {name: nonlinear eta=20 RR, group: nonlinear eta=20, rig: {linear: false, fs: 350.0}, noise: {percent: 20.0}, grid: {regressors: [ridge]}}
+    - {name: nonlinear eta=20 PLS-SVD, group: nonlinear eta=20, rig: {linear: false, fs: 350.0}, noise: {percent: 20.0}, grid: {regressors: [plssvd]}}

@@ -43,3 +43,41 @@ quick:
     val: {duration: 5.0}
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
+full_note: >
+  Rate and grid as Table 7.1: 1 kHz, 25 window lengths in [0.1, 6] s (p up to 12000), n in
+  {4, 5, 6, 7, 8}. SBTR, PCR and Ridge decompose by the structured route with the
+  singular-value cutoff rtol = 1e-5 of max_overlap_nonlinear; PLS-SVD by the SVD of X'Y and a
+  QR of its scores (it forms the window matrix, 2 GB at T_w = 6 s, and takes longer). Each
+  SBTR, PCR or RR case is about the size of max_overlap_nonlinear --full (17 minutes on
+  2 cores for SBTR). Road: ISO 8608 class C
+  at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. The APRBS drives are
+  sampled through the anti-aliasing filter and the training record is windowed as recorded
+  (padded: [val, test]).
+full:
+  rig: {fs: 1000.0}
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid: {window_lengths: {start: 0.1, stop: 6.0, num: 25}, decomposition: structured}
+  cases:
+    - {name: 'n=4 SBTR', rig: {params: {cubic_stiffness: 12800.0}}, grid: {regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=4 PCR', rig: {params: {cubic_stiffness: 12800.0}}, grid: {regressors: [{class_path: pcr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=4 RR', rig: {params: {cubic_stiffness: 12800.0}}, grid: {regressors: [{class_path: ridge, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=4 PLS-SVD', rig: {params: {cubic_stiffness: 12800.0}}, grid: {regressors: [plssvd]}}
+    - {name: 'n=5 SBTR', rig: {params: {cubic_stiffness: 128000.0}}, grid: {regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=5 PCR', rig: {params: {cubic_stiffness: 128000.0}}, grid: {regressors: [{class_path: pcr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=5 RR', rig: {params: {cubic_stiffness: 128000.0}}, grid: {regressors: [{class_path: ridge, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=5 PLS-SVD', rig: {params: {cubic_stiffness: 128000.0}}, grid: {regressors: [plssvd]}}
+    - {name: 'n=6 SBTR', rig: {params: {cubic_stiffness: 1280000.0}}, grid: {regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=6 PCR', rig: {params: {cubic_stiffness: 1280000.0}}, grid: {regressors: [{class_path: pcr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=6 RR', rig: {params: {cubic_stiffness: 1280000.0}}, grid: {regressors: [{class_path: ridge, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=6 PLS-SVD', rig: {params: {cubic_stiffness: 1280000.0}}, grid: {regressors: [plssvd]}}
+    - {name: 'n=7 SBTR', rig: {params: {cubic_stiffness: 12800000.0}}, grid: {regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=7 PCR', rig: {params: {cubic_stiffness: 12800000.0}}, grid: {regressors: [{class_path: pcr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=7 RR', rig: {params: {cubic_stiffness: 12800000.0}}, grid: {regressors: [{class_path: ridge, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=7 PLS-SVD', rig: {params: {cubic_stiffness: 12800000.0}}, grid: {regressors: [plssvd]}}
+    - {name: 'n=8 SBTR', rig: {params: {cubic_stiffness: 128000000.0}}, grid: {regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=8 PCR', rig: {params: {cubic_stiffness: 128000000.0}}, grid: {regressors: [{class_path: pcr, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=8 RR', rig: {params: {cubic_stiffness: 128000000.0}}, grid: {regressors: [{class_path: ridge, init_args: {rtol: 1.0e-5}}]}}
+    - {name: 'n=8 PLS-SVD', rig: {params: {cubic_stiffness: 128000000.0}}, grid: {regressors: [plssvd]}}

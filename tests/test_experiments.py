@@ -126,14 +126,19 @@ def test_shipped_configs_validate() -> None:
     assert at_scale["runs"]["nonlinear stride 1"]["rig"]["fs"] == 1000.0
 
 
-# The dissertation's rate for every config with a full section (Tables 5.3, 5.10, 5.14, 7.11).
+# The dissertation's rate for every config with a full section (Tables 5.3, 5.10, 5.14, 7.1,
+# 7.2, 7.7, 7.11, 7.14).
 FULL_RATES = {
     "nonoverlap_sbtr": {1000.0},
     "max_overlap": {1000.0},
     "ada_stride": {1000.0},
     "ada_stride_nonlinear": {1000.0},
     "max_overlap_nonlinear": {1000.0},
+    "regressors_nonlinearity": {1000.0},
+    "noise": {250.0, 350.0},
+    "mismatch": {250.0, 350.0},
     "fir_comparison": {250.0, 350.0},
+    "illustrative_case": {350.0},
 }
 
 
@@ -145,14 +150,21 @@ def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
         full = load_config(root / f"{name}.yaml", full=True)
         runs = full["runs"].values()
         assert {r["rig"]["fs"] for r in runs} == rates, name
+        # A full section that lists its cases keeps every case of the default.
+        assert set(load_config(root / f"{name}.yaml")["runs"]) <= set(full["runs"]), name
         assert full["reduced"] == full["full_note"]
         for r in runs:  # the chapter-5 drive and record fixes
             assert r["signals"]["padded"] == ["val", "test"], name
             assert r["signals"]["train"]["antialias"] and r["signals"]["val"]["antialias"], name
+            if rates == {250.0, 350.0}:  # chapter 7: 250 Hz linear, 350 Hz nonlinear car
+                assert r["rig"]["fs"] == (250.0 if r["rig"]["linear"] else 350.0), name
     sbtr = load_config(root / "max_overlap_nonlinear.yaml", full=True)["runs"]
     grid = sbtr["nonlinear stride 1"]["grid"]
     assert grid["decomposition"] == "structured" and grid["regressors"][0]["class_path"] == "sbtr"
     assert grid["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
+    table_7_1 = load_config(root / "regressors_nonlinearity.yaml", full=True)["runs"]
+    stiffness = {r["rig"]["params"]["cubic_stiffness"] for r in table_7_1.values()}
+    assert stiffness == {1.28 * 10.0**n for n in range(4, 9)} and len(table_7_1) == 20
 
 
 @pytest.mark.parametrize(
