@@ -2,27 +2,32 @@
 
 The two studies run at the dissertation's scale (``configs/fir_comparison.yaml --full``,
 nonlinear ADA-RR at 350 Hz; ``configs/max_overlap_nonlinear.yaml`` at 1 kHz) chose the cells
-below. Each cell is refit on training + validation exactly as the runner does, then scored on
-the study's own test road scaled by k, every other setting unchanged (k = 1 gives the
-studies' test rows). Our ISO 8608 class C road deflects the spring by about a sixth of the
+below. Each cell is refit as the runner does (on training + validation; on the lab training
+set alone for the mismatch study's "Real." cells), then scored on the study's own test road
+scaled by k, every other setting unchanged (k = 1 gives the studies' test rows). Our ISO 8608 class C road deflects the spring by about a sixth of the
 Table 5.1 APRBS the maps are fitted on; the cubic spring acts far less there.
 
 A third block repeats the 1 kHz cell on the linear car (fitted on the training record
-alone), on which the amplitude cannot matter. The last three are cells of the 250 Hz stride
-study (``configs/ada_stride_nonlinear.yaml``, strides of 4, 16 and 64 ms).
+alone), on which the amplitude cannot matter. Then three cells of the 250 Hz stride study
+(``configs/ada_stride_nonlinear.yaml``, strides of 4, 16 and 64 ms), and the chapter-7 cells
+of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
+of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
+real-world system, the drive played on the lab rig).
 
-Run: ``python examples/road_amplitude.py`` (about 7 minutes on 2 cores).
+Run: ``python examples/road_amplitude.py`` (about 16 minutes on 2 cores), or name blocks:
+``python examples/road_amplitude.py noise mismatch``.
 """
 
 from __future__ import annotations
 
+import sys
 import warnings
 
 import torch
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
-from torchrr.experiments.runner import build_systems, simulate_sets
+from torchrr.experiments.runner import build_systems, record_set, simulate_sets
 from torchrr.nn import PCR, SBTR, Ridge
 from torchrr.scoring import evaluate
 
@@ -49,7 +54,7 @@ def scored(
     print(f"  training APRBS: max |spring_defl| {deflection:.3f} m")
     for k in SCALES:
         u = k * test["u"]
-        z = systems.lab(u)
+        z, _ = record_set(run, systems, "test", u)  # as the study records its test targets
         res = evaluate(systems.lab, model, u, z, mask=test["mask"])
         out = res["output"]
         print(
@@ -60,22 +65,67 @@ def scored(
         )
 
 
-def main() -> None:
-    torch.set_num_threads(2)
-    warnings.simplefilter("ignore")
+def chapter5_and_7_fir() -> None:
     fir, overlap = "configs/fir_comparison.yaml", "configs/max_overlap_nonlinear.yaml"
     ridge = Ridge(decomposition="gram")
     scored(fir, "nonlinear ADA-RR", 12.0 + 2 / 350.0, 2245, ridge, 0.008141, full=True)
     pcr = PCR(decomposition="structured", rtol=1e-5)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549, linear=True, refit=False)
+
+
+def stride() -> None:
     # The 250 Hz stride study (configs/ada_stride_nonlinear.yaml): strides of 4, 16, 64 ms.
-    stride = "configs/ada_stride_nonlinear.yaml"
-    dead = 6.0 + 2 / 250.0
-    scored(stride, "nonlinear s=4 ms", dead, 1167, SBTR(), 1167)
-    scored(stride, "nonlinear s=16 ms", dead, 1167, SBTR(), 928, stride=4)
-    scored(stride, "nonlinear s=64 ms", dead, 500, SBTR(), 295, stride=16)
+    config, dead = "configs/ada_stride_nonlinear.yaml", 6.0 + 2 / 250.0
+    scored(config, "nonlinear s=4 ms", dead, 1167, SBTR(), 1167)
+    scored(config, "nonlinear s=16 ms", dead, 1167, SBTR(), 928, stride=4)
+    scored(config, "nonlinear s=64 ms", dead, 500, SBTR(), 295, stride=16)
+
+
+def noise() -> None:
+    # configs/noise.yaml --full, eta = 2 %, repeat 0 (Table 7.4): T_w = 5.5 s at 350 Hz.
+    config, dead = "configs/noise.yaml", 5.5 + 2 / 350.0
+    sbtr, ridge = SBTR(decomposition="structured"), Ridge(decomposition="structured")
+    scored(config, "nonlinear eta=2 SBTR", dead, 1925, sbtr, 1826, full=True)
+    scored(config, "nonlinear eta=2 RR", dead, 1925, ridge, 4.174249675124186e-06, full=True)
+    scored(config, "nonlinear eta=5 SBTR", dead, 1925, sbtr, 1925, full=True)
+    scored(config, "nonlinear eta=5 RR", dead, 1925, ridge, 1.2639457231162476, full=True)
+    scored(config, "nonlinear eta=20 SBTR", dead, 1925, sbtr, 1086, full=True)
+    scored(config, "nonlinear eta=20 RR", dead, 1925, ridge, 3.744277740094345, full=True)
+
+
+def mismatch() -> None:
+    # configs/mismatch.yaml --full (Table 7.9): T_w = 5.5 s at 350 Hz. "Real." cases refit on
+    # the lab training set alone, as the runner does (refit: train).
+    config, dead = "configs/mismatch.yaml", 5.5 + 2 / 350.0
+    sbtr, ridge = SBTR(decomposition="structured"), Ridge(decomposition="structured")
+    scored(config, "nonlinear m=0 Lab. SBTR", dead, 1925, sbtr, 1925, full=True)
+    scored(config, "nonlinear m=5 Real. SBTR", dead, 1925, sbtr, 1925, full=True, refit=False)
+    real = {"full": True, "refit": False}
+    scored(config, "nonlinear m=5 Real. RR", dead, 1925, ridge, 8.268547315247966, **real)
+    scored(config, "nonlinear m=20 Real. RR", dead, 1925, ridge, 48.932470424482176, **real)
+    # The constants that the mean of both sensors' validation MFFEs picks from the same grids.
+    scored(config, "nonlinear m=5 Real. RR", dead, 1925, ridge, 3.5221396851648994e-08, **real)
+    scored(config, "nonlinear m=20 Real. RR", dead, 1925, ridge, 20.37578365351216, **real)
+
+
+BLOCKS = {
+    "chapter5_and_7_fir": chapter5_and_7_fir,
+    "stride": stride,
+    "noise": noise,
+    "mismatch": mismatch,
+}
+
+
+def main(names: list[str]) -> None:
+    unknown = sorted(set(names) - set(BLOCKS))
+    if unknown:
+        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(BLOCKS)}")
+    torch.set_num_threads(2)
+    warnings.simplefilter("ignore")
+    for name in names or BLOCKS:
+        BLOCKS[name]()
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -58,3 +58,9 @@ def test_nonoverlap_latent_cap_inverts_with_every_latent_variable(at_root, capsy
     for line in lines:
         scores = [float(v) for v in line.split(":")[-1].split("/")]
         assert max(scores) < 1e-6
+
+
+def test_road_amplitude_refuses_an_unknown_block_before_computing(at_root):
+    module = example("road_amplitude")
+    with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
+        module.main(["noise", "roads"])
