@@ -4,8 +4,9 @@ The two studies run at the dissertation's scale (``configs/fir_comparison.yaml -
 nonlinear ADA-RR at 350 Hz; ``configs/max_overlap_nonlinear.yaml`` at 1 kHz) chose the cells
 below. Each cell is refit as the runner does (on training + validation; on the lab training
 set alone for the mismatch study's "Real." cells), then scored on the study's own test road
-scaled by k, every other setting unchanged (k = 1 gives the studies' test rows). Our ISO 8608 class C road deflects the spring by about a sixth of the
-Table 5.1 APRBS the maps are fitted on; the cubic spring acts far less there.
+scaled by k, every other setting unchanged (k = 1 gives the studies' test rows). Our ISO 8608
+class C road deflects the spring by about a sixth of the Table 5.1 APRBS the maps are fitted
+on; the cubic spring acts far less there.
 
 A third block repeats the 1 kHz cell on the linear car (fitted on the training record
 alone), on which the amplitude cannot matter. Then three cells of the 250 Hz stride study

@@ -64,3 +64,18 @@ def test_road_amplitude_refuses_an_unknown_block_before_computing(at_root):
     module = example("road_amplitude")
     with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
         module.main(["noise", "roads"])
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_road_band_folds_into_strided_ada_only_above_ten_hertz(at_root):
+    """The 16 ms cell of the 250 Hz stride study: its test z_A'' falls from 5.7 % to 1 % when
+    the road stops at 10 Hz instead of 25 Hz."""
+    threads = torch.get_num_threads()
+    module = example("road_band")
+    try:
+        found = module.main(cells=(module.CELLS[1],), bands=(2.5, 1.0))
+    finally:
+        torch.set_num_threads(threads)
+    wide, cut = found["linear s=4", 2.5], found["linear s=4", 1.0]
+    assert wide["sprung_acc"] > 4.0 and cut["sprung_acc"] < 1.5
+    assert cut["spring_defl"] < wide["spring_defl"]
