@@ -13,9 +13,10 @@ alone), on which the amplitude cannot matter. Then three cells of the 250 Hz str
 (``configs/ada_stride_nonlinear.yaml``, strides of 4, 16 and 64 ms), and the chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
-real-world system, the drive played on the lab rig).
+real-world system, the drive played on the lab rig), and the ADA-RR cell of the illustrative
+case at 350 Hz (noise, mismatch and the real-world validation together).
 
-Run: ``python examples/road_amplitude.py`` (about 16 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 17 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
@@ -110,11 +111,20 @@ def mismatch() -> None:
     scored(config, "nonlinear m=20 Real. RR", dead, 1925, ridge, 20.37578365351216, **real)
 
 
+def illustrative() -> None:
+    # configs/illustrative_case.yaml at 350 Hz (its full settings; docs/results.md's side run
+    # over 12 window lengths chose this cell). Validation is real-world: refit on train.
+    ridge = Ridge(decomposition="gram")
+    config, dead = "configs/illustrative_case.yaml", 12.0 + 2 / 350.0
+    scored(config, "ADA-RR", dead, 700, ridge, 32.736612627442646, full=True, refit=False)
+
+
 BLOCKS = {
     "chapter5_and_7_fir": chapter5_and_7_fir,
     "stride": stride,
     "noise": noise,
     "mismatch": mismatch,
+    "illustrative": illustrative,
 }
 
 
