@@ -9,14 +9,15 @@ class C road deflects the spring by about a sixth of the Table 5.1 APRBS the map
 on; the cubic spring acts far less there.
 
 A third block repeats the 1 kHz cell on the linear car (fitted on the training record
-alone), on which the amplitude cannot matter. Then three cells of the 250 Hz stride study
-(``configs/ada_stride_nonlinear.yaml``, strides of 4, 16 and 64 ms), and the chapter-7 cells
+alone), on which the amplitude cannot matter. Then the nonlinear FIR cells of the FIR study,
+three cells of the 250 Hz stride study (``configs/ada_stride_nonlinear.yaml``, strides of 4,
+16 and 64 ms), and the chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
 real-world system, the drive played on the lab rig), and the ADA-RR cell of the illustrative
 case at 350 Hz (noise, mismatch and the real-world validation together).
 
-Run: ``python examples/road_amplitude.py`` (about 17 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 20 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
@@ -30,7 +31,7 @@ import torch
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
 from torchrr.experiments.runner import build_systems, record_set, simulate_sets
-from torchrr.nn import PCR, SBTR, Ridge
+from torchrr.nn import PCR, SBTR, FIRDifferenceTriangular, FIRRidge, FIRTriangular, Ridge
 from torchrr.scoring import evaluate
 
 SCALES = (1.0, 2.0, 4.0, 7.0)
@@ -74,6 +75,17 @@ def chapter5_and_7_fir() -> None:
     pcr = PCR(decomposition="structured", rtol=1e-5)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549)
     scored(overlap, "nonlinear stride 1", 4.002, 1888, pcr, 549, linear=True, refit=False)
+
+
+def fir() -> None:
+    # The nonlinear FIR cells of configs/fir_comparison.yaml --full (Table 7.12) at 350 Hz.
+    config, dead = "configs/fir_comparison.yaml", 12.0 + 2 / 350.0
+    ridge = FIRRidge(decomposition="structured")
+    triangular = FIRTriangular(decomposition="structured")
+    difference = FIRDifferenceTriangular(decomposition="structured")
+    scored(config, "nonlinear FIR-DT", dead, 1820, difference, 25.9, full=True)
+    scored(config, "nonlinear FIR-RR", dead, 1650, ridge, 0.924, full=True)
+    scored(config, "nonlinear FIR-T", dead, 1565, triangular, 0.0757, full=True)
 
 
 def stride() -> None:
@@ -121,6 +133,7 @@ def illustrative() -> None:
 
 BLOCKS = {
     "chapter5_and_7_fir": chapter5_and_7_fir,
+    "fir": fir,
     "stride": stride,
     "noise": noise,
     "mismatch": mismatch,
