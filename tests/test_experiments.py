@@ -527,6 +527,26 @@ def test_unpadded_training_record_is_windowed_as_recorded(tmp_path: Path) -> Non
     assert scores and all(math.isfinite(v) for v in scores.values())
 
 
+def test_record_set_records_any_drive_as_the_study_records_that_set(tmp_path: Path) -> None:
+    from torchrr.experiments.runner import build_systems, record_set, simulate_sets
+
+    run = load_config(write_config(tmp_path))["runs"]["Velocity ADA, noisy"]
+    systems = build_systems(run)
+    sets = simulate_sets(run, systems, 0.5, 0, 0)
+    for name in ("train", "val", "test"):  # the study's own drives give its recordings
+        z, clean = record_set(run, systems, name, sets[name]["u"])
+        assert torch.equal(z, sets[name]["z"]) and torch.equal(clean, sets[name]["z_clean"])
+        assert not torch.equal(z, clean)  # noise on every set of this case
+    scaled, scaled_clean = record_set(run, systems, "test", 3.0 * sets["test"]["u"])
+    # The linear car: the clean recording scales with the drive, the noise is redrawn at eta %
+    # of the scaled signal (the same seed, so the noise scales too).
+    torch.testing.assert_close(scaled_clean, 3.0 * sets["test"]["z_clean"])
+    torch.testing.assert_close(scaled, 3.0 * sets["test"]["z"])
+    quiet = load_config(write_config(tmp_path))["runs"]["ADA"]
+    z, clean = record_set(quiet, build_systems(quiet), "test", sets["test"]["u"])
+    assert z is clean
+
+
 def test_workers_run_the_study_as_the_serial_run(tmp_path: Path) -> None:
     """--workers N scores on a process pool; the results are the serial run's."""
     root = Path(__file__).resolve().parents[1] / "configs"
