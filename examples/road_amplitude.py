@@ -17,7 +17,7 @@ of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets
 real-world system, the drive played on the lab rig), and the ADA-RR cell of the illustrative
 case at 350 Hz (noise, mismatch and the real-world validation together).
 
-Run: ``python examples/road_amplitude.py`` (about 20 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 15 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
