@@ -204,6 +204,13 @@ def record_set(
     """The recorded (noisy) and the noise-free targets of set ``name`` for the drive ``u``:
     played on the system its ``sources`` entry names, with the study's noise.
 
+    Args:
+        run: one case's validated run (``load_config(...)["runs"][case]``).
+        systems: its rigs, from :func:`build_systems`.
+        name: ``"train"``, ``"val"`` or ``"test"``; the training set is always the lab's.
+        u: the drive, ``(B, q, m)``; any drive, e.g. a scaled test road.
+        seed_offset: added to the noise seed, as the repeats do.
+
     Returns:
         ``(z, z_clean)``; the same tensor twice when the set is recorded without noise.
     """
