@@ -73,9 +73,26 @@ def test_road_band_folds_into_strided_ada_only_above_ten_hertz(at_root):
     threads = torch.get_num_threads()
     module = example("road_band")
     try:
-        found = module.main(cells=(module.CELLS[1],), bands=(2.5, 1.0))
+        found = module.stride(cells=(module.CELLS[1],), bands=(2.5, 1.0))
     finally:
         torch.set_num_threads(threads)
     wide, cut = found["linear s=4", 2.5], found["linear s=4", 1.0]
     assert wide["sprung_acc"] > 4.0 and cut["sprung_acc"] < 1.5
     assert cut["spring_defl"] < wide["spring_defl"]
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_noise_draw_linear_reconstruction_reproduces_its_own_recording_noise(at_root):
+    """Table 7.3's lower z_A'': the linear 250 Hz cell scores below the noise floor against
+    the recording it was reconstructed from, and above it against an independent draw."""
+    threads = torch.get_num_threads()
+    module = example("noise_draw")
+    try:
+        found = module.main(["linear"], cases=["linear eta=2 SBTR"])["linear eta=2 SBTR"]
+    finally:
+        torch.set_num_threads(threads)
+    floor = found["floor"][0]
+    assert found["same"][0] < floor < found["other"][0]
+    assert found["clean"][0] < found["same"][0]
+    with pytest.raises(SystemExit, match=r"unknown car\(s\) \['truck'\]"):
+        module.main(["truck"])
