@@ -113,9 +113,12 @@ def mismatch() -> None:
     # the lab training set alone, as the runner does (refit: train).
     config, dead = "configs/mismatch.yaml", 5.5 + 2 / 350.0
     sbtr, ridge = SBTR(decomposition="structured"), Ridge(decomposition="structured")
-    scored(config, "nonlinear m=0 Lab. SBTR", dead, 1925, sbtr, 1925, full=True)
-    scored(config, "nonlinear m=5 Real. SBTR", dead, 1925, sbtr, 1925, full=True, refit=False)
     real = {"full": True, "refit": False}
+    scored(config, "nonlinear m=0 Lab. SBTR", dead, 1925, sbtr, 1925, full=True)
+    scored(config, "nonlinear m=5 Lab. SBTR", dead, 1925, sbtr, 1925, full=True)
+    scored(config, "nonlinear m=5 Real. SBTR", dead, 1925, sbtr, 1925, **real)
+    scored(config, "nonlinear m=20 Lab. SBTR", dead, 1925, sbtr, 1925, full=True)
+    scored(config, "nonlinear m=20 Real. SBTR", dead, 1925, sbtr, 889, **real)
     scored(config, "nonlinear m=5 Real. RR", dead, 1925, ridge, 8.268547315247966, **real)
     scored(config, "nonlinear m=20 Real. RR", dead, 1925, ridge, 48.932470424482176, **real)
     # The constants that the mean of both sensors' validation MFFEs picks from the same grids.

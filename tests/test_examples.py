@@ -96,3 +96,13 @@ def test_noise_draw_linear_reconstruction_reproduces_its_own_recording_noise(at_
     assert found["clean"][0] < found["same"][0]
     with pytest.raises(SystemExit, match=r"unknown car\(s\) \['truck'\]"):
         module.main(["truck"])
+
+
+def test_dissertation_cells_snap_to_the_study_grid_and_refuse_unknown_blocks(at_root):
+    module = example("dissertation_cells")
+    # Table 7.13's printed 4.47 s is the 19th value of the 50-value grid, 1565 samples at 350 Hz.
+    assert round(module.on_grid(4.47) * 350.0) == 1565
+    assert module.on_grid(12.0) == pytest.approx(12.0)
+    assert module.on_grid(0.1) == pytest.approx(0.1)
+    with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
+        module.main(["fir", "roads"])

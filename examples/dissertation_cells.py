@@ -1,0 +1,168 @@
+"""Our chosen cells against the dissertation's, on the same data: is a row's gap the selection?
+
+For each open row of docs/results.md whose hyper-parameters the dissertation prints (Tables
+7.10, 7.13 and 7.15), the cell our validation chose and the dissertation's cell (its window
+length and its α, converted to torchrr's singular-value units: ours = sqrt(theirs)) are fitted
+on the same recordings as the runner does and scored on the same validation set and test
+road, every other setting unchanged. If the dissertation's cell reproduces its row here, the
+gap is which cell the validation picked; if not, it is not the selection.
+
+Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
+road deflects the spring by a sixth of the training drive).
+
+Run: ``python examples/dissertation_cells.py`` (about 4 minutes on 2 cores), or name blocks:
+``python examples/dissertation_cells.py fir mismatch``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+
+import torch
+
+from torchrr import ReconstructionPath
+from torchrr.experiments import load_config
+from torchrr.experiments.runner import build_systems, record_set, simulate_sets
+from torchrr.nn import FIRDifferenceTriangular, FIRRidge, FIRTriangular, Ridge
+from torchrr.scoring import evaluate
+
+FIR_DEAD = 12.0  # the FIR study's longest window: its dead time ("auto")
+
+
+def on_grid(window: float, start: float = 0.1, stop: float = 12.0, num: int = 50) -> float:
+    """The value of Table 7.11's window grid (50 values in [0.1, 12] s) nearest to a printed
+    window length, so that the cell has the study's sample count."""
+    step = (stop - start) / (num - 1)
+    return start + round((window - start) / step) * step
+
+
+def compare(
+    config: str,
+    case: str,
+    cells: list[tuple[str, float, torch.nn.Module, float]],
+    *,
+    longest: float,
+    padded: list[str] | None = None,
+    refit: bool = True,
+    scales: tuple[float, ...] = (1.0,),
+) -> dict[str, dict[str, list[float]]]:
+    """Score each ``(label, T_w [s], regressor, value)`` cell of one case of a ``--full`` config.
+
+    Args:
+        config: the study's config file.
+        case: the case name.
+        cells: the cells to compare, fitted on the case's recordings.
+        longest: the case grid's longest window [s]; dead time is that plus two samples.
+        padded: override of ``signals.padded`` (``None``: the config's).
+        refit: fit on training + validation (the runner's ``refit: train+val``) or on the
+            training set alone (``refit: train``).
+        scales: test road scales k.
+
+    Returns:
+        ``{label: {"val": [z_A'', dz], "test k=..": [z_A'', dz]}}`` in percent; the
+        validation score is out of sample only with ``refit=False``.
+    """
+    run = dict(load_config(config, full=True)["runs"][case])
+    if padded is not None:
+        run["signals"] = dict(run["signals"], padded=padded)
+    fs = float(run["rig"]["fs"])
+    dead = longest + 2.0 / fs
+    systems = build_systems(run)
+    sets = simulate_sets(run, systems, dead, 0, 0)
+    train, val, test = sets["train"], sets["val"], sets["test"]
+    u_fit = [train["u"], val["u"]] if refit else [train["u"]]
+    z_fit = [train["z"], val["z"]] if refit else [train["z"]]
+    results = {}
+    for label, window, regressor, value in cells:
+        path = ReconstructionPath(round(window * fs), regressor, stride=1).fit(u_fit, z_fit)
+        model = path.reconstructor(value)
+        out = evaluate(systems.lab, model, val["u"], val["z"], mask=val["mask"])["output"]
+        scores = {"val": [out["sprung_acc"], out["spring_defl"]]}
+        for k in scales:
+            u = k * test["u"]
+            z = record_set(run, systems, "test", u)[0] if k != 1.0 else test["z"]
+            out = evaluate(systems.lab, model, u, z, mask=test["mask"])["output"]
+            scores[f"test k={k:g}"] = [out["sprung_acc"], out["spring_defl"]]
+        results[label] = scores
+        text = " | ".join(f"{key} {a:.2f} / {b:.2f}" for key, (a, b) in scores.items())
+        print(f"{case} [{label}: T_w {window:.3g} s, {value:.4g}] z_A'' / dz [%]: {text}")
+    return results
+
+
+def fir() -> None:
+    # Table 7.13's cells beside ours (configs/fir_comparison.yaml --full). The linear cases
+    # with the padded training record of docs/results.md's side run, where only FIR-RR's
+    # z_A'' and FIR-DT stay open.
+    config, nonlinear = "configs/fir_comparison.yaml", (1.0, 4.0)
+    ridge = FIRRidge(decomposition="structured")
+    triangular = FIRTriangular(decomposition="structured")
+    difference = FIRDifferenceTriangular(decomposition="structured")
+    padded = ["train", "val", "test"]
+    cells = [
+        ("ours", on_grid(10.78), ridge, 11.3),
+        ("diss.", on_grid(12.0), ridge, math.sqrt(11.80)),
+    ]
+    compare(config, "linear FIR-RR", cells, longest=FIR_DEAD, padded=padded)
+    cells = [
+        ("ours", on_grid(12.0), difference, 11.3),
+        ("diss.", on_grid(8.11), difference, math.sqrt(1.04e-9)),
+    ]
+    compare(config, "linear FIR-DT", cells, longest=FIR_DEAD, padded=padded)
+    cells = [
+        ("ours", on_grid(4.47), triangular, 0.0757),
+        ("diss.", on_grid(4.47), triangular, math.sqrt(0.480)),
+    ]
+    compare(config, "nonlinear FIR-T", cells, longest=FIR_DEAD, scales=nonlinear)
+    cells = [
+        ("ours", on_grid(5.20), difference, 25.9),
+        ("diss.", on_grid(7.63), difference, math.sqrt(4.79e-2)),
+    ]
+    compare(config, "nonlinear FIR-DT", cells, longest=FIR_DEAD, scales=nonlinear)
+
+
+def mismatch() -> None:
+    # Table 7.10's nonlinear m = 20 Real. RR constant beside ours (configs/mismatch.yaml
+    # --full, T_w = 5.5 s), refit on the lab training set alone as the runner does.
+    ridge = Ridge(decomposition="structured")
+    cells = [("ours", 5.5, ridge, 48.932470424482176), ("diss.", 5.5, ridge, math.sqrt(6.7e-18))]
+    compare(
+        "configs/mismatch.yaml",
+        "nonlinear m=20 Real. RR",
+        cells,
+        longest=5.5,
+        refit=False,
+        scales=(1.0, 4.0),
+    )
+
+
+def illustrative() -> None:
+    # Table 7.15's ADA-RR cell beside the one docs/results.md's 350 Hz side run chose.
+    ridge = Ridge(decomposition="gram")
+    cells = [("ours", 2.0, ridge, 32.736612627442646), ("diss.", 7.04, ridge, math.sqrt(6.81e-5))]
+    compare(
+        "configs/illustrative_case.yaml",
+        "ADA-RR",
+        cells,
+        longest=FIR_DEAD,
+        refit=False,
+        scales=(1.0, 4.0),
+    )
+
+
+BLOCKS = {"fir": fir, "mismatch": mismatch, "illustrative": illustrative}
+
+
+def main(names: list[str]) -> None:
+    unknown = sorted(set(names) - set(BLOCKS))
+    if unknown:
+        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(BLOCKS)}")
+    torch.set_num_threads(2)
+    warnings.simplefilter("ignore")
+    for name in names or BLOCKS:
+        BLOCKS[name]()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
