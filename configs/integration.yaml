@@ -51,3 +51,28 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   figures: {zoom: null}
   grid: {window_lengths: [0.2, 0.5]}
+full_note: >
+  Rate and grids as Table 5.17: 1 kHz, 25 window lengths in [0.1, 6] s for ADA and the
+  non-overlapping windows (p up to 12000), SBTR along the eq. 5.1 latent grid; ADA
+  decomposes by the structured route (eigh of X'X and Y'Y from the signals) with the
+  singular-value cutoff rtol = 1e-5 of max_overlap_nonlinear, the non-overlapping windows by
+  the SVD. Integration, drift treatment, noise and cost as in the default. Unlike the other
+  chapter-5 full sections, the drive and record fixes are not applied: the drift treatment
+  needs records that start and end at rest (the padded training record), and at 1 kHz every
+  ramp of Table 5.1 spans up to 20 samples, so the plain APRBS is no staircase. Road: ISO 8608
+  class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default.
+full:
+  rig: {fs: 1000.0}
+  cases:
+    - {name: 'Raw Acceleration: ADA', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Raw Acceleration: No Overlap', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Raw Acceleration: ADA, Noisy', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, noise: {percent: 2.0}}
+    - {name: 'Raw Acceleration: No Overlap, Noisy', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, noise: {percent: 2.0}}
+    - {name: 'Velocity: ADA', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 1, detrend: mean}}
+    - {name: 'Velocity: No Overlap', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 1, detrend: mean}}
+    - {name: 'Velocity: ADA, Noisy', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 1, detrend: mean}, noise: {percent: 2.0}}
+    - {name: 'Velocity: No Overlap, Noisy', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 1, detrend: mean}, noise: {percent: 2.0}}
+    - {name: 'Displacement: ADA', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 2, detrend: [mean, none]}}
+    - {name: 'Displacement: No Overlap', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 2, detrend: [mean, none]}}
+    - {name: 'Displacement: ADA, Noisy', grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 2, detrend: [mean, none]}, noise: {percent: 2.0}}
+    - {name: 'Displacement: No Overlap, Noisy', grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}, transform: {integrate: 2, detrend: [mean, none]}, noise: {percent: 2.0}}

@@ -44,3 +44,18 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.2, 0.5], overlaps: [0.5, 0.9]}
   figures: {zoom: null}
+full_note: >
+  Rate and grids as Table 5.7: 1 kHz, 25 window lengths in [0.1, 6] s (p up to 12000), 20
+  overlaps gamma in [0, 0.99], SBTR along the eq. 5.1 latent grid, decomposed by the SVD of
+  the window matrix (at these strides the windows are fewer than the columns, where the SVD
+  is far cheaper than the structured route's p x p eigendecomposition). Road: ISO 8608
+  class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. The APRBS drives
+  are sampled through the anti-aliasing filter and the training record is windowed as
+  recorded (padded: [val, test]), as in the default.
+full:
+  rig: {fs: 1000.0}
+  grid:
+    window_lengths: {start: 0.1, stop: 6.0, num: 25}
+    overlaps: [0.0, 0.052105, 0.104211, 0.156316, 0.208421, 0.260526, 0.312632, 0.364737,
+      0.416842, 0.468947, 0.521053, 0.573158, 0.625263, 0.677368, 0.729474, 0.781579,
+      0.833684, 0.885789, 0.937895, 0.99]

@@ -47,3 +47,25 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   figures: {zoom: null}
   grid: {window_lengths: [0.2, 0.5]}
+full_note: >
+  Rate and grids as Table 5.20: 1 kHz, 25 window lengths in [0.1, 6] s for every windowing
+  method (p up to 6000: one sensor), SBTR along the eq. 5.1 latent grid. The stride-1 merges
+  (ADA, First, Middle, Last) decompose by the structured route (eigh of X'X and Y'Y from the
+  signals, no window matrix) with the singular-value cutoff rtol = 1e-5 of
+  max_overlap_nonlinear; the non-overlapping windows, few and cheap, by the SVD. Road:
+  ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. The APRBS
+  drives are sampled through the anti-aliasing filter and the training record is windowed
+  as recorded (padded: [val, test]), as in the default.
+full:
+  rig: {fs: 1000.0}
+  cases:
+    - {name: 'Spring disp.: ADA', sensors: [spring_defl], cost: [spring_defl], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Spring disp.: First', sensors: [spring_defl], cost: [spring_defl], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [first], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Spring disp.: Middle', sensors: [spring_defl], cost: [spring_defl], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [middle], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Spring disp.: Last', sensors: [spring_defl], cost: [spring_defl], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [last], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Spring disp.: No Overlap', sensors: [spring_defl], cost: [spring_defl], grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Sprung disp.: ADA', sensors: [sprung_disp], cost: [sprung_disp], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [ada], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Sprung disp.: First', sensors: [sprung_disp], cost: [sprung_disp], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [first], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Sprung disp.: Middle', sensors: [sprung_disp], cost: [sprung_disp], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [middle], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Sprung disp.: Last', sensors: [sprung_disp], cost: [sprung_disp], grid: {decomposition: structured, regressors: [{class_path: sbtr, init_args: {rtol: 1.0e-5}}], merges: [last], strides: [1], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}
+    - {name: 'Sprung disp.: No Overlap', sensors: [sprung_disp], cost: [sprung_disp], grid: {merges: [none], window_lengths: {start: 0.1, stop: 6.0, num: 25}}}

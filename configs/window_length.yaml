@@ -40,3 +40,31 @@ quick:
     val: {duration: 5.0}
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
+full_note: >
+  Rates and grids as Table 6.3 and section 6.2: 350 Hz (linear) / 400 Hz (nonlinear), b_A in
+  {125, 250, 500, 1000, 2000} N s/m, 30 window lengths in [0.1, 15] s (linear) and 20 in
+  [0.1, 10] s (nonlinear), SBTR along the eq. 5.1 latent grid, decomposed by the structured
+  route (eigh of X'X and Y'Y from the signals) with the singular-value cutoff rtol = 1e-5 of
+  max_overlap_nonlinear. Road: ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz),
+  as in the default. With the chapter-5 fixes: the APRBS drives sampled through the
+  anti-aliasing filter and the training record windowed as recorded (padded: [val, test]).
+full:
+  signals:
+    padded: [val, test]
+    train: {antialias: true}
+    val: {antialias: true}
+  grid:
+    decomposition: structured
+    regressors:
+      - {class_path: sbtr, init_args: {rtol: 1.0e-5}}
+  cases:
+    - {name: 'linear b_A=125', rig: {linear: true, fs: 350.0, params: {damping: 125.0}}, grid: {window_lengths: {start: 0.1, stop: 15.0, num: 30}}}
+    - {name: 'linear b_A=250', rig: {linear: true, fs: 350.0, params: {damping: 250.0}}, grid: {window_lengths: {start: 0.1, stop: 15.0, num: 30}}}
+    - {name: 'linear b_A=500', rig: {linear: true, fs: 350.0, params: {damping: 500.0}}, grid: {window_lengths: {start: 0.1, stop: 15.0, num: 30}}}
+    - {name: 'linear b_A=1000', rig: {linear: true, fs: 350.0, params: {damping: 1000.0}}, grid: {window_lengths: {start: 0.1, stop: 15.0, num: 30}}}
+    - {name: 'linear b_A=2000', rig: {linear: true, fs: 350.0, params: {damping: 2000.0}}, grid: {window_lengths: {start: 0.1, stop: 15.0, num: 30}}}
+    - {name: 'nonlinear b_A=125', rig: {linear: false, fs: 400.0, params: {damping: 125.0}}, grid: {window_lengths: {start: 0.1, stop: 10.0, num: 20}}}
+    - {name: 'nonlinear b_A=250', rig: {linear: false, fs: 400.0, params: {damping: 250.0}}, grid: {window_lengths: {start: 0.1, stop: 10.0, num: 20}}}
+    - {name: 'nonlinear b_A=500', rig: {linear: false, fs: 400.0, params: {damping: 500.0}}, grid: {window_lengths: {start: 0.1, stop: 10.0, num: 20}}}
+    - {name: 'nonlinear b_A=1000', rig: {linear: false, fs: 400.0, params: {damping: 1000.0}}, grid: {window_lengths: {start: 0.1, stop: 10.0, num: 20}}}
+    - {name: 'nonlinear b_A=2000', rig: {linear: false, fs: 400.0, params: {damping: 2000.0}}, grid: {window_lengths: {start: 0.1, stop: 10.0, num: 20}}}

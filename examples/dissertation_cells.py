@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import math
 import sys
-import warnings
 
 import torch
+from _blocks import run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -155,13 +155,7 @@ BLOCKS = {"fir": fir, "mismatch": mismatch, "illustrative": illustrative}
 
 
 def main(names: list[str]) -> None:
-    unknown = sorted(set(names) - set(BLOCKS))
-    if unknown:
-        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(BLOCKS)}")
-    torch.set_num_threads(2)
-    warnings.simplefilter("ignore")
-    for name in names or BLOCKS:
-        BLOCKS[name]()
+    run_blocks(BLOCKS, names)
 
 
 if __name__ == "__main__":

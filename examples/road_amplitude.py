@@ -24,9 +24,8 @@ Run: ``python examples/road_amplitude.py`` (about 15 minutes on 2 cores), or nam
 from __future__ import annotations
 
 import sys
-import warnings
 
-import torch
+from _blocks import run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -145,13 +144,7 @@ BLOCKS = {
 
 
 def main(names: list[str]) -> None:
-    unknown = sorted(set(names) - set(BLOCKS))
-    if unknown:
-        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(BLOCKS)}")
-    torch.set_num_threads(2)
-    warnings.simplefilter("ignore")
-    for name in names or BLOCKS:
-        BLOCKS[name]()
+    run_blocks(BLOCKS, names)
 
 
 if __name__ == "__main__":

@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import copy
 import sys
-import warnings
 
-import torch
 import yaml
+from _blocks import run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config, validate
@@ -165,13 +164,7 @@ BLOCKS = {"stride": stride, "linear": linear}
 
 
 def main(names: list[str]) -> None:
-    unknown = sorted(set(names) - set(BLOCKS))
-    if unknown:
-        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(BLOCKS)}")
-    torch.set_num_threads(2)
-    warnings.simplefilter("ignore")
-    for name in names or BLOCKS:
-        BLOCKS[name]()
+    run_blocks(BLOCKS, names)
 
 
 if __name__ == "__main__":

@@ -130,7 +130,12 @@ def test_shipped_configs_validate() -> None:
 # 7.2, 7.7, 7.11, 7.14).
 FULL_RATES = {
     "nonoverlap_sbtr": {1000.0},
+    "merge_methods": {1000.0},
     "max_overlap": {1000.0},
+    "integration": {1000.0},
+    "nonminimum_phase": {1000.0},
+    "sampling_frequency": {1000.0},
+    "window_length": {350.0, 400.0},
     "ada_stride": {1000.0},
     "ada_stride_nonlinear": {1000.0},
     "max_overlap_nonlinear": {1000.0},
@@ -150,18 +155,36 @@ def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
         full = load_config(root / f"{name}.yaml", full=True)
         runs = full["runs"].values()
         assert {r["rig"]["fs"] for r in runs} == rates, name
-        # A full section that lists its cases keeps every case of the default.
-        assert set(load_config(root / f"{name}.yaml")["runs"]) <= set(full["runs"]), name
+        default = load_config(root / f"{name}.yaml")["runs"]
+        if name == "sampling_frequency":  # the reduced model rates are not Table 6.1's
+            assert {n.rsplit(" fs=", 1)[0] for n in default} <= {
+                n.rsplit(" fs=", 1)[0] for n in full["runs"]
+            }
+        else:  # a full section that lists its cases keeps every case of the default
+            assert set(default) <= set(full["runs"]), name
         assert full["reduced"] == full["full_note"]
-        for r in runs:  # the chapter-5 drive and record fixes
+        for r in runs:
+            if name == "integration":  # the drift treatment needs records at rest (config)
+                assert r["signals"]["padded"] == ["train", "val", "test"], name
+                continue
+            # the chapter-5 drive and record fixes
             assert r["signals"]["padded"] == ["val", "test"], name
             assert r["signals"]["train"]["antialias"] and r["signals"]["val"]["antialias"], name
             if rates == {250.0, 350.0}:  # chapter 7: 250 Hz linear, 350 Hz nonlinear car
                 assert r["rig"]["fs"] == (250.0 if r["rig"]["linear"] else 350.0), name
+            if name == "window_length":  # section 6.2: 350 Hz linear, 400 Hz nonlinear
+                assert r["rig"]["fs"] == (350.0 if r["rig"]["linear"] else 400.0), name
     sbtr = load_config(root / "max_overlap_nonlinear.yaml", full=True)["runs"]
     grid = sbtr["nonlinear stride 1"]["grid"]
     assert grid["decomposition"] == "structured" and grid["regressors"][0]["class_path"] == "sbtr"
     assert grid["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
+    table_6_1 = load_config(root / "sampling_frequency.yaml", full=True)["runs"].values()
+    assert sorted({r["fs_model"] for r in table_6_1}) == pytest.approx(
+        [50.0 + 950.0 * i / 14 for i in range(15)], abs=1e-3
+    )
+    assert len(table_6_1) == 150
+    merges = load_config(root / "merge_methods.yaml", full=True)["runs"]["Middle"]["grid"]
+    assert merges["overlaps"] == pytest.approx([0.99 * i / 19 for i in range(20)], abs=1e-6)
     table_7_1 = load_config(root / "regressors_nonlinearity.yaml", full=True)["runs"]
     stiffness = {r["rig"]["params"]["cubic_stiffness"] for r in table_7_1.values()}
     assert stiffness == {1.28 * 10.0**n for n in range(4, 9)} and len(table_7_1) == 20

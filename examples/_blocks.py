@@ -1,0 +1,23 @@
+"""Named blocks for the isolating-experiment scripts (`python examples/<script>.py [block ...]`)."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Mapping
+
+import torch
+
+
+def run_blocks(blocks: Mapping[str, Callable[[], object]], names: list[str]) -> None:
+    """Run the named blocks (all when ``names`` is empty) on two threads, warnings off.
+
+    Raises:
+        SystemExit: for an unknown name, before anything is computed.
+    """
+    unknown = sorted(set(names) - set(blocks))
+    if unknown:
+        raise SystemExit(f"unknown block(s) {unknown}; choose from {sorted(blocks)}")
+    torch.set_num_threads(2)
+    warnings.simplefilter("ignore")
+    for name in names or blocks:
+        blocks[name]()
