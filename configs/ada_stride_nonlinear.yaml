@@ -50,8 +50,11 @@ quick:
   figures: {zoom: null}
 full_note: >
   Rate and windows as Tables 5.14-5.15: 1 kHz, strides of 1 to 64 samples (1 to 64 ms), 25
-  window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1 latent grid,
-  decomposed by the structured route with the cutoff rtol = 1e-5. Road as in the default.
+  window lengths in [0.1, 6] s (p up to 12000), SBTR along the eq. 5.1 latent grid. Stride 1
+  decomposes by the structured route with the cutoff rtol = 1e-5; the strided cases by the
+  SVD of the window matrix, without a cutoff: at stride 4 the components below 1e-5 of the
+  largest singular value carry the nonlinear car's signal (docs/results.md, the 4 ms
+  training rows), and there the windows are fewer than the columns. Road as in the default.
   Unlike the default, the APRBS drives are sampled through the anti-aliasing filter and the
   training record is windowed as recorded (padded: [val, test]), the chapter-5 fixes. Seven
   cases, each about the size of max_overlap_nonlinear --full.
@@ -68,9 +71,9 @@ full:
       - {class_path: sbtr, init_args: {rtol: 1.0e-5}}
   cases:
     - {name: nonlinear s=1 ms, grid: {strides: [1]}}
-    - {name: nonlinear s=2 ms, grid: {strides: [2]}}
-    - {name: nonlinear s=4 ms, grid: {strides: [4]}}
-    - {name: nonlinear s=8 ms, grid: {strides: [8]}}
-    - {name: nonlinear s=16 ms, grid: {strides: [16]}}
-    - {name: nonlinear s=32 ms, grid: {strides: [32]}}
-    - {name: nonlinear s=64 ms, grid: {strides: [64]}}
+    - {name: nonlinear s=2 ms, grid: {strides: [2], decomposition: svd, regressors: [sbtr]}}
+    - {name: nonlinear s=4 ms, grid: {strides: [4], decomposition: svd, regressors: [sbtr]}}
+    - {name: nonlinear s=8 ms, grid: {strides: [8], decomposition: svd, regressors: [sbtr]}}
+    - {name: nonlinear s=16 ms, grid: {strides: [16], decomposition: svd, regressors: [sbtr]}}
+    - {name: nonlinear s=32 ms, grid: {strides: [32], decomposition: svd, regressors: [sbtr]}}
+    - {name: nonlinear s=64 ms, grid: {strides: [64], decomposition: svd, regressors: [sbtr]}}

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import copy
 import sys
+from typing import NamedTuple
 
+import torch
 import yaml
 from _blocks import run_blocks
 
@@ -34,6 +36,8 @@ from torchrr.scoring import evaluate
 
 FS = 250.0
 BANDS = (2.5, 1.5, 1.0, 0.5)  # upper spatial frequency [cycles/m]; x 10 m/s gives Hz
+GRAM_RIDGE = Ridge(decomposition="gram")
+STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 # (case, window samples, stride samples, latent variables) chosen by the 250 Hz side run.
 CELLS = (
     ("linear s=1", 1500, 1, 1500),
@@ -98,69 +102,89 @@ def _report(label: str, run, scores, bands, results: dict, case: str) -> None:
     print(f"{label}, test z_A'' / dz [%]: " + " | ".join(text), flush=True)
 
 
-# (config, case, rate override, window length [s], window samples, regressor, chosen value,
-# refit on train + val) of the stride-1 linear cells; rates as their --full or side runs.
+class Cell(NamedTuple):
+    """A chosen cell of a study: refit as the runner does, then scored on the cut roads."""
+
+    config: str
+    case: str
+    rate: float | None  # None: the config's --full section; a rate: its default at that rate
+    longest: float  # the grid's longest window [s]: the dead time is that plus two samples
+    size: int  # window samples
+    regressor: torch.nn.Module
+    value: float  # latent variables or alpha
+    refit: bool = True  # on train + val (the runner's default), else on train alone
+    stride: int = 1
+
+
+# The stride-1 linear cells whose test z_A'' is about half the dissertation's at its rates.
 LINEAR_CELLS = (
-    ("configs/mismatch.yaml", "linear m=0 Lab. SBTR", None, 5.5, 1375, SBTR(), 1305, True),
-    ("configs/mismatch.yaml", "linear m=5 Lab. SBTR", None, 5.5, 1375, SBTR(), 1269, True),
-    ("configs/mismatch.yaml", "linear m=5 Real. SBTR", None, 5.5, 1375, SBTR(), 1023, False),
-    ("configs/mismatch.yaml", "linear m=20 Lab. SBTR", None, 5.5, 1375, SBTR(), 1375, True),
-    ("configs/mismatch.yaml", "linear m=20 Real. SBTR", None, 5.5, 1375, SBTR(), 811, False),
-    (
-        "configs/fir_comparison.yaml",
-        "linear ADA-RR",
-        None,
-        12.0,
-        2818,
-        Ridge(decomposition="gram"),
-        1.69e-8,
-        True,
-    ),
-    (
-        "configs/max_overlap.yaml",
-        "ADA",
-        FS,
-        6.0,
-        1377,
-        SBTR(decomposition="structured", rtol=1e-5),
-        1342,
-        True,
-    ),
+    Cell("configs/mismatch.yaml", "linear m=0 Lab. SBTR", None, 5.5, 1375, SBTR(), 1305),
+    Cell("configs/mismatch.yaml", "linear m=5 Lab. SBTR", None, 5.5, 1375, SBTR(), 1269),
+    Cell("configs/mismatch.yaml", "linear m=5 Real. SBTR", None, 5.5, 1375, SBTR(), 1023, False),
+    Cell("configs/mismatch.yaml", "linear m=20 Lab. SBTR", None, 5.5, 1375, SBTR(), 1375),
+    Cell("configs/mismatch.yaml", "linear m=20 Real. SBTR", None, 5.5, 1375, SBTR(), 811, False),
+    Cell("configs/fir_comparison.yaml", "linear ADA-RR", None, 12.0, 2818, GRAM_RIDGE, 1.69e-8),
+    Cell("configs/max_overlap.yaml", "ADA", FS, 6.0, 1377, STRUCTURED_SBTR, 1342),
+)
+# The merges other than ADA (Tables 5.7-5.11): the 50 Hz max-overlap cells and the
+# merge_methods --full cells at 1 kHz (strided: gamma < 1).
+MERGE_CELLS = (
+    Cell("configs/max_overlap.yaml", "First", 50.0, 6.0, 174, SBTR(), 174),
+    Cell("configs/max_overlap.yaml", "Middle", 50.0, 6.0, 300, SBTR(), 300),
+    Cell("configs/max_overlap.yaml", "Last", 50.0, 6.0, 216, SBTR(), 206),
+    Cell("configs/max_overlap.yaml", "Average", 50.0, 6.0, 300, SBTR(), 300),
+    Cell("configs/merge_methods.yaml", "First", None, 6.0, 1083, SBTR(), 18, stride=801),
+    Cell("configs/merge_methods.yaml", "Middle", None, 6.0, 4279, SBTR(), 302, stride=43),
+    Cell("configs/merge_methods.yaml", "Last", None, 6.0, 1083, SBTR(), 18, stride=801),
+    Cell("configs/merge_methods.yaml", "Average", None, 6.0, 4279, SBTR(), 302, stride=43),
 )
 
 
-def linear(
-    cells: tuple = LINEAR_CELLS, bands: tuple[float, ...] = BANDS
+def cells_on_bands(
+    cells: tuple[Cell, ...], bands: tuple[float, ...] = BANDS
 ) -> dict[tuple[str, float], dict[str, float]]:
-    """Print and return the test output MFFE of the stride-1 linear cells on every road band.
+    """Print and return the test output MFFE of each cell on every road band.
 
     Returns:
         ``{(case, band): {"sprung_acc": ..., "spring_defl": ...}}``.
     """
     results = {}
-    for config, case, rate, longest, size, regressor, value, refit in cells:
-        raw = load_config(config, full=rate is None)
-        if rate is not None:  # a side run at another rate: the default config at that rate
-            with open(config) as f:
+    for cell in cells:
+        raw = load_config(cell.config, full=cell.rate is None)
+        if cell.rate is not None:  # the default config at that rate (a side run's set-up)
+            with open(cell.config) as f:
                 spec = yaml.safe_load(f)
-            spec["rig"]["fs"] = rate
+            spec["rig"]["fs"] = cell.rate
             raw = validate(spec)
-        run = dict(raw["runs"][case])
+        run = dict(raw["runs"][cell.case])
         fs = float(run["rig"]["fs"])
         systems = build_systems(run)
-        dead = longest + 2.0 / fs  # "auto": the grid's longest window plus two samples
+        dead = cell.longest + 2.0 / fs  # "auto": the grid's longest window plus two samples
         sets = simulate_sets(run, systems, dead, 0, 0)
         train, val = sets["train"], sets["val"]
-        u_fit = [train["u"], val["u"]] if refit else [train["u"]]
-        z_fit = [train["z"], val["z"]] if refit else [train["z"]]
-        path = ReconstructionPath(size, copy.deepcopy(regressor), stride=1)
-        model = path.fit(u_fit, z_fit).reconstructor(value)
+        u_fit = [train["u"], val["u"]] if cell.refit else [train["u"]]
+        z_fit = [train["z"], val["z"]] if cell.refit else [train["z"]]
+        merge = run["grid"]["merges"][0]
+        regressor = copy.deepcopy(cell.regressor)
+        path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
+        model = path.fit(u_fit, z_fit).reconstructor(cell.value)
         scores = _scan(run, systems, model, dead, bands)
-        _report(f"{case} ({fs:g} Hz)", run, scores, bands, results, case)
+        label = f"{cell.config.split('/')[-1]} {cell.case} ({fs:g} Hz, stride {cell.stride})"
+        _report(label, run, scores, bands, results, cell.case)
     return results
 
 
-BLOCKS = {"stride": stride, "linear": linear}
+def linear() -> dict[tuple[str, float], dict[str, float]]:
+    """The stride-1 linear cells on every road band (:data:`LINEAR_CELLS`)."""
+    return cells_on_bands(LINEAR_CELLS)
+
+
+def merges() -> dict[tuple[str, float], dict[str, float]]:
+    """The merges other than ADA on every road band (:data:`MERGE_CELLS`)."""
+    return cells_on_bands(MERGE_CELLS)
+
+
+BLOCKS = {"stride": stride, "linear": linear, "merges": merges}
 
 
 def main(names: list[str]) -> None:
