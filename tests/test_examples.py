@@ -109,3 +109,15 @@ def test_dissertation_cells_snap_to_the_study_grid_and_refuse_unknown_blocks(at_
     assert module.on_grid(0.1) == pytest.approx(0.1)
     with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
         module.main(["fir", "roads"])
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_road_band_leaves_the_middle_merge_where_it_is(at_root):
+    """Unlike strided ADA, the 50 Hz max-overlap Middle cell hardly moves when the road
+    stops at 5 Hz instead of 25 Hz (docs/results.md, the merges other than ADA)."""
+    module = example("road_band")
+    middle = next(c for c in module.MERGE_CELLS if c.case == "Middle" and c.rate == 50.0)
+    found = module.cells_on_bands((middle,), bands=(2.5, 0.5))
+    wide, cut = found["Middle", 2.5], found["Middle", 0.5]
+    for sensor in ("sprung_acc", "spring_defl"):
+        assert 0.8 < cut[sensor] / wide[sensor] < 1.25
