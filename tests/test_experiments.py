@@ -580,7 +580,17 @@ def test_workers_run_the_study_as_the_serial_run(tmp_path: Path) -> None:
         json.loads((tmp_path / d / "results.json").read_text()) for d in ("serial", "pool")
     )
     case = "nonlinear stride 1"
-    assert pool["cases"][case]["best"] == serial["cases"][case]["best"]
+    # The same chosen cells; the scores to rounding (a pool worker runs one BLAS thread, the
+    # serial run more, so sums may be ordered differently).
+    scores = ("val_mffe", "val_input_mffe", "cost")
+    for mine, theirs in zip(
+        pool["cases"][case]["best"], serial["cases"][case]["best"], strict=True
+    ):
+        assert {k: v for k, v in mine.items() if k not in scores} == {
+            k: v for k, v in theirs.items() if k not in scores
+        }
+        for key in scores:
+            assert mine[key] == pytest.approx(theirs[key], rel=1e-12), key
     for name, scores in serial["cases"][case]["mffe"].items():
         assert pool["cases"][case]["mffe"][name] == pytest.approx(scores, rel=1e-8)
     with pytest.raises(SystemExit):

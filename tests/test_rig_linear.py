@@ -52,10 +52,13 @@ def test_mimo_matches_lsim_and_solve_ivp():
             ut = np.array([np.interp(tt, t, u[b, j]) for j in range(2)])
             return A @ x + B @ ut
 
-        x = solve_ivp(
-            f, (0, t[-1]), np.zeros(5), t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12
-        ).y
-        np.testing.assert_allclose(y[b], C @ x + D @ u[b], rtol=1e-7, atol=1e-8)
+        # One solve per sample interval: the interpolated drive has a kink at every sample,
+        # which an adaptive step straddling it resolves only to about 1e-7.
+        x = np.zeros((5, m))
+        for k in range(m - 1):
+            step = solve_ivp(f, (t[k], t[k + 1]), x[:, k], method="DOP853", rtol=1e-11, atol=1e-12)
+            x[:, k + 1] = step.y[:, -1]
+        np.testing.assert_allclose(y[b], C @ x + D @ u[b], rtol=1e-9, atol=1e-10)
 
 
 def test_free_response_and_holds_against_expm():
