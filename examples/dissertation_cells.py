@@ -10,8 +10,9 @@ gap is which cell the validation picked; if not, it is not the selection.
 Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
 road deflects the spring by a sixth of the training drive).
 
-Run: ``python examples/dissertation_cells.py`` (about 4 minutes on 2 cores), or name blocks:
-``python examples/dissertation_cells.py fir mismatch``.
+Run: ``python examples/dissertation_cells.py`` (about 6 minutes on 2 cores), or name blocks:
+``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
+5.16's linear cells at 32 and 64 ms (1 kHz).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from _blocks import run_blocks
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
 from torchrr.experiments.runner import build_systems, record_set, simulate_sets
-from torchrr.nn import FIRDifferenceTriangular, FIRRidge, FIRTriangular, Ridge
+from torchrr.nn import SBTR, FIRDifferenceTriangular, FIRRidge, FIRTriangular, Ridge
 from torchrr.scoring import evaluate
 
 FIR_DEAD = 12.0  # the FIR study's longest window: its dead time ("auto")
@@ -47,6 +48,7 @@ def compare(
     padded: list[str] | None = None,
     refit: bool = True,
     scales: tuple[float, ...] = (1.0,),
+    stride: int = 1,
 ) -> dict[str, dict[str, list[float]]]:
     """Score each ``(label, T_w [s], regressor, value)`` cell of one case of a ``--full`` config.
 
@@ -59,6 +61,7 @@ def compare(
         refit: fit on training + validation (the runner's ``refit: train+val``) or on the
             training set alone (``refit: train``).
         scales: test road scales k.
+        stride: the window stride in samples (ADA merges strided windows).
 
     Returns:
         ``{label: {"val": [z_A'', dz], "test k=..": [z_A'', dz]}}`` in percent; the
@@ -76,7 +79,8 @@ def compare(
     z_fit = [train["z"], val["z"]] if refit else [train["z"]]
     results = {}
     for label, window, regressor, value in cells:
-        path = ReconstructionPath(round(window * fs), regressor, stride=1).fit(u_fit, z_fit)
+        path = ReconstructionPath(round(window * fs), regressor, stride=stride)
+        path.fit(u_fit, z_fit)
         model = path.reconstructor(value)
         out = evaluate(systems.lab, model, val["u"], val["z"], mask=val["mask"])["output"]
         scores = {"val": [out["sprung_acc"], out["spring_defl"]]}
@@ -151,7 +155,26 @@ def illustrative() -> None:
     )
 
 
-BLOCKS = {"fir": fir, "mismatch": mismatch, "illustrative": illustrative}
+def stride() -> None:
+    # Table 5.16's linear cells at strides of 32 and 64 ms beside the ones the 1 kHz side run
+    # of docs/results.md chose on the 25-window grid (configs/ada_stride.yaml at 1 kHz). Each
+    # pair twice: refit on train + val as the runner does (the test rows), and fitted on the
+    # training set alone, whose validation score is the one selection sees.
+    config, grid = "configs/ada_stride.yaml", {"stop": 6.0, "num": 25}
+    pairs = {
+        "linear s=32": (32, (5.75, 527), (4.52, 487)),
+        "linear s=64": (64, (3.30, 267), (2.07, 330)),
+    }
+    for case, (step, ours, theirs) in pairs.items():
+        cells = [
+            ("ours", on_grid(ours[0], **grid), SBTR(), ours[1]),
+            ("diss.", on_grid(theirs[0], **grid), SBTR(), theirs[1]),
+        ]
+        for refit in (True, False):
+            compare(config, case, cells, longest=6.0, stride=step, refit=refit)
+
+
+BLOCKS = {"fir": fir, "mismatch": mismatch, "illustrative": illustrative, "stride": stride}
 
 
 def main(names: list[str]) -> None:
