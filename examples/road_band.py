@@ -12,9 +12,11 @@ A second block, ``linear``, scores the stride-1 linear cells whose test z̈_A is
 the dissertation's at its rates on the same cut roads: the chapter-7 mismatch cells at 250 Hz
 (``configs/mismatch.yaml --full``, T_w = 5.5 s; the test drive played on the lab rig), the
 linear ADA-RR cell of ``configs/fir_comparison.yaml --full`` (Table 7.12) and the ADA cell
-of the 250 Hz ``configs/max_overlap.yaml`` side run (Table 5.11).
+of the 250 Hz ``configs/max_overlap.yaml`` side run (Table 5.11). A third, ``merges``, scores
+the merges other than ADA: the 50 Hz ``configs/max_overlap.yaml`` cells and the 1 kHz
+``configs/merge_methods.yaml --full`` cells (Tables 5.8 and 5.11).
 
-Run: ``python examples/road_band.py`` (about 9 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_band.py`` (about 11 minutes on 2 cores), or name blocks:
 ``python examples/road_band.py linear``.
 """
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from pathlib import Path
 from typing import NamedTuple
 
 import torch
@@ -38,46 +41,6 @@ FS = 250.0
 BANDS = (2.5, 1.5, 1.0, 0.5)  # upper spatial frequency [cycles/m]; x 10 m/s gives Hz
 GRAM_RIDGE = Ridge(decomposition="gram")
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
-# (case, window samples, stride samples, latent variables) chosen by the 250 Hz side run.
-CELLS = (
-    ("linear s=1", 1500, 1, 1500),
-    ("linear s=4", 1500, 4, 649),
-    ("linear s=8", 1500, 8, 553),
-    ("linear s=16", 910, 16, 243),
-)
-
-
-def stride(
-    cells: tuple[tuple[str, int, int, int], ...] = CELLS, bands: tuple[float, ...] = BANDS
-) -> dict[tuple[str, float], dict[str, float]]:
-    """Print and return the test output MFFE of every strided cell on every road band.
-
-    Returns:
-        ``{(case, band): {"sprung_acc": ..., "spring_defl": ...}}``.
-    """
-    results = {}
-    with open("configs/ada_stride.yaml") as f:
-        raw = yaml.safe_load(f)
-    raw["rig"]["fs"] = FS
-    study = validate(raw)
-    dead = 6.0 + 2.0 / FS  # "auto": the longest window of the grid plus two samples
-    for case, size, step, latent in cells:
-        run = dict(study["runs"][case])
-        systems = build_systems(run)
-        sets = simulate_sets(run, systems, dead, 0, 0)
-        train, val = sets["train"], sets["val"]
-        regressor = SBTR(decomposition="structured", rtol=1e-5)
-        path = ReconstructionPath(size, regressor, stride=step)
-        model = path.fit([train["u"], val["u"]], [train["z"], val["z"]]).reconstructor(latent)
-        _report(
-            f"{case} ({1000.0 * step / FS:g} ms)",
-            run,
-            _scan(run, systems, model, dead, bands),
-            bands,
-            results,
-            case,
-        )
-    return results
 
 
 def _scan(run, systems, model, dead: float, bands: tuple[float, ...]) -> list[dict[str, float]]:
@@ -93,11 +56,11 @@ def _scan(run, systems, model, dead: float, bands: tuple[float, ...]) -> list[di
     return scores
 
 
-def _report(label: str, run, scores, bands, results: dict, case: str) -> None:
+def _report(label: str, speed: float, scores, bands, results: dict, name: str) -> None:
     text = []
     for band, out in zip(bands, scores):
-        results[case, band] = out
-        hz = band * run["signals"]["test"]["speed"]
+        results[name, band] = out
+        hz = band * speed
         text.append(f"{hz:g} Hz {out['sprung_acc']:.2f} / {out['spring_defl']:.2f}")
     print(f"{label}, test z_A'' / dz [%]: " + " | ".join(text), flush=True)
 
@@ -116,6 +79,16 @@ class Cell(NamedTuple):
     stride: int = 1
 
 
+# The cells of the 250 Hz side run of configs/ada_stride.yaml (strides of 4 to 64 ms).
+CELLS = tuple(
+    Cell("configs/ada_stride.yaml", case, FS, 6.0, size, STRUCTURED_SBTR, latent, stride=step)
+    for case, size, step, latent in (
+        ("linear s=1", 1500, 1, 1500),
+        ("linear s=4", 1500, 4, 649),
+        ("linear s=8", 1500, 8, 553),
+        ("linear s=16", 910, 16, 243),
+    )
+)
 # The stride-1 linear cells whose test z_A'' is about half the dissertation's at its rates.
 LINEAR_CELLS = (
     Cell("configs/mismatch.yaml", "linear m=0 Lab. SBTR", None, 5.5, 1375, SBTR(), 1305),
@@ -146,7 +119,7 @@ def cells_on_bands(
     """Print and return the test output MFFE of each cell on every road band.
 
     Returns:
-        ``{(case, band): {"sprung_acc": ..., "spring_defl": ...}}``.
+        ``{("<config stem> <case>", band): {"sprung_acc": ..., "spring_defl": ...}}``.
     """
     results = {}
     for cell in cells:
@@ -169,9 +142,18 @@ def cells_on_bands(
         path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
         model = path.fit(u_fit, z_fit).reconstructor(cell.value)
         scores = _scan(run, systems, model, dead, bands)
-        label = f"{cell.config.split('/')[-1]} {cell.case} ({fs:g} Hz, stride {cell.stride})"
-        _report(label, run, scores, bands, results, cell.case)
+        name = f"{Path(cell.config).stem} {cell.case}"
+        ms = 1000.0 * cell.stride / fs
+        label = f"{name} ({fs:g} Hz, stride {cell.stride}: {ms:g} ms)"
+        _report(label, run["signals"]["test"]["speed"], scores, bands, results, name)
     return results
+
+
+def stride(
+    cells: tuple[Cell, ...] = CELLS, bands: tuple[float, ...] = BANDS
+) -> dict[tuple[str, float], dict[str, float]]:
+    """The strided ADA cells on every road band (:data:`CELLS`)."""
+    return cells_on_bands(cells, bands)
 
 
 def linear() -> dict[tuple[str, float], dict[str, float]]:

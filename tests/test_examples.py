@@ -79,7 +79,7 @@ def test_road_band_folds_into_strided_ada_only_above_ten_hertz(at_root):
         found = module.stride(cells=(module.CELLS[1],), bands=(2.5, 1.0))
     finally:
         torch.set_num_threads(threads)
-    wide, cut = found["linear s=4", 2.5], found["linear s=4", 1.0]
+    wide, cut = found["ada_stride linear s=4", 2.5], found["ada_stride linear s=4", 1.0]
     assert wide["sprung_acc"] > 4.0 and cut["sprung_acc"] < 1.5
     assert cut["spring_defl"] < wide["spring_defl"]
 
@@ -118,6 +118,6 @@ def test_road_band_leaves_the_middle_merge_where_it_is(at_root):
     module = example("road_band")
     middle = next(c for c in module.MERGE_CELLS if c.case == "Middle" and c.rate == 50.0)
     found = module.cells_on_bands((middle,), bands=(2.5, 0.5))
-    wide, cut = found["Middle", 2.5], found["Middle", 0.5]
+    wide, cut = found["max_overlap Middle", 2.5], found["max_overlap Middle", 0.5]
     for sensor in ("sprung_acc", "spring_defl"):
         assert 0.8 < cut[sensor] / wide[sensor] < 1.25
