@@ -10,7 +10,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.lib.stride_tricks import sliding_window_view
 
-from torchrr.functional import MERGE_METHODS, coverage, merge, n_windows, unfold, unfold_centre
+from torchrr.functional import (
+    MERGE_METHODS,
+    block_columns,
+    coverage,
+    merge,
+    merge_block_columns,
+    n_windows,
+    unfold,
+    unfold_centre,
+)
 
 SETTINGS = settings(max_examples=40, deadline=None)
 TOL = {torch.float32: {"rtol": 1e-5, "atol": 1e-6}, torch.float64: {"rtol": 1e-12, "atol": 1e-12}}
@@ -297,3 +306,38 @@ def test_merge_bad_input():
         merge(Y, "ada", **kw)
     with pytest.raises(ValueError, match="valid names are"):
         coverage("hann", size=4, stride=2, length=20)
+
+
+@SETTINGS
+@given(configs(methods=("none", "first", "middle", "last", "average", "sigmoid")))
+def test_block_merge_from_kept_columns_equals_merge(cfg):
+    method, size, stride, length, batch, channels, seed = cfg
+    n = n_windows(length, size, stride)
+    g = torch.Generator().manual_seed(seed)
+    Y = torch.randn(batch, n, channels * size, generator=g, dtype=torch.float64)
+    lo, hi = block_columns(method, size, stride)
+    assert 0 <= lo < hi <= size and hi - lo <= 2 * stride
+    kept = Y.reshape(batch, n, channels, size)[..., lo:hi].reshape(batch, n, -1)
+    kw = {"size": size, "stride": stride, "channels": channels, "length": length, "fill": -3.0}
+    # Columns outside [lo, hi) must not matter: overwrite them.
+    poisoned = Y.reshape(batch, n, channels, size).clone()
+    poisoned[..., :lo] = float("nan")
+    poisoned[..., hi:] = float("nan")
+    full = merge(Y, method, **kw)
+    assert torch.equal(merge_block_columns(kept, method, **kw), full)
+    assert torch.equal(
+        merge_block_columns(poisoned[..., lo:hi].reshape(batch, n, -1), method, **kw), full
+    )
+
+
+def test_block_columns_and_merge_block_columns_checks():
+    assert block_columns("middle", 6000, 1) == (2999, 3000)
+    assert block_columns("average", 9, 1) == (3, 5)
+    assert block_columns("first", 9, 3) == (0, 3)
+    with pytest.raises(ValueError, match="block merges"):
+        block_columns("ada", 9, 1)
+    Y = torch.randn(1, n_windows(20, 6, 2), 3, dtype=torch.float64)
+    with pytest.raises(ValueError, match="reads 2 per channel"):
+        merge_block_columns(Y, "first", size=6, stride=2, channels=1, length=20)
+    with pytest.raises(ValueError, match="n=8 windows"):
+        merge_block_columns(Y[..., :2], "first", size=6, stride=2, channels=1, length=30)

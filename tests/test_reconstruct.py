@@ -181,3 +181,36 @@ def test_nonoverlapping_windows_need_the_cars_states_beyond_sbtrs_cap():
     capped = mffe(z_test, rig(sbtr.reconstructor(size)(z_test)), covered)
     assert exact.max() < 1e-6
     assert capped.min() > 1e4 * exact.max()
+
+
+@pytest.mark.parametrize(
+    "merge,stride,length",
+    [
+        ("middle", 1, 600),  # one kept column per window: maps applied as filters
+        ("sigmoid", 4, 600),
+        ("first", 5, 600),
+        ("none", None, 60),  # 5 windows: fewer components than kept columns (scores route)
+    ],
+)
+def test_block_merges_predict_only_kept_columns(mimo_data, monkeypatch, merge, stride, length):
+    import torchrr.functional as Fn
+    import torchrr.reconstruct as recmod
+
+    u, z, _, z_test = mimo_data
+    u, z, size = u[..., :length], z[..., :length], 12
+    path = ReconstructionPath(size, "pcr", stride=stride, merge=merge).fit(u, z)
+    grid = path.default_grid()
+    X = path.x_scaler(Fn.unfold(z_test, size, path.spec.stride))
+    windows = path.y_scaler.inverse(path.path.predict(X, grid))
+    G, B, n, r = windows.shape
+    kw = {"channels": 2, "length": z_test.shape[-1]}
+    expected = Fn.merge(windows.reshape(G * B, n, r), path.spec, **kw).reshape(G, B, 2, -1)
+
+    def no_window_matrix(*args, **kwargs):
+        raise AssertionError("the block route formed the window matrix")
+
+    monkeypatch.setattr(recmod, "unfold", no_window_matrix)
+    drives = path.reconstruct_path(z_test, grid)
+    torch.testing.assert_close(drives, expected, rtol=1e-10, atol=1e-12)
+    k, c = path.path.loadings_.shape[0], 2 * (size if merge == "none" else 2 * stride)
+    assert (k < c) == (merge == "none")  # both routes of _blocks_from_signal are exercised

@@ -30,7 +30,9 @@ from torchrr.functional import (
     ada_path,
     ada_path_fir,
     ada_path_fir_is_cheaper,
+    block_columns,
     merge,
+    merge_block_columns,
     unfold,
     window_moments,
     window_pairs,
@@ -491,8 +493,11 @@ class ReconstructionPath(_WindowedPipeline):
         Args:
             z: responses ``(B, o, m)``.
             grid: latent-variable counts or ridge constants.
-            chunk: grid values evaluated at once by window merges (bounds memory); centre
-                targets (FIR), one sample per window, take the whole grid at once.
+            chunk: grid values evaluated at once where whole windows are predicted (paths
+                without a factor decomposition; bounds memory). ADA and the block merges of a
+                factor path (:class:`~torchrr.nn.regressors.RegularisationPath`) are computed
+                from the signal and bound their memory themselves; centre targets (FIR), one
+                sample per window, take the whole grid at once.
 
         Returns:
             ``(G, B, q, m)`` drives, equal to separately fitted ``ResponseReconstructor``\\ s.
@@ -502,6 +507,8 @@ class ReconstructionPath(_WindowedPipeline):
         chunk = _checks.check_int(chunk, "chunk", minimum=1)
         if self.spec.merge == "ada" and isinstance(self.path, RegularisationPath):
             return self._ada_from_signal(z, self.path.filters(grid))
+        if not self.spec.predicts_centre and isinstance(self.path, RegularisationPath):
+            return self._blocks_from_signal(z, self.path.filters(grid))
         q, m = self.drive_channels, z.shape[-1]
         X = self.x_scaler(unfold(z, self.spec.size, self.spec.stride))
         if self.spec.predicts_centre:
@@ -536,6 +543,51 @@ class ReconstructionPath(_WindowedPipeline):
         return ada_path_fir(
             z, taps, const, level, edges=lambda part: self._ada_lowrank(part, filters)
         )
+
+    def _blocks_from_signal(self, z: Tensor, filters: Tensor) -> Tensor:
+        """Block-merged drives (first, middle, last, average, sigmoid, none) for the component
+        weights ``filters`` ``(G, K)``, predicting only the window columns the merge keeps.
+
+        A block merge reads at most ``2 * stride`` of a window's ``size`` columns
+        (:func:`~torchrr.functional.block_columns`), so those columns' maps
+        ``W diag(f_g) L[:, kept]`` are applied to the raw signal as filters
+        (:func:`~torchrr.functional.window_scores`), a few grid values at a time with no more
+        filters than ``W`` has components; where the kept columns outnumber the components,
+        the window scores are formed once and each grid value's kept columns follow from them.
+        Neither the window matrix nor whole predicted windows are formed: at 1 kHz and
+        ``T_w = 6 s`` a stride-1 middle merge reads 1 column of 6000.
+        """
+        spec, q = self.spec, self.drive_channels
+        lo, hi = block_columns(spec.merge, spec.size, spec.stride)
+        weights = self.path.weights_
+        kept = torch.arange(lo, hi, device=weights.device)
+        cols = (torch.arange(q, device=weights.device)[:, None] * spec.size + kept).reshape(-1)
+        loadings = self.path.loadings_[:, cols]
+        scale, offset = self.y_scaler.std_[cols], self.y_scaler.mean_[cols]
+        k, c = loadings.shape
+        b, m = z.shape[0], z.shape[-1]
+        kw = {"size": spec.size, "stride": spec.stride}
+        kw.update(mean=self.x_scaler.mean_, std=self.x_scaler.std_)
+        merge_kw = {"size": spec.size, "stride": spec.stride, "channels": q, "length": m}
+        merge_kw["fill"] = spec.fill
+
+        def merged(Y: Tensor) -> Tensor:  # (g, B, n, c) kept columns -> (g, B, q, m)
+            g, n = Y.shape[0], Y.shape[2]
+            Y = (Y * scale + offset).reshape(g * b, n, c)
+            return merge_block_columns(Y, spec.merge, **merge_kw).reshape(g, b, q, m)
+
+        out = []
+        per_chunk = k // c
+        if per_chunk >= 1:
+            for start in range(0, filters.shape[0], per_chunk):
+                f = filters[start : start + per_chunk]
+                coef = weights @ (f.mT[:, :, None] * loadings[:, None, :]).reshape(k, -1)
+                Y = window_scores(z, coef, **kw)  # (B, n, g * c)
+                out.append(merged(Y.reshape(b, Y.shape[1], f.shape[0], c).movedim(2, 0)))
+        else:
+            scores = window_scores(z, weights, **kw)
+            out = [merged(((scores * f) @ loadings)[None]) for f in filters]
+        return torch.cat(out, 0)
 
     def _ada_lowrank(self, z: Tensor, filters: Tensor) -> Tensor:
         """Scores from the raw signal (by FFT when cheaper), then the low-rank ADA."""

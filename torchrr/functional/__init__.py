@@ -13,8 +13,10 @@ from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.spec import TARGETS, WindowSpec
 from torchrr.functional.windows import (
     MERGE_METHODS,
+    block_columns,
     coverage,
     merge,
+    merge_block_columns,
     n_windows,
     unfold,
     unfold_centre,
@@ -31,10 +33,12 @@ __all__ = [
     "ada_path",
     "ada_path_fir",
     "ada_path_fir_is_cheaper",
+    "block_columns",
     "constant_channels",
     "coverage",
     "gram_eigh",
     "merge",
+    "merge_block_columns",
     "mffe",
     "n_windows",
     "unfold",

@@ -18,8 +18,10 @@ from torchrr.functional.spec import MERGE_METHODS, WindowSpec, check_merge_strid
 
 __all__ = [
     "MERGE_METHODS",
+    "block_columns",
     "coverage",
     "merge",
+    "merge_block_columns",
     "n_windows",
     "unfold",
     "unfold_centre",
@@ -300,15 +302,116 @@ def merge(
         seq = seq.reshape(batch, channels, n * stride)[..., : length - c]
         return _place(seq, c, length, fill)
 
-    Y4 = Y.reshape(batch, n, channels, size)
-    overlap = size - stride
-    if method in ("average", "sigmoid") and overlap > 0:
-        w = _blend_weights(method, overlap, Y)
-        blended = w * Y4[:, :-1, :, stride:] + (1.0 - w) * Y4[:, 1:, :, :overlap]  # eq. 5.10
-        head = Y4[:, :-1, :, :stride]  # eq. 5.11: the non-overlapping part stays
-        Y4 = torch.cat([torch.cat([head, blended], dim=-1), Y4[:, -1:]], dim=1)
+    lo, hi = block_columns(method, size, stride)
+    kept = Y.reshape(batch, n, channels, size)[..., lo:hi]
+    return _merge_kept(kept, method, size, stride, length, fill)
+
+
+def block_columns(method: str, size: int, stride: int) -> tuple[int, int]:
+    """The window columns ``[lo, hi)`` of each channel that a block merge reads.
+
+    A block merge (``none``, ``first``, ``middle``, ``last``, ``average``, ``sigmoid``) keeps
+    ``stride`` samples of every window, from the offset ``a`` that :func:`merge` describes;
+    ``average`` and ``sigmoid`` blend those of them that the next window also covers with that
+    window's samples ``stride`` columns earlier. Predicting only these columns, and merging
+    them with :func:`merge_block_columns`, gives :func:`merge`'s result without the other
+    ``size - (hi - lo)`` columns of every window (one column of ``size`` for ``middle`` at
+    stride 1).
+
+    Args:
+        method: A block merge (:data:`~torchrr.functional.spec.BLOCK_MERGES` or ``none``).
+        size: Window length in samples.
+        stride: Step between windows in samples.
+
+    Returns:
+        ``(lo, hi)`` with ``0 <= lo < hi <= size`` and ``hi - lo <= 2 * stride``.
+
+    Example:
+        >>> block_columns("middle", 9, 1), block_columns("average", 9, 2)
+        ((4, 5), (1, 5))
+    """
+    method, size, stride = check_merge_stride(method, size, stride)
+    if method in ("ada", "centre"):
+        raise ValueError(f"block_columns is for block merges; {method!r} reads whole windows.")
     a = _offset(method, size, stride)
-    block = Y4[..., a : a + stride].permute(0, 2, 1, 3).reshape(batch, channels, n * stride)
+    if method in ("average", "sigmoid") and a + stride > stride:
+        # Kept columns c >= stride are blended with column c - stride of the next window.
+        return min(a, max(a, stride) - stride), a + stride
+    return a, a + stride
+
+
+def merge_block_columns(
+    Y: Tensor,
+    method: str,
+    *,
+    size: int,
+    stride: int,
+    channels: int,
+    length: int,
+    fill: float = 0.0,
+) -> Tensor:
+    """:func:`merge` for a block merge, from only the columns :func:`block_columns` names.
+
+    Args:
+        Y: Window predictions restricted to columns ``[lo, hi)`` of each channel, channel-major.
+        method: A block merge.
+        size: Window length s_w in samples.
+        stride: Step s_tau between windows in samples.
+        channels: Number of merged channels q.
+        length: Length m of the merged signal (as for :func:`merge`).
+        fill: Value of samples that no window gives.
+
+    Returns:
+        The merged signals, equal to ``merge`` of the full windows.
+
+    Shape:
+        - Y: ``(B, n, channels * (hi - lo))``.
+        - output: ``(B, channels, length)``.
+
+    Example:
+        >>> Yfull = unfold(torch.randn(1, 2, 50), size=8, stride=2)
+        >>> lo, hi = block_columns("sigmoid", 8, 2)
+        >>> part = Yfull.reshape(1, -1, 2, 8)[..., lo:hi].reshape(1, -1, 2 * (hi - lo))
+        >>> kw = dict(size=8, stride=2, channels=2, length=50)
+        >>> torch.equal(merge_block_columns(part, "sigmoid", **kw), merge(Yfull, "sigmoid", **kw))
+        True
+    """
+    lo, hi = block_columns(method, size, stride)
+    channels = check_int(channels, "channels", minimum=1)
+    check_tensor(Y, "Y", ndim=3)
+    batch, n, width = Y.shape
+    if width != channels * (hi - lo):
+        raise ValueError(
+            f"Y has {width} columns but a {method!r} merge of size {size}, stride {stride} reads "
+            f"{hi - lo} per channel, {channels * (hi - lo)} for {channels} channels."
+        )
+    if n != n_windows(length, size, stride):
+        raise ValueError(
+            f"Y has n={n} windows, but length={length}, size={size}, stride={stride} give "
+            f"n={n_windows(length, size, stride)}."
+        )
+    kept = Y.reshape(batch, n, channels, hi - lo)
+    return _merge_kept(kept, method, size, stride, length, float(fill))
+
+
+def _merge_kept(
+    kept: Tensor, method: str, size: int, stride: int, length: int, fill: float
+) -> Tensor:
+    """Block merge of ``kept`` ``(B, n, C, hi - lo)``, the columns of :func:`block_columns`."""
+    batch, n, channels, _ = kept.shape
+    lo, _hi = block_columns(method, size, stride)
+    a = _offset(method, size, stride)
+    block = kept[..., a - lo : a - lo + stride]
+    start = max(a, stride)  # the first kept column that the next window also covers
+    if method in ("average", "sigmoid") and start < a + stride and n > 1:
+        w = _blend_weights(method, size - stride, kept)[start - stride : a]  # eq. 5.10
+        own = kept[:, :-1, :, start - lo : a + stride - lo]
+        nxt = kept[:, 1:, :, start - stride - lo : a - lo]
+        blended = w * own + (1.0 - w) * nxt
+        head = kept[:, :-1, :, a - lo : start - lo]  # eq. 5.11: the non-overlapping part stays
+        inner = torch.cat([head, blended], dim=-1)
+        block = torch.cat([inner, block[:, -1:]], dim=1)  # the last window is kept as is
+    block = block.permute(0, 2, 1, 3).reshape(batch, channels, n * stride)
     return _place(block, a, length, fill)
 
 
