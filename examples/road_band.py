@@ -113,6 +113,42 @@ MERGE_CELLS = (
 )
 
 
+class FittedCell(NamedTuple):
+    """A :class:`Cell` refit as the runner does, with what scoring it needs."""
+
+    name: str  # "<config stem> <case>"
+    run: dict
+    systems: object
+    model: torch.nn.Module
+    dead: float  # dead time [s] of the padded sets
+    sets: dict  # the run's simulated sets, as simulate_sets returns them
+    path: ReconstructionPath  # the fitted path: other grid values without refitting
+
+
+def fit_cell(cell: Cell) -> FittedCell:
+    """Refit ``cell`` on training (+ validation) as the runner does, from its config."""
+    raw = load_config(cell.config, full=cell.rate is None)
+    if cell.rate is not None:  # the default config at that rate (a side run's set-up)
+        with open(cell.config) as f:
+            spec = yaml.safe_load(f)
+        spec["rig"]["fs"] = cell.rate
+        raw = validate(spec)
+    run = dict(raw["runs"][cell.case])
+    fs = float(run["rig"]["fs"])
+    systems = build_systems(run)
+    dead = cell.longest + 2.0 / fs  # "auto": the grid's longest window plus two samples
+    sets = simulate_sets(run, systems, dead, 0, 0)
+    train, val = sets["train"], sets["val"]
+    u_fit = [train["u"], val["u"]] if cell.refit else [train["u"]]
+    z_fit = [train["z"], val["z"]] if cell.refit else [train["z"]]
+    merge = run["grid"]["merges"][0]
+    regressor = copy.deepcopy(cell.regressor)
+    path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
+    model = path.fit(u_fit, z_fit).reconstructor(cell.value)
+    name = f"{Path(cell.config).stem} {cell.case}"
+    return FittedCell(name, run, systems, model, dead, sets, path)
+
+
 def cells_on_bands(
     cells: tuple[Cell, ...], bands: tuple[float, ...] = BANDS
 ) -> dict[tuple[str, float], dict[str, float]]:
@@ -123,29 +159,13 @@ def cells_on_bands(
     """
     results = {}
     for cell in cells:
-        raw = load_config(cell.config, full=cell.rate is None)
-        if cell.rate is not None:  # the default config at that rate (a side run's set-up)
-            with open(cell.config) as f:
-                spec = yaml.safe_load(f)
-            spec["rig"]["fs"] = cell.rate
-            raw = validate(spec)
-        run = dict(raw["runs"][cell.case])
-        fs = float(run["rig"]["fs"])
-        systems = build_systems(run)
-        dead = cell.longest + 2.0 / fs  # "auto": the grid's longest window plus two samples
-        sets = simulate_sets(run, systems, dead, 0, 0)
-        train, val = sets["train"], sets["val"]
-        u_fit = [train["u"], val["u"]] if cell.refit else [train["u"]]
-        z_fit = [train["z"], val["z"]] if cell.refit else [train["z"]]
-        merge = run["grid"]["merges"][0]
-        regressor = copy.deepcopy(cell.regressor)
-        path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
-        model = path.fit(u_fit, z_fit).reconstructor(cell.value)
-        scores = _scan(run, systems, model, dead, bands)
-        name = f"{Path(cell.config).stem} {cell.case}"
+        fitted = fit_cell(cell)
+        scores = _scan(fitted.run, fitted.systems, fitted.model, fitted.dead, bands)
+        fs = float(fitted.run["rig"]["fs"])
         ms = 1000.0 * cell.stride / fs
-        label = f"{name} ({fs:g} Hz, stride {cell.stride}: {ms:g} ms)"
-        _report(label, run["signals"]["test"]["speed"], scores, bands, results, name)
+        label = f"{fitted.name} ({fs:g} Hz, stride {cell.stride}: {ms:g} ms)"
+        speed = fitted.run["signals"]["test"]["speed"]
+        _report(label, speed, scores, bands, results, fitted.name)
     return results
 
 

@@ -121,3 +121,17 @@ def test_road_band_leaves_the_middle_merge_where_it_is(at_root):
     wide, cut = found["max_overlap Middle", 2.5], found["max_overlap Middle", 0.5]
     for sensor in ("sprung_acc", "spring_defl"):
         assert 0.8 < cut[sensor] / wide[sensor] < 1.25
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
+    """The 50 Hz max-overlap Middle cell: each window's guessed offset and ramp, which its
+    responses cannot determine, carry its whole output error on the road; corrected, the
+    error falls by an order of magnitude (docs/results.md, the merges other than ADA)."""
+    module = example("window_offsets")
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    found = module.merges(cells=(middle,))["Middle"]
+    model, corrected, only = (found[middle.value, "test", d] for d in module.DRIVES)
+    for k in range(2):
+        assert model[k] > 5.0 and corrected[k] < 0.1 * model[k]
+        assert only[k] == pytest.approx(model[k], rel=0.05)

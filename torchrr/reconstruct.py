@@ -398,8 +398,10 @@ class ReconstructionPath(_WindowedPipeline):
     from the signal: window scores by FFT (:func:`~torchrr.functional.window_scores`) and
     the low-rank ADA (:func:`~torchrr.functional.ada_path`); at stride 1 on records of 12 or
     more window lengths, an FIR filter of the record inside and that exact merge at the two
-    ends (:mod:`torchrr.functional.ada_fir`, equal to rounding). Otherwise the path's window
-    predictions for each grid value are merged.
+    ends (:mod:`torchrr.functional.ada_fir`, equal to rounding). For the block merges
+    (first, middle, last, average, sigmoid, none) of a factor path only the window columns the
+    merge keeps are predicted, from the signal (:func:`~torchrr.functional.block_columns`).
+    Otherwise the path's window predictions for each grid value are merged.
 
     Args:
         window_size: window length ``s`` in samples.

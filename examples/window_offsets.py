@@ -1,0 +1,117 @@
+"""The offset and ramp of each drive window: an isolating experiment of docs/results.md.
+
+On the linear quarter car, a drive window's constant offset and linear ramp leave that
+window's sprung acceleration and spring deflection unchanged: from the matching initial
+state, the car moves with the road as one rigid body. So the response windows of a
+``s_w``-sample window span ``s_w + 2`` directions (the state's 4 less those 2; PCR's
+``L_max = s_w + 2``), and every predicted drive window holds a guess of its own offset and
+ramp that only the training drives' statistics inform.
+
+Each cell below is refit as the runner does (``examples/road_band.py``). On the validation
+and test records, the error of every predicted window, ``E = W - U``, is split into its
+least-squares offset-and-ramp part ``E P`` and the rest, and three drives are merged and
+played on the lab rig: the model's, the model's with ``E P`` removed from every window (an
+oracle that corrects only the two undetermined components), and the true windows plus
+``E P`` alone. The output MFFE of the three says how much of a merge's error is those guesses.
+
+Blocks: ``merges`` (the 50 Hz cells of ``configs/max_overlap.yaml``, Tables 5.10-5.11:
+First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells of the
+``configs/ada_stride.yaml`` side run, Table 5.15) and ``at_1khz`` (Table 5.11's Middle cell
+at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone).
+
+Run: ``python examples/window_offsets.py`` (about 10 minutes on 2 cores), or name a block:
+``python examples/window_offsets.py merges``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import torch
+from _blocks import run_blocks
+from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
+
+from torchrr.functional import merge, mffe, unfold
+from torchrr.nn import SBTR
+
+SETS = ("val", "test")
+DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only")
+# The 50 Hz max-overlap cells (MERGE_CELLS) and the ADA cell of the same run.
+MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
+    Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
+)
+STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
+MIDDLE_1KHZ = Cell("configs/max_overlap.yaml", "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
+
+
+def offset_ramp_projector(size: int, dtype: torch.dtype) -> torch.Tensor:
+    """``P`` ``(size, size)``: least-squares projection of a window onto offset and ramp."""
+    t = torch.arange(size, dtype=dtype)
+    basis = torch.stack([torch.ones_like(t), t - t.mean()], dim=1)
+    return basis @ torch.linalg.pinv(basis)
+
+
+def split_scores(cell: Cell, values: tuple = ()) -> dict[tuple, list[float]]:
+    """Output MFFE ``[z_A'', dz]`` [%] of the three drives of the module docstring, per set.
+
+    Args:
+        cell: the cell, refit as the runner does.
+        values: further grid values (latent variables) of the same fitted path to split.
+
+    Returns:
+        ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
+        :data:`DRIVES`, for ``cell.value`` and each of ``values``.
+    """
+    fitted = fit_cell(cell)
+    spec = fitted.model.spec
+    if fitted.model.drive_channels != 1:
+        raise ValueError("the split is written for the single-drive quarter car")
+    P = offset_ramp_projector(spec.size, torch.float64)
+    out = {}
+    for value in (cell.value, *values):
+        model = fitted.path.reconstructor(value)
+        for name in SETS:
+            data = fitted.sets[name]
+            W = model.predict_windows(data["z"])
+            U = unfold(data["u"], spec.size, spec.stride)
+            error_part = (W - U) @ P  # P is symmetric: each window's error projected
+            drives = (W, W - error_part, U + error_part)
+            for label, windows in zip(DRIVES, drives):
+                u_hat = merge(windows, spec, channels=1, length=data["u"].shape[-1])
+                z_hat = fitted.systems.lab(u_hat)
+                out[value, name, label] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
+            del W, U, error_part, drives
+        print(f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}):")
+        for name in SETS:
+            scores = [out[value, name, d] for d in DRIVES]
+            text = " | ".join(f"{d} {a:.2f} / {b:.2f}" for d, (a, b) in zip(DRIVES, scores))
+            print(f"  {name} z_A'' / dz [%]: {text}", flush=True)
+    return out
+
+
+def merges(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS) -> dict[str, dict]:
+    """The 50 Hz max-overlap cells (:data:`MAX_OVERLAP_CELLS`)."""
+    return {c.case: split_scores(c) for c in cells}
+
+
+def stride() -> dict[str, dict]:
+    """The 250 Hz strided ADA cells of ``examples/road_band.py`` (:data:`CELLS`)."""
+    return {c.case: split_scores(c) for c in CELLS}
+
+
+def at_1khz() -> dict:
+    """Table 5.11's Middle cell at its own rate: 1 kHz, T_w = 6 s, SBTR by the structured
+    route (the full section's rtol = 1e-5), L = 1189 (the dissertation's) and 4365 (the
+    validation's choice of ``configs/max_overlap.yaml --full`` on this window)."""
+    return split_scores(MIDDLE_1KHZ, values=(4365,))
+
+
+BLOCKS = {"merges": merges, "stride": stride, "at_1khz": at_1khz}
+
+
+def main(names: list[str]) -> None:
+    run_blocks(BLOCKS, names)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
