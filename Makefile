@@ -27,6 +27,7 @@ format: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/rig.py
 	$(BIN)/python benchmarks/path.py
+	$(BIN)/python benchmarks/block_merge.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

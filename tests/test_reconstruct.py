@@ -184,15 +184,18 @@ def test_nonoverlapping_windows_need_the_cars_states_beyond_sbtrs_cap():
 
 
 @pytest.mark.parametrize(
-    "merge,stride,length",
+    "merge,stride,length,scores_route",
     [
-        ("middle", 1, 600),  # one kept column per window: maps applied as filters
-        ("sigmoid", 4, 600),
-        ("first", 5, 600),
-        ("none", None, 60),  # 5 windows: fewer components than kept columns (scores route)
+        ("middle", 1, 600, False),  # one kept column per channel: its maps filter the signal
+        ("average", 1, 600, False),
+        ("sigmoid", 4, 600, True),  # 8 of 12 columns: the window scores once, then each value
+        ("first", 5, 600, True),
+        ("none", None, 60, True),
     ],
 )
-def test_block_merges_predict_only_kept_columns(mimo_data, monkeypatch, merge, stride, length):
+def test_block_merges_predict_only_kept_columns(
+    mimo_data, monkeypatch, merge, stride, length, scores_route
+):
     import torchrr.functional as Fn
     import torchrr.reconstruct as recmod
 
@@ -209,8 +212,14 @@ def test_block_merges_predict_only_kept_columns(mimo_data, monkeypatch, merge, s
     def no_window_matrix(*args, **kwargs):
         raise AssertionError("the block route formed the window matrix")
 
+    calls = []
+
+    def recording_scores(z, weights, **kwargs):
+        calls.append(weights is path.path.weights_)
+        return Fn.window_scores(z, weights, **kwargs)
+
     monkeypatch.setattr(recmod, "unfold", no_window_matrix)
+    monkeypatch.setattr(recmod, "window_scores", recording_scores)
     drives = path.reconstruct_path(z_test, grid)
     torch.testing.assert_close(drives, expected, rtol=1e-10, atol=1e-12)
-    k, c = path.path.loadings_.shape[0], 2 * (size if merge == "none" else 2 * stride)
-    assert (k < c) == (merge == "none")  # both routes of _blocks_from_signal are exercised
+    assert calls == [scores_route] * len(calls) and calls  # W itself, or the kept maps

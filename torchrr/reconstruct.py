@@ -554,7 +554,7 @@ class ReconstructionPath(_WindowedPipeline):
         (:func:`~torchrr.functional.block_columns`), so those columns' maps
         ``W diag(f_g) L[:, kept]`` are applied to the raw signal as filters
         (:func:`~torchrr.functional.window_scores`), a few grid values at a time with no more
-        filters than ``W`` has components; where the kept columns outnumber the components,
+        filters than ``W`` has components; where that costs more (few windows, wide blocks),
         the window scores are formed once and each grid value's kept columns follow from them.
         Neither the window matrix nor whole predicted windows are formed: at 1 kHz and
         ``T_w = 6 s`` a stride-1 middle merge reads 1 column of 6000.
@@ -579,9 +579,12 @@ class ReconstructionPath(_WindowedPipeline):
             return merge_block_columns(Y, spec.merge, **merge_kw).reshape(g, b, q, m)
 
         out = []
-        per_chunk = k // c
-        if per_chunk >= 1:
-            for start in range(0, filters.shape[0], per_chunk):
+        p, g = weights.shape[0], filters.shape[0]
+        n = (m - spec.size) // spec.stride + 1
+        # Operation counts of the two routes, as RegularisationPath.predict weighs them.
+        if g * (p * k * c + n * p * c) < n * p * k + g * n * k * c:
+            per_chunk = max(1, k // c)  # no more filters at once than W has components
+            for start in range(0, g, per_chunk):
                 f = filters[start : start + per_chunk]
                 coef = weights @ (f.mT[:, :, None] * loadings[:, None, :]).reshape(k, -1)
                 Y = window_scores(z, coef, **kw)  # (B, n, g * c)
