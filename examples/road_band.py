@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
 
@@ -125,13 +126,23 @@ class FittedCell(NamedTuple):
     path: ReconstructionPath  # the fitted path: other grid values without refitting
 
 
-def fit_cell(cell: Cell) -> FittedCell:
-    """Refit ``cell`` on training (+ validation) as the runner does, from its config."""
+def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCell:
+    """Refit ``cell`` on training (+ validation) as the runner does, from its config.
+
+    Args:
+        cell: the cell.
+        edit: changes the config's raw mapping in place before it is validated (a side run
+            with one setting changed); for cells with a ``rate`` only.
+    """
+    if edit is not None and cell.rate is None:
+        raise ValueError("edit applies to the default config at a rate; give the cell a rate")
     raw = load_config(cell.config, full=cell.rate is None)
     if cell.rate is not None:  # the default config at that rate (a side run's set-up)
         with open(cell.config) as f:
             spec = yaml.safe_load(f)
         spec["rig"]["fs"] = cell.rate
+        if edit is not None:
+            edit(spec)
         raw = validate(spec)
     run = dict(raw["runs"][cell.case])
     fs = float(run["rig"]["fs"])

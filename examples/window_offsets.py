@@ -9,15 +9,18 @@ ramp that only the training drives' statistics inform.
 
 Each cell below is refit as the runner does (``examples/road_band.py``). On the validation
 and test records, the error of every predicted window, ``E = W - U``, is split into its
-least-squares offset-and-ramp part ``E P`` and the rest, and three drives are merged and
+least-squares offset-and-ramp part ``E P`` and the rest, and four drives are merged and
 played on the lab rig: the model's, the model's with ``E P`` removed from every window (an
-oracle that corrects only the two undetermined components), and the true windows plus
-``E P`` alone. The output MFFE of the three says how much of a merge's error is those guesses.
+oracle that corrects only the two undetermined components), the true windows plus ``E P``
+alone, and the true windows without their own offset and ramp (every guess zero). The output
+MFFE of these says how much of a merge's error is those guesses, and whether the map's
+guesses beat guessing nothing.
 
 Blocks: ``merges`` (the 50 Hz cells of ``configs/max_overlap.yaml``, Tables 5.10-5.11:
 First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells of the
-``configs/ada_stride.yaml`` side run, Table 5.15) and ``at_1khz`` (Table 5.11's Middle cell
-at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone).
+``configs/ada_stride.yaml`` side run, Table 5.15), ``at_1khz`` (Table 5.11's Middle cell
+at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone) and
+``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS).
 
 Run: ``python examples/window_offsets.py`` (about 10 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
@@ -26,6 +29,7 @@ Run: ``python examples/window_offsets.py`` (about 10 minutes on 2 cores), or nam
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 import torch
 from _blocks import run_blocks
@@ -35,7 +39,7 @@ from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import SBTR
 
 SETS = ("val", "test")
-DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only")
+DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "guessed zero")
 # The 50 Hz max-overlap cells (MERGE_CELLS) and the ADA cell of the same run.
 MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
     Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
@@ -51,18 +55,21 @@ def offset_ramp_projector(size: int, dtype: torch.dtype) -> torch.Tensor:
     return basis @ torch.linalg.pinv(basis)
 
 
-def split_scores(cell: Cell, values: tuple = ()) -> dict[tuple, list[float]]:
-    """Output MFFE ``[z_A'', dz]`` [%] of the three drives of the module docstring, per set.
+def split_scores(
+    cell: Cell, values: tuple = (), edit: Callable[[dict], None] | None = None
+) -> dict[tuple, list[float]]:
+    """Output MFFE ``[z_A'', dz]`` [%] of the drives of the module docstring, per set.
 
     Args:
         cell: the cell, refit as the runner does.
         values: further grid values (latent variables) of the same fitted path to split.
+        edit: a change to the cell's config (see ``road_band.fit_cell``).
 
     Returns:
         ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
         :data:`DRIVES`, for ``cell.value`` and each of ``values``.
     """
-    fitted = fit_cell(cell)
+    fitted = fit_cell(cell, edit)
     spec = fitted.model.spec
     if fitted.model.drive_channels != 1:
         raise ValueError("the split is written for the single-drive quarter car")
@@ -75,7 +82,7 @@ def split_scores(cell: Cell, values: tuple = ()) -> dict[tuple, list[float]]:
             W = model.predict_windows(data["z"])
             U = unfold(data["u"], spec.size, spec.stride)
             error_part = (W - U) @ P  # P is symmetric: each window's error projected
-            drives = (W, W - error_part, U + error_part)
+            drives = (W, W - error_part, U + error_part, U - U @ P)
             for label, windows in zip(DRIVES, drives):
                 u_hat = merge(windows, spec, channels=1, length=data["u"].shape[-1])
                 z_hat = fitted.systems.lab(u_hat)
@@ -106,7 +113,29 @@ def at_1khz() -> dict:
     return split_scores(MIDDLE_1KHZ, values=(4365,))
 
 
-BLOCKS = {"merges": merges, "stride": stride, "at_1khz": at_1khz}
+def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
+    """The 50 Hz Middle cell (L = s_w) fitted on training APRBS of each duration and seed
+    alone: how the guesses improve with more training levels."""
+    middle = next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle")
+    middle = middle._replace(refit=False)
+    found = {}
+    for duration in durations:
+        for seed in seeds:
+
+            def edit(spec, duration=duration, seed=seed):
+                spec["signals"]["train"].update(duration=duration, seed=seed)
+
+            print(f"training APRBS {duration:g} s, seed {seed}:")
+            found[duration, seed] = split_scores(middle, edit=edit)
+    return found
+
+
+BLOCKS = {
+    "merges": merges,
+    "stride": stride,
+    "at_1khz": at_1khz,
+    "training_length": training_length,
+}
 
 
 def main(names: list[str]) -> None:

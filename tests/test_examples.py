@@ -131,7 +131,8 @@ def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
     module = example("window_offsets")
     middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
     found = module.merges(cells=(middle,))["Middle"]
-    model, corrected, only = (found[middle.value, "test", d] for d in module.DRIVES)
+    model, corrected, only, zero = (found[middle.value, "test", d] for d in module.DRIVES)
     for k in range(2):
         assert model[k] > 5.0 and corrected[k] < 0.1 * model[k]
         assert only[k] == pytest.approx(model[k], rel=0.05)
+        assert corrected[k] < zero[k] < model[k]  # the map's guesses are worse than none
