@@ -19,8 +19,10 @@ guesses beat guessing nothing.
 Blocks: ``merges`` (the 50 Hz cells of ``configs/max_overlap.yaml``, Tables 5.10-5.11:
 First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells of the
 ``configs/ada_stride.yaml`` side run, Table 5.15), ``at_1khz`` (Table 5.11's Middle cell
-at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone) and
-``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS).
+at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
+``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
+``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
+and ``training_draws`` (that cell refit on 20 other training draws).
 
 Run: ``python examples/window_offsets.py`` (about 10 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
@@ -113,6 +115,11 @@ def at_1khz() -> dict:
     return split_scores(MIDDLE_1KHZ, values=(4365,))
 
 
+def strided_1khz() -> dict[str, dict]:
+    """The strided cells of ``configs/merge_methods.yaml --full`` (Table 5.8 at 1 kHz)."""
+    return {c.case: split_scores(c) for c in MERGE_CELLS if c.rate is None}
+
+
 def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
     """The 50 Hz Middle cell (L = s_w) fitted on training APRBS of each duration and seed
     alone: how the guesses improve with more training levels."""
@@ -130,11 +137,42 @@ def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
     return found
 
 
+def training_draws(seeds=range(100, 120)) -> torch.Tensor:
+    """The 50 Hz Middle cell refit on training APRBS of 20 other seeds (validation and road
+    fixed): the spread of its test output MFFE from the training draw alone.
+
+    Returns:
+        ``(len(seeds), 2)``: test ``[z_A'', dz]`` [%] per seed.
+    """
+    middle = next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle")
+    scores = []
+    for seed in seeds:
+        fitted = fit_cell(
+            middle, lambda spec, seed=seed: spec["signals"]["train"].update(seed=seed)
+        )
+        test = fitted.sets["test"]
+        z_hat = fitted.systems.lab(fitted.model(test["z"]))
+        scores.append(mffe(test["z"], z_hat, mask=test["mask"])[0])
+    found = torch.stack(scores)
+    for label, row in zip(("mean", "std", "min", "max"), _summary(found)):
+        print(
+            f"  {label} over {len(found)} training draws, test z_A'' / dz [%]: "
+            f"{row[0]:.2f} / {row[1]:.2f}"
+        )
+    return found
+
+
+def _summary(found: torch.Tensor) -> list[list[float]]:
+    return [v.tolist() for v in (found.mean(0), found.std(0), found.min(0)[0], found.max(0)[0])]
+
+
 BLOCKS = {
     "merges": merges,
     "stride": stride,
     "at_1khz": at_1khz,
+    "strided_1khz": strided_1khz,
     "training_length": training_length,
+    "training_draws": training_draws,
 }
 
 
