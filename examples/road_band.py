@@ -14,7 +14,9 @@ the dissertation's at its rates on the same cut roads: the chapter-7 mismatch ce
 linear ADA-RR cell of ``configs/fir_comparison.yaml --full`` (Table 7.12) and the ADA cell
 of the 250 Hz ``configs/max_overlap.yaml`` side run (Table 5.11). A third, ``merges``, scores
 the merges other than ADA: the 50 Hz ``configs/max_overlap.yaml`` cells and the 1 kHz
-``configs/merge_methods.yaml --full`` cells (Tables 5.8 and 5.11).
+``configs/merge_methods.yaml --full`` cells (Tables 5.8 and 5.11). A fourth,
+``merges_roads``, scores the 50 Hz merge cells on roads changed otherwise: the lower band
+edge, the speed and the length.
 
 Run: ``python examples/road_band.py`` (about 11 minutes on 2 cores), or name blocks:
 ``python examples/road_band.py linear``.
@@ -44,12 +46,13 @@ GRAM_RIDGE = Ridge(decomposition="gram")
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 
 
-def _scan(run, systems, model, dead: float, bands: tuple[float, ...]) -> list[dict[str, float]]:
-    """Test output MFFE of ``model`` on the run's road cut at each band, played on the lab rig."""
+def _scan(run, systems, model, dead: float, roads: list[dict]) -> list[dict[str, float]]:
+    """Test output MFFE of ``model`` on the run's road with each set of changes (``band``,
+    ``speed``, ``duration`` of ``signals.test``), played on the lab rig."""
     scores = []
-    for band in bands:
+    for changes in roads:
         cut = copy.deepcopy(run)
-        cut["signals"]["test"] = dict(cut["signals"]["test"], band=[0.01, band])
+        cut["signals"]["test"] = dict(cut["signals"]["test"], **changes)
         test = simulate_sets(cut, systems, dead, 0, 0)["test"]
         scores.append(
             evaluate(systems.lab, model, test["u"], test["z"], mask=test["mask"])["output"]
@@ -171,7 +174,8 @@ def cells_on_bands(
     results = {}
     for cell in cells:
         fitted = fit_cell(cell)
-        scores = _scan(fitted.run, fitted.systems, fitted.model, fitted.dead, bands)
+        roads = [{"band": [0.01, band]} for band in bands]
+        scores = _scan(fitted.run, fitted.systems, fitted.model, fitted.dead, roads)
         fs = float(fitted.run["rig"]["fs"])
         ms = 1000.0 * cell.stride / fs
         label = f"{fitted.name} ({fs:g} Hz, stride {cell.stride}: {ms:g} ms)"
@@ -197,7 +201,43 @@ def merges() -> dict[tuple[str, float], dict[str, float]]:
     return cells_on_bands(MERGE_CELLS)
 
 
-BLOCKS = {"stride": stride, "linear": linear, "merges": merges}
+# Changes of the 50 Hz test road other than its upper band: the lower band edge (0.01
+# cycles/m is 0.1 Hz at 10 m/s), the speed (the upper edge kept at 25 Hz) and the length.
+OTHER_ROADS = {
+    "as run": {},
+    "from 0.3 Hz": {"band": [0.03, 2.5]},
+    "from 0.5 Hz": {"band": [0.05, 2.5]},
+    "from 1 Hz": {"band": [0.1, 2.5]},
+    "from 2 Hz": {"band": [0.2, 2.5]},
+    "5 m/s": {"speed": 5.0, "band": [0.01, 5.0]},
+    "20 m/s": {"speed": 20.0, "band": [0.01, 1.25]},
+    "30 s": {"duration": 30.0},
+}
+
+
+def merges_roads(
+    cells: tuple[Cell, ...] | None = None, roads: dict[str, dict] | None = None
+) -> dict[tuple[str, str], dict[str, float]]:
+    """The 50 Hz merge cells on the roads of :data:`OTHER_ROADS`.
+
+    Returns:
+        ``{("<config stem> <case>", road): {"sprung_acc": ..., "spring_defl": ...}}``.
+    """
+    cells = tuple(c for c in MERGE_CELLS if c.rate == 50.0) if cells is None else cells
+    roads = OTHER_ROADS if roads is None else roads
+    results = {}
+    for cell in cells:
+        fitted = fit_cell(cell)
+        scores = _scan(fitted.run, fitted.systems, fitted.model, fitted.dead, list(roads.values()))
+        text = []
+        for road, out in zip(roads, scores):
+            results[fitted.name, road] = out
+            text.append(f"{road} {out['sprung_acc']:.2f} / {out['spring_defl']:.2f}")
+        print(f"{fitted.name}, test z_A'' / dz [%]: " + " | ".join(text), flush=True)
+    return results
+
+
+BLOCKS = {"stride": stride, "linear": linear, "merges": merges, "merges_roads": merges_roads}
 
 
 def main(names: list[str]) -> None:
