@@ -568,10 +568,9 @@ class ReconstructionPath(_WindowedPipeline):
         scale, offset = self.y_scaler.std_[cols], self.y_scaler.mean_[cols]
         k, c = loadings.shape
         b, m = z.shape[0], z.shape[-1]
-        kw = {"size": spec.size, "stride": spec.stride}
-        kw.update(mean=self.x_scaler.mean_, std=self.x_scaler.std_)
-        merge_kw = {"size": spec.size, "stride": spec.stride, "channels": q, "length": m}
-        merge_kw["fill"] = spec.fill
+        window = {"size": spec.size, "stride": spec.stride}
+        kw = {**window, "mean": self.x_scaler.mean_, "std": self.x_scaler.std_}
+        merge_kw = {**window, "channels": q, "length": m, "fill": spec.fill}
 
         def merged(Y: Tensor) -> Tensor:  # (g, B, n, c) kept columns -> (g, B, q, m)
             g, n = Y.shape[0], Y.shape[2]
