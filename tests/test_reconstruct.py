@@ -223,3 +223,25 @@ def test_block_merges_predict_only_kept_columns(
     drives = path.reconstruct_path(z_test, grid)
     torch.testing.assert_close(drives, expected, rtol=1e-10, atol=1e-12)
     assert calls == [scores_route] * len(calls) and calls  # W itself, or the kept maps
+
+
+@pytest.mark.parametrize(
+    "merge,stride", [("middle", 1), ("average", 1), ("sigmoid", 4), ("last", 3), ("none", None)]
+)
+def test_linear_block_merge_forward_reads_only_kept_columns(mimo_data, monkeypatch, merge, stride):
+    import torchrr.functional as Fn
+    import torchrr.reconstruct as recmod
+
+    u, z, _, z_test = mimo_data
+    rec = ResponseReconstructor(12, Ridge(alpha=1e-2), stride=stride, merge=merge).fit(u, z)
+    windows = rec.predict_windows(z_test)  # whole windows, then the merge: the reference
+    expected = Fn.merge(windows, rec.spec, channels=2, length=z_test.shape[-1])
+
+    def no_window_matrix(*args, **kwargs):
+        raise AssertionError("the linear block route formed the window matrix")
+
+    monkeypatch.setattr(recmod, "unfold", no_window_matrix)
+    torch.testing.assert_close(rec(z_test), expected, rtol=1e-10, atol=1e-12)
+    lo, _ = Fn.block_columns(rec.spec.merge, 12, rec.spec.stride)
+    rec.map.coef_[0, lo] = float("nan")  # a kept column: the recording's drive is all NaN
+    assert bool(rec(z_test).isnan().all())

@@ -40,7 +40,7 @@ from torchrr.functional import (
 )
 from torchrr.maps import check_map, is_closed_form, map_target, path_max_components
 from torchrr.nn import Standardize
-from torchrr.nn.regressors import REGRESSORS, RegularisationPath
+from torchrr.nn.regressors import REGRESSORS, LinearRegressor, RegularisationPath
 from torchrr.nn.regressors.paths import DecompositionOption
 from torchrr.params import Params
 from torchrr.recording import signal_data
@@ -384,8 +384,39 @@ class ResponseReconstructor(_WindowedPipeline):
         diverged) gets an all-NaN drive: every rig refuses it, and scoring
         (:func:`torchrr.scoring.evaluate`) gives it ``inf``.
         """
+        if self._merges_kept_columns():
+            return self._linear_blocks(z)
         Y, bad = _finite_recordings(self.predict_windows(z))
         u_hat = merge(Y, self.spec, channels=self.drive_channels, length=z.shape[-1])
+        return _as_nan(u_hat, bad).to(z.dtype)
+
+    def _merges_kept_columns(self) -> bool:
+        """Whether the map is ``X @ coef_`` and the merge a block merge, so that only the
+        columns the merge keeps need predicting (as :class:`ReconstructionPath` does)."""
+        return (
+            type(self.map).forward is LinearRegressor.forward
+            and self.spec.merge != "ada"
+            and not self.spec.predicts_centre
+            and getattr(self.map, "coef_", None) is not None
+        )
+
+    def _linear_blocks(self, z: Tensor) -> Tensor:
+        """Block-merged drives of a linear map from the kept columns of its windows only."""
+        z = self._check_responses(z)
+        spec, q, m = self.spec, self.drive_channels, z.shape[-1]
+        coef = self.map.coef_
+        _checks.check_same_dtype_device(("coef_", coef), ("z", z))
+        lo, hi = block_columns(spec.merge, spec.size, spec.stride)
+        kept = torch.arange(lo, hi, device=coef.device)
+        cols = (torch.arange(q, device=coef.device)[:, None] * spec.size + kept).reshape(-1)
+        if not bool(torch.isfinite(coef[:, cols]).all()):  # every recording's drive is NaN
+            return z.new_full((z.shape[0], q, m), float("nan"))
+        window = {"size": spec.size, "stride": spec.stride}
+        Y = window_scores(
+            z, coef[:, cols], mean=self.x_scaler.mean_, std=self.x_scaler.std_, **window
+        )
+        Y, bad = _finite_recordings(Y * self.y_scaler.std_[cols] + self.y_scaler.mean_[cols])
+        u_hat = merge_block_columns(Y, spec.merge, channels=q, length=m, fill=spec.fill, **window)
         return _as_nan(u_hat, bad).to(z.dtype)
 
 
