@@ -165,6 +165,13 @@ def _finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
     return torch.where(bad, torch.zeros((), dtype=x.dtype, device=x.device), x), bad
 
 
+def _kept_columns(spec: WindowSpec, channels: int, device: torch.device) -> Tensor:
+    """Indices of the window columns a block merge reads, every channel's (channel-major)."""
+    lo, hi = block_columns(spec.merge, spec.size, spec.stride)
+    kept = torch.arange(lo, hi, device=device)
+    return (torch.arange(channels, device=device)[:, None] * spec.size + kept).reshape(-1)
+
+
 def _as_nan(x: Tensor, bad: Tensor) -> Tensor:
     """``x`` with the recordings flagged by :func:`_finite_recordings` set to NaN."""
     return torch.where(bad, torch.full((), float("nan"), dtype=x.dtype, device=x.device), x)
@@ -406,9 +413,7 @@ class ResponseReconstructor(_WindowedPipeline):
         spec, q, m = self.spec, self.drive_channels, z.shape[-1]
         coef = self.map.coef_
         _checks.check_same_dtype_device(("coef_", coef), ("z", z))
-        lo, hi = block_columns(spec.merge, spec.size, spec.stride)
-        kept = torch.arange(lo, hi, device=coef.device)
-        cols = (torch.arange(q, device=coef.device)[:, None] * spec.size + kept).reshape(-1)
+        cols = _kept_columns(spec, q, coef.device)
         if not bool(torch.isfinite(coef[:, cols]).all()):  # every recording's drive is NaN
             return z.new_full((z.shape[0], q, m), float("nan"))
         window = {"size": spec.size, "stride": spec.stride}
@@ -591,10 +596,8 @@ class ReconstructionPath(_WindowedPipeline):
         ``T_w = 6 s`` a stride-1 middle merge reads 1 column of 6000.
         """
         spec, q = self.spec, self.drive_channels
-        lo, hi = block_columns(spec.merge, spec.size, spec.stride)
         weights = self.path.weights_
-        kept = torch.arange(lo, hi, device=weights.device)
-        cols = (torch.arange(q, device=weights.device)[:, None] * spec.size + kept).reshape(-1)
+        cols = _kept_columns(spec, q, weights.device)
         loadings = self.path.loadings_[:, cols]
         scale, offset = self.y_scaler.std_[cols], self.y_scaler.mean_[cols]
         k, c = loadings.shape
