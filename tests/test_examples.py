@@ -136,3 +136,8 @@ def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
         assert model[k] > 5.0 and corrected[k] < 0.1 * model[k]
         assert only[k] == pytest.approx(model[k], rel=0.05)
         assert corrected[k] < zero[k] < model[k]  # the map's guesses are worse than none
+    # The premise: the response windows span s_w + 2 directions (4 states, less offset and ramp).
+    from torchrr.nn import PCR
+
+    fitted = module.fit_cell(middle._replace(regressor=PCR(), value=middle.size))
+    assert fitted.path.max_components == middle.size + 2
