@@ -11,14 +11,15 @@ content near multiples of the window rate folds down to where the car responds.
 A second block, ``linear``, scores the stride-1 linear cells whose test z̈_A is about half
 the dissertation's at its rates on the same cut roads: the chapter-7 mismatch cells at 250 Hz
 (``configs/mismatch.yaml --full``, T_w = 5.5 s; the test drive played on the lab rig), the
-linear ADA-RR cell of ``configs/fir_comparison.yaml --full`` (Table 7.12) and the ADA cell
-of the 250 Hz ``configs/max_overlap.yaml`` side run (Table 5.11). A third, ``merges``, scores
+linear ADA-RR cell of ``configs/fir_comparison.yaml --full`` (Table 7.12) and the ADA cells
+of the 250 Hz ``configs/max_overlap.yaml`` side run and of its 1 kHz ``--full`` run
+(Table 5.11). A third, ``merges``, scores
 the merges other than ADA: the 50 Hz ``configs/max_overlap.yaml`` cells and the 1 kHz
 ``configs/merge_methods.yaml --full`` cells (Tables 5.8 and 5.11). A fourth,
 ``merges_roads``, scores the 50 Hz merge cells on roads changed otherwise: the lower band
 edge, the speed and the length.
 
-Run: ``python examples/road_band.py`` (about 11 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_band.py`` (about 16 minutes on 2 cores), or name blocks:
 ``python examples/road_band.py linear``.
 """
 
@@ -102,6 +103,7 @@ LINEAR_CELLS = (
     Cell("configs/mismatch.yaml", "linear m=20 Real. SBTR", None, 5.5, 1375, SBTR(), 811, False),
     Cell("configs/fir_comparison.yaml", "linear ADA-RR", None, 12.0, 2818, GRAM_RIDGE, 1.69e-8),
     Cell("configs/max_overlap.yaml", "ADA", FS, 6.0, 1377, STRUCTURED_SBTR, 1342),
+    Cell("configs/max_overlap.yaml", "ADA", None, 6.0, 5508, STRUCTURED_SBTR, 1656),
 )
 # The merges other than ADA (Tables 5.7-5.11): the 50 Hz max-overlap cells and the
 # merge_methods --full cells at 1 kHz (strided: gamma < 1).
