@@ -33,6 +33,7 @@ from torchrr.functional import (
     block_columns,
     merge,
     merge_block_columns,
+    n_windows,
     unfold,
     window_moments,
     window_pairs,
@@ -613,7 +614,7 @@ class ReconstructionPath(_WindowedPipeline):
 
         out = []
         p, g = weights.shape[0], filters.shape[0]
-        n = (m - spec.size) // spec.stride + 1
+        n = n_windows(m, spec.size, spec.stride)
         # Operation counts of the two routes, as RegularisationPath.predict weighs them.
         if g * (p * k * c + n * p * c) < n * p * k + g * n * k * c:
             per_chunk = max(1, k // c)  # no more filters at once than W has components

@@ -304,7 +304,7 @@ def merge(
 
     lo, hi = block_columns(method, size, stride)
     kept = Y.reshape(batch, n, channels, size)[..., lo:hi]
-    return _merge_kept(kept, method, size, stride, length, fill)
+    return _merge_kept(kept, lo, method, size, stride, length, fill)
 
 
 def block_columns(method: str, size: int, stride: int) -> tuple[int, int]:
@@ -334,9 +334,9 @@ def block_columns(method: str, size: int, stride: int) -> tuple[int, int]:
     if method in ("ada", "centre"):
         raise ValueError(f"block_columns is for block merges; {method!r} reads whole windows.")
     a = _offset(method, size, stride)
-    if method in ("average", "sigmoid") and a + stride > stride:
+    if method in ("average", "sigmoid") and a > 0:
         # Kept columns c >= stride are blended with column c - stride of the next window.
-        return min(a, max(a, stride) - stride), a + stride
+        return max(a, stride) - stride, a + stride
     return a, a + stride
 
 
@@ -391,15 +391,14 @@ def merge_block_columns(
             f"n={n_windows(length, size, stride)}."
         )
     kept = Y.reshape(batch, n, channels, hi - lo)
-    return _merge_kept(kept, method, size, stride, length, float(fill))
+    return _merge_kept(kept, lo, method, size, stride, length, float(fill))
 
 
 def _merge_kept(
-    kept: Tensor, method: str, size: int, stride: int, length: int, fill: float
+    kept: Tensor, lo: int, method: str, size: int, stride: int, length: int, fill: float
 ) -> Tensor:
     """Block merge of ``kept`` ``(B, n, C, hi - lo)``, the columns of :func:`block_columns`."""
     batch, n, channels, _ = kept.shape
-    lo, _hi = block_columns(method, size, stride)
     a = _offset(method, size, stride)
     block = kept[..., a - lo : a - lo + stride]
     start = max(a, stride)  # the first kept column that the next window also covers
