@@ -93,7 +93,9 @@ def split_scores(
         print(f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}):")
         for name in SETS:
             scores = [out[value, name, d] for d in DRIVES]
-            text = " | ".join(f"{d} {a:.2f} / {b:.2f}" for d, (a, b) in zip(DRIVES, scores))
+            text = " | ".join(
+                f"{d} " + " / ".join(f"{v:.2f}" for v in vs) for d, vs in zip(DRIVES, scores)
+            )
             print(f"  {name} z_A'' / dz [%]: {text}", flush=True)
     return out
 

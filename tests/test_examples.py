@@ -141,3 +141,54 @@ def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
 
     fitted = module.fit_cell(middle._replace(regressor=PCR(), value=middle.size))
     assert fitted.path.max_components == middle.size + 2
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_record_ends_carry_the_middle_merge_training_column(at_root):
+    """The 50 Hz max-overlap Middle cell on its unpadded training record: the zero-filled
+    ends give its training column; filled from the edge windows or with the true drive, it
+    falls by an order of magnitude (docs/results.md, the training columns)."""
+    module = example("record_ends")
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    found = module.training_scores(middle)
+    merged, edges, true_ends, inside = (found[d] for d in module.DRIVES)
+    for k in range(2):
+        assert merged[k] > 10.0
+        assert max(edges[k], true_ends[k], inside[k]) < 0.25 * merged[k]
+        assert true_ends[k] < edges[k]  # the edge windows' guesses are not the truth
+
+
+def test_record_ends_edge_fill_takes_the_outermost_windows():
+    """Samples before the first merged one come from window 0, after the last from the last
+    window; the merged samples are kept."""
+    module = example("record_ends")
+    from torchrr.functional import WindowSpec, merge
+
+    spec = WindowSpec(size=5, stride=1, merge="middle")
+    windows = torch.arange(8 * 5, dtype=torch.float64).reshape(1, 8, 5)
+    u_hat = merge(windows, spec, channels=1, length=12)
+    filled = module.edge_filled(u_hat, windows, spec)
+    assert filled[0, 0, 2:10].tolist() == u_hat[0, 0, 2:10].tolist()
+    assert filled[0, 0, :2].tolist() == windows[0, 0, :2].tolist()
+    assert filled[0, 0, 10:].tolist() == windows[0, -1, 3:].tolist()
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_causal_lookahead_carries_the_minimum_phase_last_merge(at_root):
+    """The 50 Hz sprung-displacement Last cell: even fitted on the road itself, a window that
+    ends at the predicted sample misses by percents; two samples after it, the error falls by
+    more than an order of magnitude (docs/results.md, non-minimum phase)."""
+    module = example("causal_lookahead")
+    cell = next(c for c in module.LAST_CELLS if c.case == "Sprung disp.: Last")
+    found = module.lookahead_scores(cell, lags=(0, 2))
+    for name in module.SETS:
+        for label in ("model", "fit on the set"):
+            last, ahead = found[name, 0, label][0], found[name, 2, label][0]
+            assert last > 2.0 and ahead < 0.05 * last
+
+
+def test_column_drive_places_each_window_column():
+    module = example("causal_lookahead")
+    windows = torch.arange(4 * 3, dtype=torch.float64).reshape(1, 4, 3)
+    drive = module.column_drive(windows, 2, length=6)
+    assert drive[0, 0].tolist() == [0.0, 0.0, 2.0, 5.0, 8.0, 11.0]

@@ -1,0 +1,101 @@
+"""The Last merge's missing look-ahead: an isolating experiment of docs/results.md.
+
+A *Last* merge (eq. 5.7) takes each window's final drive sample, the one its response
+window has seen least of: on the quarter car the road reaches the sprung displacement only
+through three integrations (relative degree 3), so the drive at a window's last sample has
+barely moved the responses of that window. Here each chosen *Last* cell is refit as the
+runner does (``examples/road_band.py``), and its predicted windows are merged from the
+column ``lag`` samples before the last one instead (``lag = 0`` is the *Last* merge; the
+predicted drive sample then has ``lag`` response samples after it). Beside the model, the
+same window and column are fitted on the scored record itself by least squares (PCR with
+every latent variable: each column is then the best linear map of its window on that
+record), a bound that no linear map of this window can beat at that lag.
+
+Blocks: ``at_50hz`` (the *Last* cells of the 50 Hz ``configs/nonminimum_phase.yaml`` run,
+Tables 5.21 and 5.23, and of ``configs/max_overlap.yaml``, Table 5.11).
+
+Run: ``python examples/causal_lookahead.py`` (under a minute on 2 cores).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import torch
+from _blocks import run_blocks
+from record_ends import NONMINIMUM_PHASE_CELLS
+from road_band import Cell, fit_cell
+from window_offsets import MAX_OVERLAP_CELLS
+
+from torchrr import ReconstructionPath
+from torchrr.functional import mffe
+from torchrr.nn import PCR
+
+SETS = ("val", "test")
+LAGS = (0, 1, 2, 3, 5, 10, 25, 50)
+LAST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("Last")) + tuple(
+    c for c in MAX_OVERLAP_CELLS if c.case == "Last"
+)
+
+
+def column_drive(windows: torch.Tensor, column: int, length: int) -> torch.Tensor:
+    """The drive that takes column ``column`` of every stride-1 window: window ``i`` gives
+    sample ``i + column``; samples no window gives are zero (as ``merge`` fills them).
+
+    Shape:
+        - windows: ``(B, n, size)`` (one drive channel).
+        - output: ``(B, 1, length)``.
+    """
+    drive = windows.new_zeros(windows.shape[0], 1, length)
+    drive[:, 0, column : column + windows.shape[1]] = windows[:, :, column]
+    return drive
+
+
+def lookahead_scores(cell: Cell, lags: tuple[int, ...] = LAGS) -> dict[tuple, list[float]]:
+    """Output MFFE [%] of ``cell``'s windows merged from the column ``lag`` before the last.
+
+    Returns:
+        ``{(set, lag, "model" | "fit on the set"): [per output]}``.
+    """
+    fitted = fit_cell(cell)
+    spec = fitted.model.spec
+    if spec.stride != 1 or fitted.model.drive_channels != 1:
+        raise ValueError("the look-ahead is written for stride 1 and one drive channel")
+    out = {}
+    for name in SETS:
+        data = fitted.sets[name]
+        length = data["u"].shape[-1]
+        bound = ReconstructionPath(spec.size, PCR(), stride=1, merge="last")
+        bound.fit([data["u"]], [data["z"]])
+        maps = {
+            "model": fitted.model,
+            "fit on the set": bound.reconstructor(bound.max_components),
+        }
+        for label, model in maps.items():
+            windows = model.predict_windows(data["z"])
+            for lag in lags:
+                drive = column_drive(windows, spec.size - 1 - lag, length)
+                z_hat = fitted.systems.lab(drive)
+                out[name, lag, label] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
+        for label in maps:
+            text = " | ".join(
+                f"{lag}: " + " / ".join(f"{v:.3g}" for v in out[name, lag, label]) for lag in lags
+            )
+            print(f"{fitted.name} {name}, {label}, by lag [samples]: {text}", flush=True)
+    return out
+
+
+def at_50hz() -> dict[str, dict]:
+    """The 50 Hz *Last* cells (:data:`LAST_CELLS`)."""
+    return {f"{c.config} {c.case}": lookahead_scores(c) for c in LAST_CELLS}
+
+
+BLOCKS = {"at_50hz": at_50hz}
+
+
+def main(names: list[str]) -> None:
+    run_blocks(BLOCKS, names)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
