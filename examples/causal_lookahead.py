@@ -12,9 +12,11 @@ every latent variable: each column is then the best linear map of its window on 
 record), a bound that no linear map of this window can beat at that lag.
 
 Blocks: ``at_50hz`` (the *Last* cells of the 50 Hz ``configs/nonminimum_phase.yaml`` run,
-Tables 5.21 and 5.23, and of ``configs/max_overlap.yaml``, Table 5.11).
+Tables 5.21 and 5.23, and of ``configs/max_overlap.yaml``, Table 5.11) and ``at_1khz`` (the
+sprung-displacement *Last* cell of its ``--full`` run, Table 5.23 at 1 kHz).
 
-Run: ``python examples/causal_lookahead.py`` (under a minute on 2 cores).
+Run: ``python examples/causal_lookahead.py`` (a few minutes on 2 cores), or name a block:
+``python examples/causal_lookahead.py at_50hz``.
 """
 
 from __future__ import annotations
@@ -23,16 +25,27 @@ import sys
 
 import torch
 from _blocks import run_blocks
-from record_ends import NONMINIMUM_PHASE_CELLS
+from record_ends import NONMINIMUM, NONMINIMUM_PHASE_CELLS
 from road_band import Cell, fit_cell
 from window_offsets import MAX_OVERLAP_CELLS
 
 from torchrr import ReconstructionPath
 from torchrr.functional import mffe
-from torchrr.nn import PCR
+from torchrr.nn import PCR, SBTR
 
 SETS = ("val", "test")
 LAGS = (0, 1, 2, 3, 5, 10, 25, 50)
+# configs/nonminimum_phase.yaml --full: validation chose T_w = 1.08 s, L = 121 of 121.
+LAST_1KHZ = Cell(
+    NONMINIMUM,
+    "Sprung disp.: Last",
+    None,
+    6.0,
+    1083,
+    SBTR(decomposition="structured", rtol=1e-5),
+    121,
+)
+LAGS_1KHZ = (0, 1, 2, 5, 10, 20, 40, 100)
 LAST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("Last")) + tuple(
     c for c in MAX_OVERLAP_CELLS if c.case == "Last"
 )
@@ -90,7 +103,13 @@ def at_50hz() -> dict[str, dict]:
     return {f"{c.config} {c.case}": lookahead_scores(c) for c in LAST_CELLS}
 
 
-BLOCKS = {"at_50hz": at_50hz}
+def at_1khz() -> dict:
+    """The sprung-displacement *Last* cell of ``configs/nonminimum_phase.yaml --full``
+    (:data:`LAST_1KHZ`), by lags of up to 0.1 s."""
+    return lookahead_scores(LAST_1KHZ, LAGS_1KHZ)
+
+
+BLOCKS = {"at_50hz": at_50hz, "at_1khz": at_1khz}
 
 
 def main(names: list[str]) -> None:

@@ -2,10 +2,11 @@
 
 For each open row of docs/results.md whose hyper-parameters the dissertation prints (Tables
 7.10, 7.13 and 7.15), the cell our validation chose and the dissertation's cell (its window
-length and its α, converted to torchrr's singular-value units: ours = sqrt(theirs)) are fitted
-on the same recordings as the runner does and scored on the same validation set and test
-road, every other setting unchanged. If the dissertation's cell reproduces its row here, the
-gap is which cell the validation picked; if not, it is not the selection.
+length and its α, read both as squared units, ours = sqrt(theirs), and as the singular-value
+units of eqs. 3.23 and 7.15, ours = theirs) are fitted on the same recordings as the runner
+does and scored on the same validation set and test road, every other setting unchanged.
+If the dissertation's cell reproduces its row here, the gap is which cell the validation
+picked; if not, it is not the selection.
 
 Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
 road deflects the spring by a sixth of the training drive).
@@ -37,6 +38,16 @@ def on_grid(window: float, start: float = 0.1, stop: float = 12.0, num: int = 50
     window length, so that the cell has the study's sample count."""
     step = (stop - start) / (num - 1)
     return start + round((window - start) / step) * step
+
+
+def theirs(window: float, regressor: torch.nn.Module, alpha: float) -> list[tuple]:
+    """The dissertation's cell with its α read both ways: squared units (ours = sqrt(theirs),
+    the conversion of docs/results.md's α grids) and the singular-value units that eqs. 3.23
+    and 7.15 print (``Gamma = alpha I``, ``D = s / (s^2 + alpha^2)``: ours = theirs)."""
+    return [
+        ("diss.", window, regressor, math.sqrt(alpha)),
+        ("diss., eq. 3.23 units", window, regressor, alpha),
+    ]
 
 
 def compare(
@@ -104,25 +115,13 @@ def fir() -> None:
     triangular = FIRTriangular(decomposition="structured")
     difference = FIRDifferenceTriangular(decomposition="structured")
     padded = ["train", "val", "test"]
-    cells = [
-        ("ours", on_grid(10.78), ridge, 11.3),
-        ("diss.", on_grid(12.0), ridge, math.sqrt(11.80)),
-    ]
+    cells = [("ours", on_grid(10.78), ridge, 11.3), *theirs(on_grid(12.0), ridge, 11.80)]
     compare(config, "linear FIR-RR", cells, longest=FIR_DEAD, padded=padded)
-    cells = [
-        ("ours", on_grid(12.0), difference, 11.3),
-        ("diss.", on_grid(8.11), difference, math.sqrt(1.04e-9)),
-    ]
+    cells = [("ours", on_grid(12.0), difference, 11.3), *theirs(on_grid(8.11), difference, 1.04e-9)]
     compare(config, "linear FIR-DT", cells, longest=FIR_DEAD, padded=padded)
-    cells = [
-        ("ours", on_grid(4.47), triangular, 0.0757),
-        ("diss.", on_grid(4.47), triangular, math.sqrt(0.480)),
-    ]
+    cells = [("ours", on_grid(4.47), triangular, 0.0757), *theirs(on_grid(4.47), triangular, 0.480)]
     compare(config, "nonlinear FIR-T", cells, longest=FIR_DEAD, scales=nonlinear)
-    cells = [
-        ("ours", on_grid(5.20), difference, 25.9),
-        ("diss.", on_grid(7.63), difference, math.sqrt(4.79e-2)),
-    ]
+    cells = [("ours", on_grid(5.20), difference, 25.9), *theirs(on_grid(7.63), difference, 4.79e-2)]
     compare(config, "nonlinear FIR-DT", cells, longest=FIR_DEAD, scales=nonlinear)
 
 
@@ -130,7 +129,7 @@ def mismatch() -> None:
     # Table 7.10's nonlinear m = 20 Real. RR constant beside ours (configs/mismatch.yaml
     # --full, T_w = 5.5 s), refit on the lab training set alone as the runner does.
     ridge = Ridge(decomposition="structured")
-    cells = [("ours", 5.5, ridge, 48.932470424482176), ("diss.", 5.5, ridge, math.sqrt(6.7e-18))]
+    cells = [("ours", 5.5, ridge, 48.932470424482176), *theirs(5.5, ridge, 6.7e-18)]
     compare(
         "configs/mismatch.yaml",
         "nonlinear m=20 Real. RR",
@@ -144,7 +143,7 @@ def mismatch() -> None:
 def illustrative() -> None:
     # Table 7.15's ADA-RR cell beside the one docs/results.md's 350 Hz side run chose.
     ridge = Ridge(decomposition="gram")
-    cells = [("ours", 2.0, ridge, 32.736612627442646), ("diss.", 7.04, ridge, math.sqrt(6.81e-5))]
+    cells = [("ours", 2.0, ridge, 32.736612627442646), *theirs(7.04, ridge, 6.81e-5)]
     compare(
         "configs/illustrative_case.yaml",
         "ADA-RR",

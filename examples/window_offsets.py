@@ -96,7 +96,7 @@ def split_scores(
             text = " | ".join(
                 f"{d} " + " / ".join(f"{v:.2f}" for v in vs) for d, vs in zip(DRIVES, scores)
             )
-            print(f"  {name} z_A'' / dz [%]: {text}", flush=True)
+            print(f"  {name} {' / '.join(fitted.run['sensors'])} [%]: {text}", flush=True)
     return out
 
 
