@@ -109,6 +109,11 @@ def test_dissertation_cells_snap_to_the_study_grid_and_refuse_unknown_blocks(at_
     assert module.on_grid(0.1) == pytest.approx(0.1)
     with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
         module.main(["fir", "roads"])
+    # The dissertation's alpha read as squared units and as eq. 3.23's singular-value units.
+    ridge = torch.nn.Identity()
+    squared, printed = module.theirs(7.04, ridge, 6.81e-5)
+    assert squared[3] == pytest.approx(6.81e-5**0.5) and printed[3] == 6.81e-5
+    assert squared[1:3] == printed[1:3] == (7.04, ridge)
 
 
 @pytest.mark.filterwarnings("ignore")
