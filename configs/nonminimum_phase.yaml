@@ -55,7 +55,10 @@ full_note: >
   max_overlap_nonlinear; the non-overlapping windows, few and cheap, by the SVD. Road:
   ISO 8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. The APRBS
   drives are sampled through the anti-aliasing filter and the training record is windowed
-  as recorded (padded: [val, test]), as in the default.
+  as recorded (padded: [val, test]), as in the default. The cutoff caps Last on the sprung
+  displacement (L = 121 of 1083 at the chosen 1.08 s, test 2.61 %): its last drive sample
+  lies in the weaker directions, and the SVD without cutoff at Table 5.24's cell gives
+  0.08 % (docs/results.md, examples/causal_lookahead.py), at about 20 minutes per fit.
 full:
   rig: {fs: 1000.0}
   cases:

@@ -13,7 +13,8 @@ record), a bound that no linear map of this window can beat at that lag.
 
 Blocks: ``at_50hz`` (the *Last* cells of the 50 Hz ``configs/nonminimum_phase.yaml`` run,
 Tables 5.21 and 5.23, and of ``configs/max_overlap.yaml``, Table 5.11) and ``at_1khz`` (the
-sprung-displacement *Last* cell of its ``--full`` run, Table 5.23 at 1 kHz).
+sprung-displacement *Last* cell of its ``--full`` run, Table 5.23 at 1 kHz), and
+``without_cutoff`` (that cell fitted by the SVD, without the structured route's cutoff).
 
 Run: ``python examples/causal_lookahead.py`` (a few minutes on 2 cores), or name a block:
 ``python examples/causal_lookahead.py at_50hz``.
@@ -109,7 +110,34 @@ def at_1khz() -> dict:
     return lookahead_scores(LAST_1KHZ, LAGS_1KHZ)
 
 
-BLOCKS = {"at_50hz": at_50hz, "at_1khz": at_1khz}
+def without_cutoff(sizes: tuple[int, ...] = (1083, 5508)) -> dict[tuple, list[float]]:
+    """:data:`LAST_1KHZ` fitted by the SVD of the window matrix, without the structured
+    route's rtol = 1e-5 cutoff (which keeps 121 of its 1083 directions), at its window and
+    at Table 5.24's (5.51 s), along a few latent counts (Table 5.24's L = 5048 included).
+
+    Returns:
+        ``{(window samples, latent variables, set): [per output]}``, output MFFE [%].
+    """
+    out = {}
+    for size in sizes:
+        fitted = fit_cell(LAST_1KHZ._replace(size=size, regressor=SBTR()))
+        top = fitted.path.max_components
+        values = {121, top // 4, top // 2, 9 * top // 10, top}
+        if size == 5508:
+            values.add(5048)  # Table 5.24's L at its window
+        values = sorted(v for v in values if v <= top)
+        for value in values:
+            model = fitted.path.reconstructor(value)
+            for name in SETS:
+                data = fitted.sets[name]
+                z_hat = fitted.systems.lab(model(data["z"]))
+                out[size, value, name] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
+            scores = " | ".join(f"{n} {out[size, value, n][0]:.3g}" for n in SETS)
+            print(f"{fitted.name} by the SVD, {size} samples, L = {value} of {top}: {scores}")
+    return out
+
+
+BLOCKS = {"at_50hz": at_50hz, "at_1khz": at_1khz, "without_cutoff": without_cutoff}
 
 
 def main(names: list[str]) -> None:
