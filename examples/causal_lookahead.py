@@ -17,7 +17,7 @@ sprung-displacement *Last* cell of its ``--full`` run, Table 5.23 at 1 kHz), and
 ``without_cutoff`` (that cell fitted by the SVD, without the structured route's cutoff).
 
 Run: ``python examples/causal_lookahead.py`` (about 20 minutes on 2 cores, most of it the
-SVD of ``without_cutoff`` at 5.51 s, some 6 GB), or name a block:
+SVD of ``without_cutoff`` at 5.51 s), or name a block:
 ``python examples/causal_lookahead.py at_50hz``.
 """
 
