@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 import torch
 
@@ -21,3 +21,8 @@ def run_blocks(blocks: Mapping[str, Callable[[], object]], names: list[str]) -> 
     warnings.simplefilter("ignore")
     for name in names or blocks:
         blocks[name]()
+
+
+def percents(values: Iterable[float], spec: str = ".2f") -> str:
+    """Per-output MFFEs as ``"a / b"``, for the scripts' printed rows."""
+    return " / ".join(format(v, spec) for v in values)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import sys
 
 import torch
-from _blocks import run_blocks
+from _blocks import percents, run_blocks
 from record_ends import NONMINIMUM, NONMINIMUM_PHASE_CELLS
 from road_band import Cell, fit_cell
 from window_offsets import MAX_OVERLAP_CELLS
@@ -93,9 +93,7 @@ def lookahead_scores(cell: Cell, lags: tuple[int, ...] = LAGS) -> dict[tuple, li
                 z_hat = fitted.systems.lab(drive)
                 out[name, lag, label] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
         for label in maps:
-            text = " | ".join(
-                f"{lag}: " + " / ".join(f"{v:.3g}" for v in out[name, lag, label]) for lag in lags
-            )
+            text = " | ".join(f"{lag}: {percents(out[name, lag, label], '.3g')}" for lag in lags)
             print(f"{fitted.name} {name}, {label}, by lag [samples]: {text}", flush=True)
     return out
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import sys
 
 import torch
-from _blocks import run_blocks
+from _blocks import percents, run_blocks
 from road_band import Cell, fit_cell
 from window_offsets import MAX_OVERLAP_CELLS
 
@@ -94,7 +94,7 @@ def training_scores(cell: Cell) -> dict[str, list[float]]:
         DRIVES, (u_hat, ends, true_ends, u_hat), (train["mask"],) * 3 + (inside,)
     ):
         out[label] = mffe(z, fitted.systems.lab(drive), mask=mask)[0].tolist()
-    text = " | ".join(f"{d} " + " / ".join(f"{v:.2f}" for v in out[d]) for d in DRIVES)
+    text = " | ".join(f"{d} {percents(out[d])}" for d in DRIVES)
     print(f"{fitted.name} ({spec.merge}, {size} samples), train [%]: {text}", flush=True)
     return out
 

@@ -34,7 +34,7 @@ import sys
 from collections.abc import Callable
 
 import torch
-from _blocks import run_blocks
+from _blocks import percents, run_blocks
 from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
 
 from torchrr.functional import merge, mffe, unfold
@@ -93,9 +93,7 @@ def split_scores(
         print(f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}):")
         for name in SETS:
             scores = [out[value, name, d] for d in DRIVES]
-            text = " | ".join(
-                f"{d} " + " / ".join(f"{v:.2f}" for v in vs) for d, vs in zip(DRIVES, scores)
-            )
+            text = " | ".join(f"{d} {percents(vs)}" for d, vs in zip(DRIVES, scores))
             print(f"  {name} {' / '.join(fitted.run['sensors'])} [%]: {text}", flush=True)
     return out
 
