@@ -21,6 +21,7 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 ``configs/ada_stride.yaml`` side run, Table 5.15), ``at_1khz`` (Table 5.11's Middle cell
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
+``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
 and ``training_draws`` (that cell refit on 20 other training draws).
 
@@ -38,7 +39,7 @@ from _blocks import percents, run_blocks
 from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
 
 from torchrr.functional import merge, mffe, unfold
-from torchrr.nn import SBTR
+from torchrr.nn import PCR, SBTR
 
 SETS = ("val", "test")
 DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "guessed zero")
@@ -50,15 +51,22 @@ STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 MIDDLE_1KHZ = Cell("configs/max_overlap.yaml", "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
 
 
-def offset_ramp_projector(size: int, dtype: torch.dtype) -> torch.Tensor:
-    """``P`` ``(size, size)``: least-squares projection of a window onto offset and ramp."""
+def offset_ramp_projector(size: int, dtype: torch.dtype, degree: int = 1) -> torch.Tensor:
+    """``P`` ``(size, size)``: least-squares projection of a window onto offset and ramp
+    (``degree=1``) or onto the offset alone (``degree=0``)."""
+    if degree not in (0, 1):
+        raise ValueError(f"degree must be 0 (offset) or 1 (offset and ramp), got {degree}")
     t = torch.arange(size, dtype=dtype)
-    basis = torch.stack([torch.ones_like(t), t - t.mean()], dim=1)
+    basis = torch.stack([torch.ones_like(t), t - t.mean()][: degree + 1], dim=1)
     return basis @ torch.linalg.pinv(basis)
 
 
 def split_scores(
-    cell: Cell, values: tuple = (), edit: Callable[[dict], None] | None = None
+    cell: Cell,
+    values: tuple = (),
+    edit: Callable[[dict], None] | None = None,
+    sets: tuple[str, ...] = SETS,
+    degree: int = 1,
 ) -> dict[tuple, list[float]]:
     """Output MFFE ``[z_A'', dz]`` [%] of the drives of the module docstring, per set.
 
@@ -66,6 +74,9 @@ def split_scores(
         cell: the cell, refit as the runner does.
         values: further grid values (latent variables) of the same fitted path to split.
         edit: a change to the cell's config (see ``road_band.fit_cell``).
+        sets: the records to split (``"train"`` too: the training record itself).
+        degree: 1 splits off each window's offset and ramp, 0 its offset alone (then
+            :data:`DRIVES`' "offset and ramp" reads "offset").
 
     Returns:
         ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
@@ -75,11 +86,11 @@ def split_scores(
     spec = fitted.model.spec
     if fitted.model.drive_channels != 1:
         raise ValueError("the split is written for the single-drive quarter car")
-    P = offset_ramp_projector(spec.size, torch.float64)
+    P = offset_ramp_projector(spec.size, torch.float64, degree)
     out = {}
     for value in (cell.value, *values):
         model = fitted.path.reconstructor(value)
-        for name in SETS:
+        for name in sets:
             data = fitted.sets[name]
             W = model.predict_windows(data["z"])
             U = unfold(data["u"], spec.size, spec.stride)
@@ -90,11 +101,15 @@ def split_scores(
                 z_hat = fitted.systems.lab(u_hat)
                 out[value, name, label] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
             del W, U, error_part, drives
-        print(f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}):")
-        for name in SETS:
+        part = "offset and ramp" if degree else "offset only"
+        print(
+            f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}; "
+            f"{part}):"
+        )
+        for name in sets:
             scores = [out[value, name, d] for d in DRIVES]
             text = " | ".join(f"{d} {percents(vs)}" for d, vs in zip(DRIVES, scores))
-            print(f"  {name} {' / '.join(fitted.run['sensors'])} [%]: {text}", flush=True)
+            print(f"  {name} {' / '.join(fitted.systems.sensors)} [%]: {text}", flush=True)
     return out
 
 
@@ -118,6 +133,27 @@ def at_1khz() -> dict:
 def strided_1khz() -> dict[str, dict]:
     """The strided cells of ``configs/merge_methods.yaml --full`` (Table 5.8 at 1 kHz)."""
     return {c.case: split_scores(c) for c in MERGE_CELLS if c.rate is None}
+
+
+# The 50 Hz noise-free ADA cells of configs/integration.yaml (Table 5.18) on the quarter
+# car's integrated velocities and raw accelerations (neither sees a drive offset), and the
+# raw-acceleration cell by PCR with all s_w + 2 latent variables (SBTR keeps s_w).
+INTEGRATION_CELLS = tuple(
+    Cell("configs/integration.yaml", case, 50.0, 6.0, size, SBTR(), size)
+    for case, size in (("Velocity: ADA", 241), ("Raw Acceleration: ADA", 300))
+) + (Cell("configs/integration.yaml", "Raw Acceleration: ADA", 50.0, 6.0, 300, PCR(), 302),)
+
+
+def integration() -> dict[tuple[str, str, int], dict]:
+    """The noise-free ADA cells of Table 5.18 (:data:`INTEGRATION_CELLS`), on all three
+    records, split by offset and ramp and by offset alone."""
+    return {
+        (c.case, type(c.regressor).__name__, degree): split_scores(
+            c, sets=("train", *SETS), degree=degree
+        )
+        for c in INTEGRATION_CELLS
+        for degree in (1, 0)
+    }
 
 
 def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
@@ -171,6 +207,7 @@ BLOCKS = {
     "stride": stride,
     "at_1khz": at_1khz,
     "strided_1khz": strided_1khz,
+    "integration": integration,
     "training_length": training_length,
     "training_draws": training_draws,
 }

@@ -149,6 +149,32 @@ def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
 
 
 @pytest.mark.filterwarnings("ignore")
+def test_window_offsets_carry_the_whole_integrated_velocity_error(at_root):
+    """The 50 Hz noise-free ADA velocity cell of Table 5.18: each window's guessed drive
+    offset, which integrated accelerations cannot see, is its whole output error
+    (docs/results.md, integration)."""
+    module = example("window_offsets")
+    cell = next(c for c in module.INTEGRATION_CELLS if c.case == "Velocity: ADA")
+    found = module.split_scores(cell, sets=("train", "test"), degree=0)
+    for name in ("train", "test"):
+        model, corrected, only, _ = (found[cell.value, name, d] for d in module.DRIVES)
+        assert model[0] > 1.0 and corrected[0] < 0.05 * model[0]
+        assert only[0] == pytest.approx(model[0], rel=0.05)
+
+
+def test_offset_ramp_projector_keeps_only_offset_or_ramp():
+    module = example("window_offsets")
+    offset = module.offset_ramp_projector(5, torch.float64, degree=0)
+    window = torch.tensor([1.0, 2.0, 3.0, 4.0, 6.0], dtype=torch.float64)
+    assert torch.allclose(window @ offset, torch.full((5,), 3.2, dtype=torch.float64))
+    both = module.offset_ramp_projector(5, torch.float64)
+    ramp = torch.arange(5, dtype=torch.float64) * 0.5 - 1.0
+    assert torch.allclose(ramp @ both, ramp)
+    with pytest.raises(ValueError, match="degree"):
+        module.offset_ramp_projector(5, torch.float64, degree=2)
+
+
+@pytest.mark.filterwarnings("ignore")
 def test_record_ends_carry_the_middle_merge_training_column(at_root):
     """The 50 Hz max-overlap Middle cell on its unpadded training record: the zero-filled
     ends give its training column; filled from the edge windows or with the true drive, it
@@ -190,6 +216,22 @@ def test_causal_lookahead_carries_the_minimum_phase_last_merge(at_root):
         for label in ("model", "fit on the set"):
             last, ahead = found[name, 0, label][0], found[name, 2, label][0]
             assert last > 2.0 and ahead < 0.05 * last
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_causal_lookahead_first_merge_lacks_the_past(at_root):
+    """The 50 Hz sprung-displacement First cell: a window that starts at the predicted
+    sample misses by percents, one second of past brings it more than ten times lower
+    (docs/results.md, non-minimum phase); an unknown merge is refused."""
+    module = example("causal_lookahead")
+    cell = next(c for c in module.FIRST_CELLS if c.case == "Sprung disp.: First")
+    found = module.lookahead_scores(cell, lags=(0, 50), merge="first")
+    for name in module.SETS:
+        for label in ("model", "fit on the set"):
+            first, behind = found[name, 0, label][0], found[name, 50, label][0]
+            assert first > 5.0 and behind < 0.1 * first
+    with pytest.raises(ValueError, match="merge"):
+        module.lookahead_scores(cell, lags=(0,), merge="middle")
 
 
 def test_column_drive_places_each_window_column():
