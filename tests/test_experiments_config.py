@@ -158,6 +158,32 @@ def test_rk45_rig_from_a_config() -> None:
     assert lab.method == "rk45" and lab.max_step == 0.02 and not lab.differentiable
 
 
+def test_integrated_rig_pickles_for_a_process_pool() -> None:
+    """A case with a sensor chain (``transform``) runs with ``--workers``: its wrapped rig
+    survives pickling and gives the same integrated responses."""
+    import pickle
+
+    import torch
+
+    from torchrr.experiments.runner import build_systems
+    from torchrr.signals import aprbs
+
+    run = validate(
+        study(
+            rig={"fs": 50.0, "linear": True},
+            sensors=["sprung_acc", "unsprung_acc"],
+            transform={"integrate": 1, "detrend": "mean"},
+        )
+    )["runs"]["a"]
+    systems = build_systems(run)
+    assert systems.sensors == ("sprung_vel", "unsprung_vel")
+    u = aprbs(4.0, 50.0, hold=0.2, max_rate=10.0, low=-0.1, high=0.1, seed=0)
+    for rig in (systems.lab, systems.field):
+        copy = pickle.loads(pickle.dumps(rig))
+        torch.testing.assert_close(copy(u), rig(u), rtol=0, atol=0)
+    assert pickle.loads(pickle.dumps(systems.chain))(u).shape == u.shape
+
+
 def test_full_section_gives_the_dissertation_scale() -> None:
     from torchrr.experiments.runner import output_folder
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import statistics
 import time
@@ -61,6 +62,22 @@ class Systems:
     chain: Callable[[Tensor], Tensor]
 
 
+def _unchanged(z: Tensor) -> Tensor:
+    return z
+
+
+@dataclasses.dataclass(frozen=True)
+class _Chained:
+    """A system followed by the sensor chain, as one callable. Module-level and built from
+    picklable parts, so that a process pool (``--workers``) can send the wrapped rig."""
+
+    system: Any
+    chain: Callable[[Tensor], Tensor]
+
+    def __call__(self, u: Tensor) -> Tensor:
+        return self.chain(self.system(u))
+
+
 def _quarter_car(rig: Mapping[str, Any], sensors: tuple[str, ...], mismatch: float) -> Any:
     fields = [f.name for f in dataclasses.fields(QuarterCarParams)]
     cfg.check_keys(rig["params"], fields, "rig.params")
@@ -98,7 +115,7 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
 
     transform = run["transform"]
     if transform is None:
-        return Systems(lab, field, lab, field, physical, chain=lambda z: z)
+        return Systems(lab, field, lab, field, physical, chain=_unchanged)
     order, detrend, rule = transform["integrate"], transform["detrend"], transform["rule"]
     sensors = list(physical)
     for _ in range(order):
@@ -110,12 +127,11 @@ def build_systems(run: Mapping[str, Any]) -> Systems:
             )
         sensors = [_INTEGRATED[s] for s in sensors]
 
-    def chain(z: Tensor) -> Tensor:
-        return integrate(z, fs, order=order, detrend=detrend, rule=rule)
+    chain = functools.partial(integrate, fs=fs, order=order, detrend=detrend, rule=rule)
 
     def wrap(system: Any) -> Any:
         return FunctionRig(
-            lambda u: chain(system(u)),
+            _Chained(system, chain),
             fs=fs,
             n_inputs=system.n_inputs,
             sensors=tuple(sensors),
