@@ -26,8 +26,8 @@ sprung-displacement *Last* cell of its ``--full`` run, Table 5.23 at 1 kHz), and
 ``without_cutoff`` (that cell fitted by the SVD, without the structured route's cutoff);
 ``first_at_50hz`` and ``first_at_1khz`` (the *First* cells of Tables 5.21-5.24).
 
-Run: ``python examples/causal_lookahead.py`` (about 20 minutes on 2 cores, most of it the
-SVD of ``without_cutoff`` at 5.51 s), or name a block:
+Run: ``python examples/causal_lookahead.py`` (about an hour on 2 cores, most of it the
+SVDs of ``without_cutoff`` at 5.51 s and ``first_without_cutoff`` at 6 s), or name a block:
 ``python examples/causal_lookahead.py at_50hz``.
 """
 
@@ -58,6 +58,7 @@ LAST_1KHZ = Cell(
     121,
 )
 LAGS_1KHZ = (0, 1, 2, 5, 10, 20, 40, 100)
+FIRST_LAGS_1KHZ = (*LAGS_1KHZ, 250, 500, 1000)  # the past a First window lacks: up to 1 s
 LAST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("Last")) + tuple(
     c for c in MAX_OVERLAP_CELLS if c.case == "Last"
 )
@@ -178,8 +179,8 @@ def first_at_50hz() -> dict[str, dict]:
 
 def first_at_1khz() -> dict:
     """The spring-deflection *First* cell of ``configs/nonminimum_phase.yaml --full``
-    (:data:`FIRST_1KHZ`), by lags of up to 0.1 s."""
-    return lookahead_scores(FIRST_1KHZ, LAGS_1KHZ, merge="first")
+    (:data:`FIRST_1KHZ`), by lags of up to 1 s."""
+    return lookahead_scores(FIRST_1KHZ, FIRST_LAGS_1KHZ, merge="first")
 
 
 BLOCKS = {

@@ -22,6 +22,8 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
+``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
+``first_1khz`` (Table 5.22's *First* cell at 1 kHz),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
 and ``training_draws`` (that cell refit on 20 other training draws).
 
@@ -156,6 +158,34 @@ def integration() -> dict[tuple[str, str, int], dict]:
     }
 
 
+# Table 5.16's linear cells at strides of 32 and 64 ms beside the ones the 1 kHz side run of
+# configs/ada_stride.yaml chose on its 25-window grid (examples/dissertation_cells.py stride).
+STRIDE_1KHZ_CELLS = tuple(
+    Cell(
+        "configs/ada_stride.yaml", f"linear s={step}", None, 6.0, size, SBTR(), latent, stride=step
+    )
+    for step, size, latent in ((32, 5754, 527), (32, 4525, 487), (64, 3296, 267), (64, 2067, 330))
+)
+# The spring-deflection First cells at 1 kHz: the one configs/nonminimum_phase.yaml --full
+# chose (3.54 s, L = 1071, which the refit clamps to 1063) and Table 5.22's (6 s, L = 5580,
+# fitted by the SVD).
+FIRST_1KHZ_CELLS = tuple(
+    Cell("configs/nonminimum_phase.yaml", "Spring disp.: First", None, 6.0, size, reg, latent)
+    for size, reg, latent in ((3542, STRUCTURED_SBTR, 1063), (6000, SBTR(), 5580))
+)
+
+
+def stride_1khz() -> dict[tuple[int, int], dict]:
+    """The strided ADA cells of :data:`STRIDE_1KHZ_CELLS` (about 6 minutes)."""
+    return {(c.stride, c.size): split_scores(c) for c in STRIDE_1KHZ_CELLS}
+
+
+def first_1khz() -> dict[int, dict]:
+    """:data:`FIRST_1KHZ_CELLS` (about 20 minutes and 12 GB, most of it the SVD of Table
+    5.22's 6000-column window)."""
+    return {c.size: split_scores(c) for c in FIRST_1KHZ_CELLS}
+
+
 def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
     """The 50 Hz Middle cell (L = s_w) fitted on training APRBS of each duration and seed
     alone: how the guesses improve with more training levels."""
@@ -208,6 +238,8 @@ BLOCKS = {
     "at_1khz": at_1khz,
     "strided_1khz": strided_1khz,
     "integration": integration,
+    "stride_1khz": stride_1khz,
+    "first_1khz": first_1khz,
     "training_length": training_length,
     "training_draws": training_draws,
 }
