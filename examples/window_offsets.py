@@ -27,7 +27,7 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
 and ``training_draws`` (that cell refit on 20 other training draws).
 
-Run: ``python examples/window_offsets.py`` (about 13 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 45 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
