@@ -23,7 +23,7 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
-``first_1khz`` (Table 5.22's *First* cell at 1 kHz),
+``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
 and ``training_draws`` (that cell refit on 20 other training draws).
 
