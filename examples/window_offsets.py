@@ -24,10 +24,12 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
+``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
+``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
 and ``training_draws`` (that cell refit on 20 other training draws).
 
-Run: ``python examples/window_offsets.py`` (about 45 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 75 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -175,6 +177,46 @@ FIRST_1KHZ_CELLS = tuple(
 )
 
 
+# Nonlinear strided ADA at 1 kHz (Table 5.15's nonlinear half): 4 ms, the SVD side run's
+# cell on the default signals at 1 kHz; 8 ms, the --full section's signals on T_w = 4.67 s.
+NONLINEAR_STRIDE_1KHZ_CELLS = (
+    Cell(
+        "configs/ada_stride_nonlinear.yaml",
+        "nonlinear s=4 ms",
+        1000.0,
+        5.51,
+        4670,
+        SBTR(),
+        3590,
+        stride=4,
+    ),
+    Cell(
+        "configs/ada_stride_nonlinear.yaml",
+        "nonlinear s=8 ms",
+        None,
+        4.67,
+        4670,
+        SBTR(),
+        1594,
+        stride=8,
+    ),
+)
+# The spring-deflection Middle cell of configs/nonminimum_phase.yaml --full (Table 5.21).
+MIDDLE_SPRING_1KHZ = Cell(
+    "configs/nonminimum_phase.yaml", "Spring disp.: Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1715
+)
+
+
+def nonlinear_stride_1khz() -> dict[str, dict]:
+    """:data:`NONLINEAR_STRIDE_1KHZ_CELLS` on all three records (about 20 minutes)."""
+    return {c.case: split_scores(c, sets=("train", *SETS)) for c in NONLINEAR_STRIDE_1KHZ_CELLS}
+
+
+def middle_spring_1khz() -> dict:
+    """:data:`MIDDLE_SPRING_1KHZ` (about 8 minutes and 6 GB)."""
+    return split_scores(MIDDLE_SPRING_1KHZ)
+
+
 def stride_1khz() -> dict[tuple[int, int], dict]:
     """The strided ADA cells of :data:`STRIDE_1KHZ_CELLS` (about 6 minutes)."""
     return {(c.stride, c.size): split_scores(c) for c in STRIDE_1KHZ_CELLS}
@@ -240,6 +282,8 @@ BLOCKS = {
     "integration": integration,
     "stride_1khz": stride_1khz,
     "first_1khz": first_1khz,
+    "nonlinear_stride_1khz": nonlinear_stride_1khz,
+    "middle_spring_1khz": middle_spring_1khz,
     "training_length": training_length,
     "training_draws": training_draws,
 }
