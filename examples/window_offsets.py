@@ -213,7 +213,7 @@ def nonlinear_stride_1khz() -> dict[str, dict]:
 
 
 def middle_spring_1khz() -> dict:
-    """:data:`MIDDLE_SPRING_1KHZ` (about 8 minutes and 6 GB)."""
+    """:data:`MIDDLE_SPRING_1KHZ` (about 5 minutes and 6 GB)."""
     return split_scores(MIDDLE_SPRING_1KHZ)
 
 
