@@ -37,9 +37,9 @@ import sys
 
 import torch
 from _blocks import percents, run_blocks
-from record_ends import NONMINIMUM, NONMINIMUM_PHASE_CELLS
+from record_ends import NONMINIMUM_PHASE_CELLS
 from road_band import Cell, fit_cell
-from window_offsets import MAX_OVERLAP_CELLS
+from window_offsets import FIRST_1KHZ_CELLS, MAX_OVERLAP_CELLS, NONMINIMUM, STRUCTURED_SBTR
 
 from torchrr import ReconstructionPath
 from torchrr.functional import mffe
@@ -48,15 +48,7 @@ from torchrr.nn import PCR, SBTR
 SETS = ("val", "test")
 LAGS = (0, 1, 2, 3, 5, 10, 25, 50)
 # configs/nonminimum_phase.yaml --full: validation chose T_w = 1.08 s, L = 121 of 121.
-LAST_1KHZ = Cell(
-    NONMINIMUM,
-    "Sprung disp.: Last",
-    None,
-    6.0,
-    1083,
-    SBTR(decomposition="structured", rtol=1e-5),
-    121,
-)
+LAST_1KHZ = Cell(NONMINIMUM, "Sprung disp.: Last", None, 6.0, 1083, STRUCTURED_SBTR, 121)
 LAGS_1KHZ = (0, 1, 2, 5, 10, 20, 40, 100)
 FIRST_LAGS_1KHZ = (*LAGS_1KHZ, 250, 500, 1000)  # the past a First window lacks: up to 1 s
 LAST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("Last")) + tuple(
@@ -65,7 +57,7 @@ LAST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("Last"))
 FIRST_CELLS = tuple(c for c in NONMINIMUM_PHASE_CELLS if c.case.endswith("First"))
 # configs/nonminimum_phase.yaml --full: validation chose T_w = 3.54 s, L = 1071 of 1071,
 # which the refit on train + val clamps to its 1063 (selection.refit_best).
-FIRST_1KHZ = LAST_1KHZ._replace(case="Spring disp.: First", size=3542, value=1063)
+FIRST_1KHZ = FIRST_1KHZ_CELLS[0]
 
 
 def column_drive(windows: torch.Tensor, column: int, length: int) -> torch.Tensor:

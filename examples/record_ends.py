@@ -31,7 +31,7 @@ import sys
 import torch
 from _blocks import percents, run_blocks
 from road_band import Cell, fit_cell
-from window_offsets import MAX_OVERLAP_CELLS
+from window_offsets import MAX_OVERLAP_CELLS, NONMINIMUM
 
 from torchrr.functional import coverage, merge, mffe
 from torchrr.nn import SBTR
@@ -42,7 +42,6 @@ MERGE_METHOD_CELLS = tuple(
     Cell("configs/merge_methods.yaml", case, 50.0, 6.0, 182, SBTR(), 152, stride=2)
     for case in ("First", "Middle", "Last", "Average")
 )
-NONMINIMUM = "configs/nonminimum_phase.yaml"
 # The chosen cells of the 50 Hz run in docs/results.md: (case, window samples, latent).
 NONMINIMUM_PHASE_CELLS = tuple(
     Cell(NONMINIMUM, case, 50.0, 6.0, size, SBTR(), latent)

@@ -52,6 +52,7 @@ MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
     Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
 )
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
+NONMINIMUM = "configs/nonminimum_phase.yaml"
 MIDDLE_1KHZ = Cell("configs/max_overlap.yaml", "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
 
 
@@ -172,38 +173,23 @@ STRIDE_1KHZ_CELLS = tuple(
 # chose (3.54 s, L = 1071, which the refit clamps to 1063) and Table 5.22's (6 s, L = 5580,
 # fitted by the SVD).
 FIRST_1KHZ_CELLS = tuple(
-    Cell("configs/nonminimum_phase.yaml", "Spring disp.: First", None, 6.0, size, reg, latent)
+    Cell(NONMINIMUM, "Spring disp.: First", None, 6.0, size, reg, latent)
     for size, reg, latent in ((3542, STRUCTURED_SBTR, 1063), (6000, SBTR(), 5580))
 )
 
 
 # Nonlinear strided ADA at 1 kHz (Table 5.15's nonlinear half): 4 ms, the SVD side run's
 # cell on the default signals at 1 kHz; 8 ms, the --full section's signals on T_w = 4.67 s.
-NONLINEAR_STRIDE_1KHZ_CELLS = (
-    Cell(
-        "configs/ada_stride_nonlinear.yaml",
-        "nonlinear s=4 ms",
-        1000.0,
-        5.51,
-        4670,
-        SBTR(),
-        3590,
-        stride=4,
-    ),
-    Cell(
-        "configs/ada_stride_nonlinear.yaml",
-        "nonlinear s=8 ms",
-        None,
-        4.67,
-        4670,
-        SBTR(),
-        1594,
-        stride=8,
-    ),
+NONLINEAR_STRIDE_1KHZ_CELLS = tuple(
+    Cell("configs/ada_stride_nonlinear.yaml", case, rate, longest, 4670, SBTR(), value, stride=step)
+    for case, rate, longest, value, step in (
+        ("nonlinear s=4 ms", 1000.0, 5.51, 3590, 4),
+        ("nonlinear s=8 ms", None, 4.67, 1594, 8),
+    )
 )
 # The spring-deflection Middle cell of configs/nonminimum_phase.yaml --full (Table 5.21).
 MIDDLE_SPRING_1KHZ = Cell(
-    "configs/nonminimum_phase.yaml", "Spring disp.: Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1715
+    NONMINIMUM, "Spring disp.: Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1715
 )
 
 
