@@ -53,7 +53,8 @@ quick:
     test: {duration: 4.0, band: [0.01, 1.2]}
   grid: {window_lengths: [0.5]}
 full_note: >
-  Rates and grids as Table 6.1: rig at 1 kHz, 15 model rates in [50, 1000] Hz, k_R in
+  Rates and grids as Table 6.1: rig at 1 kHz, 15 model rates in [50, 1000] Hz (rounded to
+  whole Hz, so that each resampling ratio is an exact fraction), k_R in
   {5, 10, 20, 40, 80} x 10^3 N/m, linear and nonlinear (150 cases), T_w = 6 s, SBTR along the
   eq. 5.1 latent grid, decomposed by the structured route (eigh of X'X and Y'Y from the
   signals) with the singular-value cutoff rtol = 1e-5 of max_overlap_nonlinear. Road: ISO
@@ -73,152 +74,152 @@ full:
       - {class_path: sbtr, init_args: {rtol: 1.0e-5}}
   cases:
     - {name: 'linear k_R=5000 fs=50', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 50.0}
-    - {name: 'linear k_R=5000 fs=117.857', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 117.857}
-    - {name: 'linear k_R=5000 fs=185.714', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 185.714}
-    - {name: 'linear k_R=5000 fs=253.571', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 253.571}
-    - {name: 'linear k_R=5000 fs=321.429', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 321.429}
-    - {name: 'linear k_R=5000 fs=389.286', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 389.286}
-    - {name: 'linear k_R=5000 fs=457.143', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 457.143}
+    - {name: 'linear k_R=5000 fs=118', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 118.0}
+    - {name: 'linear k_R=5000 fs=186', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 186.0}
+    - {name: 'linear k_R=5000 fs=254', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 254.0}
+    - {name: 'linear k_R=5000 fs=321', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 321.0}
+    - {name: 'linear k_R=5000 fs=389', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 389.0}
+    - {name: 'linear k_R=5000 fs=457', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 457.0}
     - {name: 'linear k_R=5000 fs=525', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 525.0}
-    - {name: 'linear k_R=5000 fs=592.857', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 592.857}
-    - {name: 'linear k_R=5000 fs=660.714', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 660.714}
-    - {name: 'linear k_R=5000 fs=728.571', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 728.571}
-    - {name: 'linear k_R=5000 fs=796.429', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 796.429}
-    - {name: 'linear k_R=5000 fs=864.286', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 864.286}
-    - {name: 'linear k_R=5000 fs=932.143', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 932.143}
+    - {name: 'linear k_R=5000 fs=593', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 593.0}
+    - {name: 'linear k_R=5000 fs=661', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 661.0}
+    - {name: 'linear k_R=5000 fs=729', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 729.0}
+    - {name: 'linear k_R=5000 fs=796', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 796.0}
+    - {name: 'linear k_R=5000 fs=864', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 864.0}
+    - {name: 'linear k_R=5000 fs=932', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=5000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 1000.0}
     - {name: 'linear k_R=10000 fs=50', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 50.0}
-    - {name: 'linear k_R=10000 fs=117.857', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 117.857}
-    - {name: 'linear k_R=10000 fs=185.714', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 185.714}
-    - {name: 'linear k_R=10000 fs=253.571', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 253.571}
-    - {name: 'linear k_R=10000 fs=321.429', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 321.429}
-    - {name: 'linear k_R=10000 fs=389.286', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 389.286}
-    - {name: 'linear k_R=10000 fs=457.143', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 457.143}
+    - {name: 'linear k_R=10000 fs=118', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 118.0}
+    - {name: 'linear k_R=10000 fs=186', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 186.0}
+    - {name: 'linear k_R=10000 fs=254', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 254.0}
+    - {name: 'linear k_R=10000 fs=321', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 321.0}
+    - {name: 'linear k_R=10000 fs=389', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 389.0}
+    - {name: 'linear k_R=10000 fs=457', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 457.0}
     - {name: 'linear k_R=10000 fs=525', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 525.0}
-    - {name: 'linear k_R=10000 fs=592.857', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 592.857}
-    - {name: 'linear k_R=10000 fs=660.714', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 660.714}
-    - {name: 'linear k_R=10000 fs=728.571', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 728.571}
-    - {name: 'linear k_R=10000 fs=796.429', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 796.429}
-    - {name: 'linear k_R=10000 fs=864.286', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 864.286}
-    - {name: 'linear k_R=10000 fs=932.143', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 932.143}
+    - {name: 'linear k_R=10000 fs=593', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 593.0}
+    - {name: 'linear k_R=10000 fs=661', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 661.0}
+    - {name: 'linear k_R=10000 fs=729', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 729.0}
+    - {name: 'linear k_R=10000 fs=796', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 796.0}
+    - {name: 'linear k_R=10000 fs=864', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 864.0}
+    - {name: 'linear k_R=10000 fs=932', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=10000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 1000.0}
     - {name: 'linear k_R=20000 fs=50', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 50.0}
-    - {name: 'linear k_R=20000 fs=117.857', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 117.857}
-    - {name: 'linear k_R=20000 fs=185.714', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 185.714}
-    - {name: 'linear k_R=20000 fs=253.571', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 253.571}
-    - {name: 'linear k_R=20000 fs=321.429', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 321.429}
-    - {name: 'linear k_R=20000 fs=389.286', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 389.286}
-    - {name: 'linear k_R=20000 fs=457.143', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 457.143}
+    - {name: 'linear k_R=20000 fs=118', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 118.0}
+    - {name: 'linear k_R=20000 fs=186', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 186.0}
+    - {name: 'linear k_R=20000 fs=254', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 254.0}
+    - {name: 'linear k_R=20000 fs=321', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 321.0}
+    - {name: 'linear k_R=20000 fs=389', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 389.0}
+    - {name: 'linear k_R=20000 fs=457', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 457.0}
     - {name: 'linear k_R=20000 fs=525', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 525.0}
-    - {name: 'linear k_R=20000 fs=592.857', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 592.857}
-    - {name: 'linear k_R=20000 fs=660.714', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 660.714}
-    - {name: 'linear k_R=20000 fs=728.571', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 728.571}
-    - {name: 'linear k_R=20000 fs=796.429', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 796.429}
-    - {name: 'linear k_R=20000 fs=864.286', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 864.286}
-    - {name: 'linear k_R=20000 fs=932.143', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 932.143}
+    - {name: 'linear k_R=20000 fs=593', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 593.0}
+    - {name: 'linear k_R=20000 fs=661', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 661.0}
+    - {name: 'linear k_R=20000 fs=729', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 729.0}
+    - {name: 'linear k_R=20000 fs=796', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 796.0}
+    - {name: 'linear k_R=20000 fs=864', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 864.0}
+    - {name: 'linear k_R=20000 fs=932', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=20000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 1000.0}
     - {name: 'linear k_R=40000 fs=50', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 50.0}
-    - {name: 'linear k_R=40000 fs=117.857', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 117.857}
-    - {name: 'linear k_R=40000 fs=185.714', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 185.714}
-    - {name: 'linear k_R=40000 fs=253.571', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 253.571}
-    - {name: 'linear k_R=40000 fs=321.429', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 321.429}
-    - {name: 'linear k_R=40000 fs=389.286', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 389.286}
-    - {name: 'linear k_R=40000 fs=457.143', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 457.143}
+    - {name: 'linear k_R=40000 fs=118', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 118.0}
+    - {name: 'linear k_R=40000 fs=186', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 186.0}
+    - {name: 'linear k_R=40000 fs=254', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 254.0}
+    - {name: 'linear k_R=40000 fs=321', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 321.0}
+    - {name: 'linear k_R=40000 fs=389', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 389.0}
+    - {name: 'linear k_R=40000 fs=457', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 457.0}
     - {name: 'linear k_R=40000 fs=525', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 525.0}
-    - {name: 'linear k_R=40000 fs=592.857', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 592.857}
-    - {name: 'linear k_R=40000 fs=660.714', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 660.714}
-    - {name: 'linear k_R=40000 fs=728.571', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 728.571}
-    - {name: 'linear k_R=40000 fs=796.429', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 796.429}
-    - {name: 'linear k_R=40000 fs=864.286', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 864.286}
-    - {name: 'linear k_R=40000 fs=932.143', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 932.143}
+    - {name: 'linear k_R=40000 fs=593', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 593.0}
+    - {name: 'linear k_R=40000 fs=661', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 661.0}
+    - {name: 'linear k_R=40000 fs=729', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 729.0}
+    - {name: 'linear k_R=40000 fs=796', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 796.0}
+    - {name: 'linear k_R=40000 fs=864', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 864.0}
+    - {name: 'linear k_R=40000 fs=932', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=40000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 1000.0}
     - {name: 'linear k_R=80000 fs=50', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 50.0}
-    - {name: 'linear k_R=80000 fs=117.857', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 117.857}
-    - {name: 'linear k_R=80000 fs=185.714', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 185.714}
-    - {name: 'linear k_R=80000 fs=253.571', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 253.571}
-    - {name: 'linear k_R=80000 fs=321.429', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 321.429}
-    - {name: 'linear k_R=80000 fs=389.286', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 389.286}
-    - {name: 'linear k_R=80000 fs=457.143', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 457.143}
+    - {name: 'linear k_R=80000 fs=118', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 118.0}
+    - {name: 'linear k_R=80000 fs=186', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 186.0}
+    - {name: 'linear k_R=80000 fs=254', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 254.0}
+    - {name: 'linear k_R=80000 fs=321', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 321.0}
+    - {name: 'linear k_R=80000 fs=389', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 389.0}
+    - {name: 'linear k_R=80000 fs=457', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 457.0}
     - {name: 'linear k_R=80000 fs=525', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 525.0}
-    - {name: 'linear k_R=80000 fs=592.857', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 592.857}
-    - {name: 'linear k_R=80000 fs=660.714', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 660.714}
-    - {name: 'linear k_R=80000 fs=728.571', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 728.571}
-    - {name: 'linear k_R=80000 fs=796.429', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 796.429}
-    - {name: 'linear k_R=80000 fs=864.286', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 864.286}
-    - {name: 'linear k_R=80000 fs=932.143', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 932.143}
+    - {name: 'linear k_R=80000 fs=593', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 593.0}
+    - {name: 'linear k_R=80000 fs=661', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 661.0}
+    - {name: 'linear k_R=80000 fs=729', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 729.0}
+    - {name: 'linear k_R=80000 fs=796', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 796.0}
+    - {name: 'linear k_R=80000 fs=864', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 864.0}
+    - {name: 'linear k_R=80000 fs=932', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=80000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 1000.0}
     - {name: 'nonlinear k_R=5000 fs=50', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 50.0}
-    - {name: 'nonlinear k_R=5000 fs=117.857', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 117.857}
-    - {name: 'nonlinear k_R=5000 fs=185.714', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 185.714}
-    - {name: 'nonlinear k_R=5000 fs=253.571', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 253.571}
-    - {name: 'nonlinear k_R=5000 fs=321.429', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 321.429}
-    - {name: 'nonlinear k_R=5000 fs=389.286', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 389.286}
-    - {name: 'nonlinear k_R=5000 fs=457.143', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 457.143}
+    - {name: 'nonlinear k_R=5000 fs=118', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 118.0}
+    - {name: 'nonlinear k_R=5000 fs=186', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 186.0}
+    - {name: 'nonlinear k_R=5000 fs=254', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 254.0}
+    - {name: 'nonlinear k_R=5000 fs=321', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 321.0}
+    - {name: 'nonlinear k_R=5000 fs=389', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 389.0}
+    - {name: 'nonlinear k_R=5000 fs=457', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 457.0}
     - {name: 'nonlinear k_R=5000 fs=525', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 525.0}
-    - {name: 'nonlinear k_R=5000 fs=592.857', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 592.857}
-    - {name: 'nonlinear k_R=5000 fs=660.714', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 660.714}
-    - {name: 'nonlinear k_R=5000 fs=728.571', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 728.571}
-    - {name: 'nonlinear k_R=5000 fs=796.429', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 796.429}
-    - {name: 'nonlinear k_R=5000 fs=864.286', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 864.286}
-    - {name: 'nonlinear k_R=5000 fs=932.143', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 932.143}
+    - {name: 'nonlinear k_R=5000 fs=593', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 593.0}
+    - {name: 'nonlinear k_R=5000 fs=661', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 661.0}
+    - {name: 'nonlinear k_R=5000 fs=729', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 729.0}
+    - {name: 'nonlinear k_R=5000 fs=796', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 796.0}
+    - {name: 'nonlinear k_R=5000 fs=864', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 864.0}
+    - {name: 'nonlinear k_R=5000 fs=932', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 932.0}
     - {name: 'nonlinear k_R=5000 fs=1000', rig: {linear: false, params: {tyre_stiffness: 5000.0}}, fs_model: 1000.0}
     - {name: 'nonlinear k_R=10000 fs=50', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 50.0}
-    - {name: 'nonlinear k_R=10000 fs=117.857', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 117.857}
-    - {name: 'nonlinear k_R=10000 fs=185.714', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 185.714}
-    - {name: 'nonlinear k_R=10000 fs=253.571', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 253.571}
-    - {name: 'nonlinear k_R=10000 fs=321.429', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 321.429}
-    - {name: 'nonlinear k_R=10000 fs=389.286', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 389.286}
-    - {name: 'nonlinear k_R=10000 fs=457.143', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 457.143}
+    - {name: 'nonlinear k_R=10000 fs=118', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 118.0}
+    - {name: 'nonlinear k_R=10000 fs=186', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 186.0}
+    - {name: 'nonlinear k_R=10000 fs=254', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 254.0}
+    - {name: 'nonlinear k_R=10000 fs=321', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 321.0}
+    - {name: 'nonlinear k_R=10000 fs=389', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 389.0}
+    - {name: 'nonlinear k_R=10000 fs=457', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 457.0}
     - {name: 'nonlinear k_R=10000 fs=525', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 525.0}
-    - {name: 'nonlinear k_R=10000 fs=592.857', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 592.857}
-    - {name: 'nonlinear k_R=10000 fs=660.714', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 660.714}
-    - {name: 'nonlinear k_R=10000 fs=728.571', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 728.571}
-    - {name: 'nonlinear k_R=10000 fs=796.429', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 796.429}
-    - {name: 'nonlinear k_R=10000 fs=864.286', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 864.286}
-    - {name: 'nonlinear k_R=10000 fs=932.143', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 932.143}
+    - {name: 'nonlinear k_R=10000 fs=593', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 593.0}
+    - {name: 'nonlinear k_R=10000 fs=661', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 661.0}
+    - {name: 'nonlinear k_R=10000 fs=729', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 729.0}
+    - {name: 'nonlinear k_R=10000 fs=796', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 796.0}
+    - {name: 'nonlinear k_R=10000 fs=864', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 864.0}
+    - {name: 'nonlinear k_R=10000 fs=932', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 932.0}
     - {name: 'nonlinear k_R=10000 fs=1000', rig: {linear: false, params: {tyre_stiffness: 10000.0}}, fs_model: 1000.0}
     - {name: 'nonlinear k_R=20000 fs=50', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 50.0}
-    - {name: 'nonlinear k_R=20000 fs=117.857', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 117.857}
-    - {name: 'nonlinear k_R=20000 fs=185.714', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 185.714}
-    - {name: 'nonlinear k_R=20000 fs=253.571', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 253.571}
-    - {name: 'nonlinear k_R=20000 fs=321.429', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 321.429}
-    - {name: 'nonlinear k_R=20000 fs=389.286', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 389.286}
-    - {name: 'nonlinear k_R=20000 fs=457.143', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 457.143}
+    - {name: 'nonlinear k_R=20000 fs=118', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 118.0}
+    - {name: 'nonlinear k_R=20000 fs=186', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 186.0}
+    - {name: 'nonlinear k_R=20000 fs=254', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 254.0}
+    - {name: 'nonlinear k_R=20000 fs=321', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 321.0}
+    - {name: 'nonlinear k_R=20000 fs=389', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 389.0}
+    - {name: 'nonlinear k_R=20000 fs=457', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 457.0}
     - {name: 'nonlinear k_R=20000 fs=525', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 525.0}
-    - {name: 'nonlinear k_R=20000 fs=592.857', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 592.857}
-    - {name: 'nonlinear k_R=20000 fs=660.714', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 660.714}
-    - {name: 'nonlinear k_R=20000 fs=728.571', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 728.571}
-    - {name: 'nonlinear k_R=20000 fs=796.429', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 796.429}
-    - {name: 'nonlinear k_R=20000 fs=864.286', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 864.286}
-    - {name: 'nonlinear k_R=20000 fs=932.143', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 932.143}
+    - {name: 'nonlinear k_R=20000 fs=593', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 593.0}
+    - {name: 'nonlinear k_R=20000 fs=661', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 661.0}
+    - {name: 'nonlinear k_R=20000 fs=729', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 729.0}
+    - {name: 'nonlinear k_R=20000 fs=796', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 796.0}
+    - {name: 'nonlinear k_R=20000 fs=864', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 864.0}
+    - {name: 'nonlinear k_R=20000 fs=932', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 932.0}
     - {name: 'nonlinear k_R=20000 fs=1000', rig: {linear: false, params: {tyre_stiffness: 20000.0}}, fs_model: 1000.0}
     - {name: 'nonlinear k_R=40000 fs=50', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 50.0}
-    - {name: 'nonlinear k_R=40000 fs=117.857', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 117.857}
-    - {name: 'nonlinear k_R=40000 fs=185.714', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 185.714}
-    - {name: 'nonlinear k_R=40000 fs=253.571', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 253.571}
-    - {name: 'nonlinear k_R=40000 fs=321.429', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 321.429}
-    - {name: 'nonlinear k_R=40000 fs=389.286', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 389.286}
-    - {name: 'nonlinear k_R=40000 fs=457.143', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 457.143}
+    - {name: 'nonlinear k_R=40000 fs=118', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 118.0}
+    - {name: 'nonlinear k_R=40000 fs=186', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 186.0}
+    - {name: 'nonlinear k_R=40000 fs=254', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 254.0}
+    - {name: 'nonlinear k_R=40000 fs=321', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 321.0}
+    - {name: 'nonlinear k_R=40000 fs=389', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 389.0}
+    - {name: 'nonlinear k_R=40000 fs=457', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 457.0}
     - {name: 'nonlinear k_R=40000 fs=525', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 525.0}
-    - {name: 'nonlinear k_R=40000 fs=592.857', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 592.857}
-    - {name: 'nonlinear k_R=40000 fs=660.714', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 660.714}
-    - {name: 'nonlinear k_R=40000 fs=728.571', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 728.571}
-    - {name: 'nonlinear k_R=40000 fs=796.429', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 796.429}
-    - {name: 'nonlinear k_R=40000 fs=864.286', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 864.286}
-    - {name: 'nonlinear k_R=40000 fs=932.143', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 932.143}
+    - {name: 'nonlinear k_R=40000 fs=593', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 593.0}
+    - {name: 'nonlinear k_R=40000 fs=661', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 661.0}
+    - {name: 'nonlinear k_R=40000 fs=729', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 729.0}
+    - {name: 'nonlinear k_R=40000 fs=796', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 796.0}
+    - {name: 'nonlinear k_R=40000 fs=864', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 864.0}
+    - {name: 'nonlinear k_R=40000 fs=932', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 932.0}
     - {name: 'nonlinear k_R=40000 fs=1000', rig: {linear: false, params: {tyre_stiffness: 40000.0}}, fs_model: 1000.0}
     - {name: 'nonlinear k_R=80000 fs=50', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 50.0}
-    - {name: 'nonlinear k_R=80000 fs=117.857', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 117.857}
-    - {name: 'nonlinear k_R=80000 fs=185.714', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 185.714}
-    - {name: 'nonlinear k_R=80000 fs=253.571', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 253.571}
-    - {name: 'nonlinear k_R=80000 fs=321.429', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 321.429}
-    - {name: 'nonlinear k_R=80000 fs=389.286', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 389.286}
-    - {name: 'nonlinear k_R=80000 fs=457.143', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 457.143}
+    - {name: 'nonlinear k_R=80000 fs=118', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 118.0}
+    - {name: 'nonlinear k_R=80000 fs=186', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 186.0}
+    - {name: 'nonlinear k_R=80000 fs=254', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 254.0}
+    - {name: 'nonlinear k_R=80000 fs=321', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 321.0}
+    - {name: 'nonlinear k_R=80000 fs=389', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 389.0}
+    - {name: 'nonlinear k_R=80000 fs=457', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 457.0}
     - {name: 'nonlinear k_R=80000 fs=525', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 525.0}
-    - {name: 'nonlinear k_R=80000 fs=592.857', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 592.857}
-    - {name: 'nonlinear k_R=80000 fs=660.714', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 660.714}
-    - {name: 'nonlinear k_R=80000 fs=728.571', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 728.571}
-    - {name: 'nonlinear k_R=80000 fs=796.429', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 796.429}
-    - {name: 'nonlinear k_R=80000 fs=864.286', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 864.286}
-    - {name: 'nonlinear k_R=80000 fs=932.143', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 932.143}
+    - {name: 'nonlinear k_R=80000 fs=593', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 593.0}
+    - {name: 'nonlinear k_R=80000 fs=661', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 661.0}
+    - {name: 'nonlinear k_R=80000 fs=729', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 729.0}
+    - {name: 'nonlinear k_R=80000 fs=796', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 796.0}
+    - {name: 'nonlinear k_R=80000 fs=864', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 864.0}
+    - {name: 'nonlinear k_R=80000 fs=932', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 932.0}
     - {name: 'nonlinear k_R=80000 fs=1000', rig: {linear: false, params: {tyre_stiffness: 80000.0}}, fs_model: 1000.0}

@@ -179,9 +179,10 @@ def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
     assert grid["decomposition"] == "structured" and grid["regressors"][0]["class_path"] == "sbtr"
     assert grid["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
     table_6_1 = load_config(root / "sampling_frequency.yaml", full=True)["runs"].values()
-    assert sorted({r["fs_model"] for r in table_6_1}) == pytest.approx(
-        [50.0 + 950.0 * i / 14 for i in range(15)], abs=1e-3
-    )
+    # Table 6.1's 15 rates in [50, 1000] Hz, rounded to whole Hz for exact resampling ratios
+    assert sorted({r["fs_model"] for r in table_6_1}) == [
+        float(round(50.0 + 950.0 * i / 14)) for i in range(15)
+    ]
     assert len(table_6_1) == 150
     merges = load_config(root / "merge_methods.yaml", full=True)["runs"]["Middle"]["grid"]
     assert merges["overlaps"] == pytest.approx([0.99 * i / 19 for i in range(20)], abs=1e-6)

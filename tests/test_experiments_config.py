@@ -100,6 +100,10 @@ def test_wrong_types_are_refused(patch: dict, match: str) -> None:
             {"signals": {"test": {"duration": -1.0}}},
             r"^case 'a': signals.test.duration must be a finite number > 0",
         ),
+        (  # 117.857 / 1000 is no fraction with a small denominator: the resampling fails
+            {"rig": {"fs": 1000.0}, "fs_model": 117.857},
+            r"^case 'a': fs_model 117.857: fs_out / fs_in = 0.117857 has no fraction",
+        ),
     ],
 )
 def test_merged_runs_are_checked(patch: dict, match: str) -> None:

@@ -49,7 +49,7 @@ from torchrr.limits import DriveLimits
 from torchrr.nn.regressors.base import DECOMPOSITIONS
 from torchrr.reconstruct import resolve_regressor
 from torchrr.rig import QuarterCarParams
-from torchrr.signals import GENERATORS
+from torchrr.signals import GENERATORS, rational_ratio
 from torchrr.signals.integrate import DETREND_METHODS, RULES
 
 Positive = restricted_number_type(
@@ -786,6 +786,12 @@ def _check_run(run: Mapping[str, Any], where: str) -> None:
         None,
     ):
         raise ValueError(f"{where}: rig.rtol, rig.atol and rig.max_step need rig.method 'rk45'.")
+    if run["fs_model"] is not None and run["fs_model"] != rig["fs"]:
+        # Refused here rather than when the case's signals are resampled, after simulation.
+        try:
+            rational_ratio(float(rig["fs"]), float(run["fs_model"]))
+        except ValueError as err:
+            raise ValueError(f"{where}: fs_model {run['fs_model']!r}: {err}") from None
     _check_grid(run, where)
     _check_signals(run, where)
     if run.get("limits") is not None:
