@@ -55,12 +55,14 @@ quick:
 full_note: >
   Rates and grids as Table 6.1: rig at 1 kHz, 15 model rates in [50, 1000] Hz (rounded to
   whole Hz, so that each resampling ratio is an exact fraction), k_R in
-  {5, 10, 20, 40, 80} x 10^3 N/m, linear and nonlinear (150 cases), T_w = 6 s, SBTR along the
+  {5, 10, 20, 40, 80} x 10^3 N/m, linear and nonlinear, T_w = 6 s, SBTR along the
   eq. 5.1 latent grid, decomposed by the structured route (eigh of X'X and Y'Y from the
   signals) with the singular-value cutoff rtol = 1e-5 of max_overlap_nonlinear. Road: ISO
   8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. With the
   chapter-5 fixes: the APRBS drives sampled through the anti-aliasing filter and the
-  training record windowed as recorded (padded: [val, test]).
+  training record windowed as recorded (padded: [val, test]). The linear car also runs at
+  25 and 37.5 Hz (160 cases in all): Table 6.2's linear f_1% lie at 27-52 Hz, at or below
+  the grid's lowest rate.
 full:
   rig: {fs: 1000.0}
   signals:
@@ -73,6 +75,8 @@ full:
     regressors:
       - {class_path: sbtr, init_args: {rtol: 1.0e-5}}
   cases:
+    - {name: 'linear k_R=5000 fs=25', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 25.0}
+    - {name: 'linear k_R=5000 fs=37.5', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 37.5}
     - {name: 'linear k_R=5000 fs=50', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 50.0}
     - {name: 'linear k_R=5000 fs=118', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 118.0}
     - {name: 'linear k_R=5000 fs=186', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 186.0}
@@ -88,6 +92,8 @@ full:
     - {name: 'linear k_R=5000 fs=864', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 864.0}
     - {name: 'linear k_R=5000 fs=932', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=5000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 5000.0}}, fs_model: 1000.0}
+    - {name: 'linear k_R=10000 fs=25', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 25.0}
+    - {name: 'linear k_R=10000 fs=37.5', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 37.5}
     - {name: 'linear k_R=10000 fs=50', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 50.0}
     - {name: 'linear k_R=10000 fs=118', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 118.0}
     - {name: 'linear k_R=10000 fs=186', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 186.0}
@@ -103,6 +109,8 @@ full:
     - {name: 'linear k_R=10000 fs=864', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 864.0}
     - {name: 'linear k_R=10000 fs=932', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=10000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 10000.0}}, fs_model: 1000.0}
+    - {name: 'linear k_R=20000 fs=25', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 25.0}
+    - {name: 'linear k_R=20000 fs=37.5', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 37.5}
     - {name: 'linear k_R=20000 fs=50', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 50.0}
     - {name: 'linear k_R=20000 fs=118', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 118.0}
     - {name: 'linear k_R=20000 fs=186', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 186.0}
@@ -118,6 +126,8 @@ full:
     - {name: 'linear k_R=20000 fs=864', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 864.0}
     - {name: 'linear k_R=20000 fs=932', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=20000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 20000.0}}, fs_model: 1000.0}
+    - {name: 'linear k_R=40000 fs=25', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 25.0}
+    - {name: 'linear k_R=40000 fs=37.5', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 37.5}
     - {name: 'linear k_R=40000 fs=50', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 50.0}
     - {name: 'linear k_R=40000 fs=118', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 118.0}
     - {name: 'linear k_R=40000 fs=186', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 186.0}
@@ -133,6 +143,8 @@ full:
     - {name: 'linear k_R=40000 fs=864', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 864.0}
     - {name: 'linear k_R=40000 fs=932', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 932.0}
     - {name: 'linear k_R=40000 fs=1000', rig: {linear: true, params: {tyre_stiffness: 40000.0}}, fs_model: 1000.0}
+    - {name: 'linear k_R=80000 fs=25', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 25.0}
+    - {name: 'linear k_R=80000 fs=37.5', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 37.5}
     - {name: 'linear k_R=80000 fs=50', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 50.0}
     - {name: 'linear k_R=80000 fs=118', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 118.0}
     - {name: 'linear k_R=80000 fs=186', rig: {linear: true, params: {tyre_stiffness: 80000.0}}, fs_model: 186.0}

@@ -179,11 +179,13 @@ def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
     assert grid["decomposition"] == "structured" and grid["regressors"][0]["class_path"] == "sbtr"
     assert grid["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
     table_6_1 = load_config(root / "sampling_frequency.yaml", full=True)["runs"].values()
-    # Table 6.1's 15 rates in [50, 1000] Hz, rounded to whole Hz for exact resampling ratios
-    assert sorted({r["fs_model"] for r in table_6_1}) == [
-        float(round(50.0 + 950.0 * i / 14)) for i in range(15)
-    ]
-    assert len(table_6_1) == 150
+    # Table 6.1's 15 rates in [50, 1000] Hz, rounded to whole Hz for exact resampling
+    # ratios, and 25 and 37.5 Hz for the linear car, whose f_1% lie at 27-52 Hz
+    table_6_1_rates = [float(round(50.0 + 950.0 * i / 14)) for i in range(15)]
+    for linear, below in ((True, [25.0, 37.5]), (False, [])):
+        rates = sorted(r["fs_model"] for r in table_6_1 if r["rig"]["linear"] is linear)
+        assert rates == sorted(5 * (below + table_6_1_rates))
+    assert len(table_6_1) == 160
     merges = load_config(root / "merge_methods.yaml", full=True)["runs"]["Middle"]["grid"]
     assert merges["overlaps"] == pytest.approx([0.99 * i / 19 for i in range(20)], abs=1e-6)
     table_7_1 = load_config(root / "regressors_nonlinearity.yaml", full=True)["runs"]
