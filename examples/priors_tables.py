@@ -10,10 +10,11 @@ Computes, with :mod:`torchrr.priors`:
   several damping constants b_A;
 
 and, when the study results exist, the ratios r_f = [f_1% / f_method] (eq. 6.2) and
-r_t = [t_1% / t_method] (eq. 6.3; inverted, marked *, when t_method > t_1%), with f_1% and
-t_1% read from ``runs/sampling_frequency`` and ``runs/window_length``: the lowest model rate
-or shortest window at which the validation spring-deflection MFFE is at most 1 %, linearly
-interpolated between grid points (``-`` when the grid never reaches 1 %).
+r_t = [t_1% / t_method] (eq. 6.3; inverted, marked *, when t_method > t_1%), rounded up as
+the dissertation's tables are, with f_1% and t_1% read from ``runs/sampling_frequency``
+and ``runs/window_length``: the lowest model rate or shortest window at which the
+validation spring-deflection MFFE is at most 1 %, linearly interpolated between grid points
+(``-`` when the grid never reaches 1 %).
 
 Run: ``python examples/priors_tables.py [--fs 1000] [--runs runs] [--out FILE.md]``.
 """
@@ -51,12 +52,14 @@ def _aprbs_response(params: QuarterCarParams, fs: float) -> tuple[torch.Tensor, 
 
 
 def _ratio(target: float | None, method: float, *, allow_inverse: bool = False) -> str:
+    # Rounded up, as Table 6.4's caption says and both tables' numbers show (67.39 / 62.50 is
+    # printed as 2 in Table 6.2), though the text of eq. 6.2 says the nearest integer.
     if target is None or not math.isfinite(method) or method <= 0:
         return "-"
     r = target / method
     if allow_inverse and r < 1:
-        return f"{round(1 / r)}*"
-    return str(round(r))
+        return f"{math.ceil(1 / r)}*"
+    return str(math.ceil(r))
 
 
 def _first_reach(xs: list[float], ys: list[float], level: float = 1.0) -> float | None:
@@ -172,8 +175,8 @@ def main(argv: list[str] | None = None) -> int:
             table_6_2(args.fs, f1),
             f"## Table 6.4: window-length suggestions [s] (prior tests at {args.fs:g} Hz)",
             table_6_4(args.fs, t1),
-            "r_f = round(f_1% / f_method) (eq. 6.2), r_t = round(t_1% / t_method) (eq. 6.3); "
-            "* marks an inverted ratio. f_1% and t_1% come from the reduced studies in "
+            "r_f = ceil(f_1% / f_method) (eq. 6.2), r_t = ceil(t_1% / t_method) (eq. 6.3); "
+            "* marks an inverted ratio. f_1% and t_1% come from the studies in "
             f"{args.runs}/ (validation spring-deflection MFFE <= 1 %); '-' where not reached.",
         ]
     )

@@ -239,3 +239,14 @@ def test_column_drive_places_each_window_column():
     windows = torch.arange(4 * 3, dtype=torch.float64).reshape(1, 4, 3)
     drive = module.column_drive(windows, 2, length=6)
     assert drive[0, 0].tolist() == [0.0, 0.0, 2.0, 5.0, 8.0, 11.0]
+
+
+def test_priors_ratios_round_up_as_the_dissertation_tables_do():
+    """Table 6.2 prints 67.39 / 62.50 = 1.08 as r_f = 2 and 67.39 / 4.65 = 14.5 as 15."""
+    tables = example("priors_tables")
+    assert tables._ratio(67.39, 62.50) == "2"
+    assert tables._ratio(67.39, 4.65) == "15"
+    assert tables._ratio(3.0, 9.2, allow_inverse=True) == "4*"
+    assert tables._ratio(None, 1.0) == "-"
+    assert tables._first_reach([1.0, 2.0, 3.0], [3.0, 2.0, 0.0]) == pytest.approx(2.5)
+    assert tables._first_reach([1.0, 2.0], [3.0, 2.0]) is None
