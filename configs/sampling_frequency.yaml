@@ -61,7 +61,7 @@ full_note: >
   8608 class C at 10 m/s, band cut at 2.5 cycles/m (25 Hz), as in the default. With the
   chapter-5 fixes: the APRBS drives sampled through the anti-aliasing filter and the
   training record windowed as recorded (padded: [val, test]). The linear car also runs at
-  25 and 37.5 Hz (160 cases in all): Table 6.2's linear f_1% lie at 27-52 Hz, at or below
+  25 and 37.5 Hz (160 cases in all): Table 6.2's linear f_1% lie at 27-52 Hz, near or below
   the grid's lowest rate.
 full:
   rig: {fs: 1000.0}
