@@ -26,3 +26,16 @@ def run_blocks(blocks: Mapping[str, Callable[[], object]], names: list[str]) -> 
 def percents(values: Iterable[float], spec: str = ".2f") -> str:
     """Per-output MFFEs as ``"a / b"``, for the scripts' printed rows."""
     return " / ".join(format(v, spec) for v in values)
+
+
+def first_reach(xs: Iterable[float], ys: Iterable[float], level: float = 1.0) -> float | None:
+    """First x at which y falls to ``level``, linearly interpolated between grid points
+    (how Tables 6.2 and 6.4 read f_1% and t_1%); ``None`` when y never gets there."""
+    pairs = sorted(zip(xs, ys))
+    for i, (x, y) in enumerate(pairs):
+        if y <= level:
+            if i == 0:
+                return x
+            x0, y0 = pairs[i - 1]
+            return x0 + (x - x0) * (y0 - level) / (y0 - y)
+    return None

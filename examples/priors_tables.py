@@ -28,6 +28,7 @@ import math
 from pathlib import Path
 
 import torch
+from _blocks import first_reach
 
 from torchrr.priors import autocorrelation_frequency, correlation_window_length, step_response_times
 from torchrr.rig import QuarterCar, QuarterCarParams
@@ -62,18 +63,6 @@ def _ratio(target: float | None, method: float, *, allow_inverse: bool = False) 
     return str(math.ceil(r))
 
 
-def _first_reach(xs: list[float], ys: list[float], level: float = 1.0) -> float | None:
-    """First x at which y falls to ``level`` (linear interpolation between grid points)."""
-    pairs = sorted(zip(xs, ys))
-    for i, (x, y) in enumerate(pairs):
-        if y <= level:
-            if i == 0:
-                return x
-            x0, y0 = pairs[i - 1]
-            return x0 + (x - x0) * (y0 - level) / (y0 - y)
-    return None
-
-
 def f_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
     """f_1% per (linear|nonlinear, k_R) from the sampling-frequency study's results."""
     path = runs / "sampling_frequency" / "results.json"
@@ -87,7 +76,7 @@ def f_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
         xs, ys = curves.setdefault(key, ([], []))
         xs.append(float(fs.split("=")[1]))
         ys.append(case["mffe"]["val"]["spring_defl"])
-    return {k: _first_reach(*v) for k, v in curves.items()}
+    return {k: first_reach(*v) for k, v in curves.items()}
 
 
 def t_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
@@ -111,7 +100,7 @@ def t_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
                 t = float(row["window_length_s"])
                 v = float(row["val_spring_defl"])
                 best[t] = min(best.get(t, math.inf), v)
-        out[(lin, float(b.split("=")[1]))] = _first_reach(list(best), list(best.values()))
+        out[(lin, float(b.split("=")[1]))] = first_reach(list(best), list(best.values()))
     return out
 
 

@@ -6,6 +6,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -248,5 +249,25 @@ def test_priors_ratios_round_up_as_the_dissertation_tables_do():
     assert tables._ratio(67.39, 4.65) == "15"
     assert tables._ratio(3.0, 9.2, allow_inverse=True) == "4*"
     assert tables._ratio(None, 1.0) == "-"
-    assert tables._first_reach([1.0, 2.0, 3.0], [3.0, 2.0, 0.0]) == pytest.approx(2.5)
-    assert tables._first_reach([1.0, 2.0], [3.0, 2.0]) is None
+    blocks = example("_blocks")
+    assert blocks.first_reach([1.0, 2.0, 3.0], [3.0, 2.0, 0.0]) == pytest.approx(2.5)
+    assert blocks.first_reach([3.0, 1.0, 2.0], [0.5, 3.0, 2.0]) == pytest.approx(2 + 2 / 3)
+    assert blocks.first_reach([1.0, 2.0], [3.0, 2.0]) is None
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_chapter6_crossings_unpadded_validation_delays_the_low_damping_crossing(at_root):
+    """Table 6.4's linear b_A = 125 at 50 Hz, on the two windows around its crossing: with the
+    validation record padded as shipped the curve crosses 1 % between them (5.09 s), windowed
+    as recorded it stays above 1.4 % on both (docs/results.md, section 6.2)."""
+    module = example("chapter6_crossings")
+    cases = [module.dead_case(125.0, "auto"), module.dead_case(125.0, 0.0)]
+    raw = module.linear_config(cases)
+    grid = np.linspace(0.1, 15.0, 30)
+    raw["grid"]["window_lengths"] = [float(grid[9]), float(grid[10])]
+    found = module.crossings(raw)
+    padded_t, padded = found["b_A=125 d=auto"]
+    bare_t, bare = found["b_A=125 d=0.0"]
+    assert padded_t == pytest.approx(5.09, abs=0.01)
+    assert bare_t is None and min(bare.values()) > 1.4
+    assert all(bare[w] > padded[w] for w in padded)

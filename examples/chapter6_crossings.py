@@ -1,0 +1,350 @@
+"""Tables 6.2 and 6.4's f_1% and t_1%: the experiments behind their open rows in
+docs/results.md (sections 6.1 and 6.2).
+
+t_1% is the shortest window whose validation spring-deflection MFFE (best L) reaches 1 %,
+interpolated linearly between grid points (f_1% likewise the lowest model rate). Each block
+reruns ``configs/window_length.yaml`` (the last one ``configs/sampling_frequency.yaml``)
+through the study runner with one setting changed:
+
+- ``dead``: the linear car at 50 Hz on Table 6.3's whole grid (30 windows in [0.1, 15] s),
+  every b_A, with the validation record padded by ``d`` seconds of rest before and after
+  (section 4.1.4; ``auto``, the shipped value, is as long as the longest window, and 0 s
+  windows the recorded 15.9 s alone). At 50 Hz the b_A = 125 crossing is that of 350 Hz
+  (5.09 against 5.02 s), so the rate is not what changes. About 6 minutes.
+- ``record``: the same linear cars with the training record padded as well (the shipped
+  full section windows it as recorded, as Table 5.12's n does), printing t_1% and the
+  validation MFFE at the two longest windows, where section 6.2.2 has the overfitting jump
+  (13.15 s, half the record). About 3 minutes.
+- ``floor``: how far Simulink-like simulation moves the responses themselves: the MFFE
+  between the shipped rig (exact for the linear car, RK4 for the nonlinear one) and a
+  variable-step solver at Simulink's default tolerance (``method="rk45"``, rtol 1e-3,
+  interpolated at the samples), on the training and validation drives. Seconds.
+- ``solver``: the ``dead`` study at d = 2 s (1.5 s and more leave t_1% where it is, and the
+  variable-step rig's cost grows with the record) with that rig for every set and the
+  scoring loop, beside the shipped rig. About 20 minutes.
+- ``solver350``: the same two rigs at 350 Hz (the ``full:`` section) for b_A = 125 on the
+  grid windows 5.24, 7.29 and 9.86 s. About 11 minutes.
+- ``solver_nonlinear``: the two rigs for the nonlinear car at 400 Hz, d = 2 s, b_A = 1000
+  on the windows 1.66-2.71 s and b_A = 500 on 2.19-6.35 s. About 25 minutes.
+- ``draws``: the linear b_A = 125 car as in ``dead`` (shipped padding), for the shipped
+  training / validation APRBS draw and nine others (seeds 100-117). About 2.5 minutes.
+- ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
+  the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
+  the shipped draw and up to five others. About 45 minutes.
+- ``rates``: ``sampling_frequency --full`` (rig at 1 kHz, T_w = 6 s) on the variable-step
+  rig, at the rates around the crossings of the nonlinear k_R = 5000 car (for which Table
+  6.2 gives none), the nonlinear k_R = 10000 car and the linear k_R = 5000 car. About
+  10 minutes.
+
+Run: ``python examples/chapter6_crossings.py [block ...]`` (all when none).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import yaml
+from _blocks import first_reach, run_blocks
+
+from torchrr.experiments import run_study
+from torchrr.experiments.files import slug
+from torchrr.experiments.runner import make_drive
+from torchrr.functional import mffe
+from torchrr.rig import QuarterCar, QuarterCarParams
+from torchrr.signals import pad
+
+CONFIG = Path("configs/window_length.yaml")
+DAMPINGS = (125.0, 250.0, 500.0, 1000.0, 2000.0)  # Table 6.3's b_A [N s/m]
+DEAD_TIMES = ("auto", 0.0, 0.5, 1.0, 1.5, 2.0, 4.0)  # validation padding [s]
+LINEAR_GRID = {"start": 0.1, "stop": 15.0, "num": 30}  # Table 6.3, linear
+NONLINEAR_GRID = np.linspace(0.1, 10.0, 20)  # Table 6.3, nonlinear
+# Per nonlinear b_A: the indices into NONLINEAR_GRID around its crossings here and in
+# Table 6.4, and how many other draws to run.
+NONLINEAR_WINDOWS = {
+    1000.0: ((3, 4, 5), 5),
+    250.0: ((3, 4, 5, 6), 5),
+    500.0: ((4, 5, 6, 7, 8), 5),
+    125.0: ((12, 13), 4),
+}
+# Per (car, k_R): the model rates [Hz] around its crossing, and Table 6.2's f_1%.
+RATES = {
+    ("nonlinear", 5000.0): (118.0, 186.0, 254.0, 389.0),
+    ("nonlinear", 10000.0): (118.0, 186.0),
+    ("linear", 5000.0): (25.0, 37.5, 50.0),
+}
+TABLE_6_2 = {("nonlinear", 5000.0): None, ("nonlinear", 10000.0): 130.66, ("linear", 5000.0): 27.2}
+TABLE_6_4 = {
+    ("linear", 125.0): 10.49,
+    ("linear", 250.0): 3.96,
+    ("linear", 500.0): 3.89,
+    ("linear", 1000.0): 3.88,
+    ("linear", 2000.0): 3.24,
+    ("nonlinear", 125.0): 6.85,
+    ("nonlinear", 250.0): 2.44,
+    ("nonlinear", 500.0): 8.36,
+    ("nonlinear", 1000.0): 7.07,
+    ("nonlinear", 2000.0): 2.44,
+}
+
+
+def draw_signals(draw: int | None) -> dict:
+    """Case-level signal seeds: ``None`` keeps the shipped draw (training 0, validation 1)."""
+    if draw is None:
+        return {}
+    return {"train": {"seed": 100 + 2 * draw}, "val": {"seed": 101 + 2 * draw}}
+
+
+def linear_config(cases: list[dict]) -> dict:
+    """The reduced study at 50 Hz with the full section's drive and record fixes and Table
+    6.3's whole linear grid."""
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_windows"
+    raw["signals"]["padded"] = ["val", "test"]
+    raw["signals"]["train"]["antialias"] = True
+    raw["signals"]["val"]["antialias"] = True
+    raw["grid"]["window_lengths"] = dict(LINEAR_GRID)
+    raw["cases"] = cases
+    for key in ("full", "full_note", "quick"):
+        raw.pop(key, None)
+    return raw
+
+
+def dead_case(damping: float, dead: float | str) -> dict:
+    """A linear case with the validation record padded by ``dead`` seconds (or ``auto``)."""
+    rig = {"linear": True, "params": {"damping": damping}}
+    found = {"name": f"b_A={damping:g} d={dead}", "rig": rig}
+    if dead == 0.0:
+        found["signals"] = {"padded": ["test"]}
+    elif dead != "auto":
+        # The shipped 10 s road, padded by less than the longest window, would be shorter
+        # than the windows the search may choose; the test set does not enter t_1%.
+        found["signals"] = {"dead_time": dead, "test": {"duration": 16.0}}
+    return found
+
+
+Curve = dict[float, float]
+
+
+def crossings(raw: dict, *, full: bool = False) -> dict[str, tuple[float | None, Curve]]:
+    """Run the study on ``raw``; per case, t_1% and the curve {T_w: best validation Δz MFFE}."""
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+        path = Path(tmp) / "config.yaml"
+        path.write_text(yaml.safe_dump(raw, sort_keys=False))
+        results = run_study(path, out=Path(tmp) / "out", full=full, executor=pool)
+        found = {}
+        for name in results["cases"]:
+            curve: Curve = {}
+            with (Path(tmp) / "out" / f"grid_{slug(name)}.csv").open() as fh:
+                for row in csv.DictReader(fh):
+                    t = round(float(row["window_length_s"]), 2)
+                    curve[t] = min(curve.get(t, math.inf), float(row["val_spring_defl"]))
+            found[name] = (first_reach(list(curve), list(curve.values())), curve)
+    return found
+
+
+def show(t: float | None) -> str:
+    return "-" if t is None else f"{t:.2f}"
+
+
+def dead() -> None:
+    cases = [dead_case(b, d) for d in DEAD_TIMES for b in DAMPINGS]
+    found = crossings(linear_config(cases))
+    print("Linear car, 50 Hz, 30 windows in [0.1, 15] s: t_1% [s] against validation dead time d")
+    print("| b_A | " + " | ".join(f"d = {d}" for d in DEAD_TIMES) + " | Table 6.4 |")
+    print("|---:|" + "---:|" * (len(DEAD_TIMES) + 1))
+    for b in DAMPINGS:
+        row = [show(found[f"b_A={b:g} d={d}"][0]) for d in DEAD_TIMES]
+        print(f"| {b:g} | " + " | ".join(row) + f" | {TABLE_6_4[('linear', b)]} |")
+
+
+def floor() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    print("Variable-step (rk45, rtol 1e-3) against the shipped rig: response MFFE [%], z̈_A / Δz")
+    for linear, fs in ((True, 50.0), (True, 350.0), (False, 400.0)):
+        for b in DAMPINGS:
+            params = QuarterCarParams(damping=b)
+            params = params.linear() if linear else params
+            found = []
+            for name in ("train", "val"):
+                u = make_drive(dict(raw["signals"][name], antialias=True), fs, name, 0)
+                u, mask = pad(u, 2.0, fs)
+                shipped = QuarterCar(params, fs=fs)(u)[..., mask]
+                variable = QuarterCar(params, fs=fs, method="rk45")(u)[..., mask]
+                found.append(" / ".join(f"{v:.3f}" for v in mffe(shipped, variable)[0].tolist()))
+            car = "linear" if linear else "nonlinear"
+            print(f"  {car} {fs:g} Hz, b_A = {b:g}: train {found[0]}, val {found[1]}")
+
+
+def solver() -> None:
+    cases = []
+    for method in ("auto", "rk45"):
+        for b in DAMPINGS:
+            found = dead_case(b, 2.0)
+            found["name"] = f"b_A={b:g} {method}"
+            found["rig"]["method"] = method
+            cases.append(found)
+    found = crossings(linear_config(cases))
+    print("Linear car, 50 Hz, d = 2 s: t_1% [s], shipped rig / variable-step rig (rk45)")
+    for b in DAMPINGS:
+        shipped, variable = (found[f"b_A={b:g} {m}"] for m in ("auto", "rk45"))
+        longest = max(w for w in shipped[1] if w < 12.5)  # below the overfitting jump
+        print(
+            f"  b_A = {b:g}: {show(shipped[0])} / {show(variable[0])} (Table 6.4: "
+            f"{TABLE_6_4[('linear', b)]}); val Δz at {longest:.2f} s {shipped[1][longest]:.2f}"
+            f" / {variable[1][longest]:.2f} %"
+        )
+
+
+def solver350() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_solver"
+    grid = np.linspace(LINEAR_GRID["start"], LINEAR_GRID["stop"], LINEAR_GRID["num"])
+    windows = [round(float(grid[i]), 6) for i in (10, 14, 19)]
+    cases = []
+    for method in ("auto", "rk45"):
+        found = dead_case(125.0, 2.0)
+        found["name"] = f"b_A=125 {method}"
+        found["rig"].update(fs=350.0, method=method)
+        found["grid"] = {"window_lengths": windows}
+        cases.append(found)
+    raw["full"]["cases"] = cases
+    found = crossings(raw, full=True)
+    print("Linear car, b_A = 125, 350 Hz, d = 2 s: best validation Δz MFFE [%]")
+    for name, (_, curve) in found.items():
+        print(f"  {name}: " + ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items())))
+
+
+def solver_nonlinear() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_solver_nonlinear"
+    cases = []
+    for b, indices in ((1000.0, (3, 4, 5)), (500.0, (4, 6, 8, 10, 12))):
+        windows = [round(float(NONLINEAR_GRID[i]), 6) for i in indices]
+        for method in ("auto", "rk45"):
+            found = dead_case(b, 2.0)
+            found["name"] = f"b_A={b:g} {method}"
+            found["rig"].update(linear=False, fs=400.0, method=method)
+            found["grid"] = {"window_lengths": windows}
+            cases.append(found)
+    raw["full"]["cases"] = cases
+    found = crossings(raw, full=True)
+    print("Nonlinear car, 400 Hz, d = 2 s: best validation Δz MFFE [%], shipped rig / rk45")
+    for name, (_, curve) in found.items():
+        print(f"  {name}: " + ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items())))
+
+
+def record() -> None:
+    cases = [
+        {
+            "name": f"b_A={b:g} training padded",
+            "rig": {"linear": True, "params": {"damping": b}},
+            "signals": {"padded": ["train", "val", "test"]},
+        }
+        for b in DAMPINGS
+    ]
+    found = crossings(linear_config(cases))
+    print("Linear car, 50 Hz, training record padded: t_1% [s], validation Δz MFFE [%] at")
+    print("the two longest windows (as recorded, the shipped runs jump there from 12.9 s on)")
+    for b in DAMPINGS:
+        t, curve = found[f"b_A={b:g} training padded"]
+        longest = ", ".join(f"{w:.2f} s: {curve[w]:.2f}" for w in sorted(curve)[-2:])
+        print(f"  b_A = {b:g}: t_1% {show(t)} (Table 6.4: {TABLE_6_4[('linear', b)]}); {longest}")
+
+
+def draws() -> None:
+    cases = [
+        {
+            "name": f"draw={'shipped' if d is None else d}",
+            "rig": {"linear": True, "params": {"damping": 125.0}},
+            "signals": draw_signals(d),
+        }
+        for d in (None, *range(9))
+    ]
+    found = crossings(linear_config(cases))
+    print("Linear car, b_A = 125, 50 Hz, 30 windows in [0.1, 15] s: t_1% [s] per APRBS draw")
+    for name, (t, _) in found.items():
+        print(f"  {name}: {show(t)}")
+    reached = [t for t, _ in found.values() if t is not None]
+    table = TABLE_6_4[("linear", 125.0)]
+    print(f"  range {min(reached):.2f}-{max(reached):.2f} s; Table 6.4: {table} s")
+
+
+def nonlinear() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_nonlinear"
+    cases = []
+    for b, (indices, others) in NONLINEAR_WINDOWS.items():
+        windows = [round(float(NONLINEAR_GRID[i]), 6) for i in indices]
+        for d in (None, *range(others)):
+            cases.append(
+                {
+                    "name": f"b_A={b:g} draw={'shipped' if d is None else d}",
+                    "rig": {"linear": False, "fs": 400.0, "params": {"damping": b}},
+                    "grid": {"window_lengths": windows},
+                    "signals": draw_signals(d),
+                }
+            )
+    raw["full"]["cases"] = cases
+    found = crossings(raw, full=True)
+    print("Nonlinear car, 400 Hz, deciding windows of Table 6.3's grid: best val. Δz MFFE [%]")
+    for name, (t, curve) in found.items():
+        points = ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items()))
+        # Below 1 % already at the first window run: the crossing lies at or before it.
+        reach = f"<= {t:.2f}" if t is not None and t == min(curve) else show(t)
+        print(f"  {name}: {points}; t_1%: {reach}")
+    for b in NONLINEAR_WINDOWS:
+        print(f"  Table 6.4, b_A = {b:g}: {TABLE_6_4[('nonlinear', b)]} s")
+
+
+def rates() -> None:
+    raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
+    raw["name"] = "chapter6_rates"
+    raw["full"]["cases"] = [
+        {
+            "name": f"{car} k_R={k:g} fs={fs:g}",
+            "fs_model": fs,
+            "rig": {"linear": car == "linear", "method": "rk45", "params": {"tyre_stiffness": k}},
+        }
+        for (car, k), grid in RATES.items()
+        for fs in grid
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "config.yaml"
+        path.write_text(yaml.safe_dump(raw, sort_keys=False))
+        results = run_study(path, out=Path(tmp) / "out", full=True)
+    print("Rig at 1 kHz on the variable-step solver (rk45), T_w = 6 s: validation Δz MFFE [%]")
+    for (car, k), grid in RATES.items():
+        scores = [results["cases"][f"{car} k_R={k:g} fs={fs:g}"]["mffe"]["val"] for fs in grid]
+        values = [v["spring_defl"] for v in scores]
+        points = ", ".join(f"{fs:g} Hz: {v:.2f}" for fs, v in zip(grid, values))
+        reach = first_reach(grid, values)
+        # Below 1 % already at the lowest rate run: the crossing lies at or below it.
+        shown = f"<= {reach:g}" if reach == grid[0] else show(reach)
+        print(f"  {car} k_R = {k:g}: {points}; f_1% {shown} (Table 6.2: {TABLE_6_2[car, k]})")
+
+
+BLOCKS = {
+    "dead": dead,
+    "record": record,
+    "floor": floor,
+    "solver": solver,
+    "solver350": solver350,
+    "solver_nonlinear": solver_nonlinear,
+    "draws": draws,
+    "nonlinear": nonlinear,
+    "rates": rates,
+}
+
+
+def main(names: list[str] | None = None) -> None:
+    run_blocks(BLOCKS, list(sys.argv[1:] if names is None else names))
+
+
+if __name__ == "__main__":
+    main()
