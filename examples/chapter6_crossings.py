@@ -201,42 +201,39 @@ def solver() -> None:
         )
 
 
-def solver350() -> None:
+def solver_pairs(title: str, cells: list[tuple[float, dict, list[float]]]) -> None:
+    """The full section at d = 2 s on both rigs, per (b_A, rig settings, windows); prints
+    the best validation Δz MFFE per window."""
     raw = yaml.safe_load(CONFIG.read_text())
     raw["name"] = "chapter6_solver"
-    grid = np.linspace(LINEAR_GRID["start"], LINEAR_GRID["stop"], LINEAR_GRID["num"])
-    windows = [round(float(grid[i]), 6) for i in (10, 14, 19)]
     cases = []
-    for method in ("auto", "rk45"):
-        found = dead_case(125.0, 2.0)
-        found["name"] = f"b_A=125 {method}"
-        found["rig"].update(fs=350.0, method=method)
-        found["grid"] = {"window_lengths": windows}
-        cases.append(found)
-    raw["full"]["cases"] = cases
-    found = crossings(raw, full=True)
-    print("Linear car, b_A = 125, 350 Hz, d = 2 s: best validation Δz MFFE [%]")
-    for name, (_, curve) in found.items():
-        print(f"  {name}: " + ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items())))
-
-
-def solver_nonlinear() -> None:
-    raw = yaml.safe_load(CONFIG.read_text())
-    raw["name"] = "chapter6_solver_nonlinear"
-    cases = []
-    for b, indices in ((1000.0, (3, 4, 5)), (500.0, (4, 6, 8, 10, 12))):
-        windows = [round(float(NONLINEAR_GRID[i]), 6) for i in indices]
+    for b, rig, windows in cells:
         for method in ("auto", "rk45"):
             found = dead_case(b, 2.0)
             found["name"] = f"b_A={b:g} {method}"
-            found["rig"].update(linear=False, fs=400.0, method=method)
+            found["rig"].update(rig, method=method)
             found["grid"] = {"window_lengths": windows}
             cases.append(found)
     raw["full"]["cases"] = cases
     found = crossings(raw, full=True)
-    print("Nonlinear car, 400 Hz, d = 2 s: best validation Δz MFFE [%], shipped rig / rk45")
+    print(f"{title}, d = 2 s: best validation Δz MFFE [%], shipped rig (auto) and rk45")
     for name, (_, curve) in found.items():
         print(f"  {name}: " + ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items())))
+
+
+def solver350() -> None:
+    grid = np.linspace(LINEAR_GRID["start"], LINEAR_GRID["stop"], LINEAR_GRID["num"])
+    windows = [round(float(grid[i]), 6) for i in (10, 14, 19)]
+    solver_pairs("Linear car, 350 Hz", [(125.0, {"fs": 350.0}, windows)])
+
+
+def solver_nonlinear() -> None:
+    rig = {"linear": False, "fs": 400.0}
+    cells = [
+        (b, rig, [round(float(NONLINEAR_GRID[i]), 6) for i in indices])
+        for b, indices in ((1000.0, (3, 4, 5)), (500.0, (4, 6, 8, 10, 12)))
+    ]
+    solver_pairs("Nonlinear car, 400 Hz", cells)
 
 
 def record() -> None:
