@@ -31,6 +31,10 @@ through the study runner with one setting changed:
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
   the shipped draw and up to five others. About 45 minutes.
+- ``max_lag``: Table 6.4's t_phi(u, z) columns: on the 26.3 s training APRBS at 1 kHz, the
+  share of lags between 6 and 13.15 s (past the settling times) at which |phi(u, z)| lies
+  outside the +-1.96 / sqrt(N) band, and the last lag outside it when only lags up to 8, 10
+  or 12 s are searched. Seconds.
 - ``rates``: ``sampling_frequency --full`` (rig at 1 kHz, T_w = 6 s) on the variable-step
   rig, at the rates around the crossings of the nonlinear k_R = 5000 car (for which Table
   6.2 gives none), the nonlinear k_R = 10000 car and the linear k_R = 5000 car. About
@@ -49,6 +53,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import torch
 import yaml
 from _blocks import first_reach, run_blocks
 
@@ -56,8 +61,9 @@ from torchrr.experiments import run_study
 from torchrr.experiments.files import slug
 from torchrr.experiments.runner import make_drive
 from torchrr.functional import mffe
+from torchrr.priors import CONFIDENCE_Z, correlation
 from torchrr.rig import QuarterCar, QuarterCarParams
-from torchrr.signals import pad
+from torchrr.signals import aprbs, pad
 
 CONFIG = Path("configs/window_length.yaml")
 DAMPINGS = (125.0, 250.0, 500.0, 1000.0, 2000.0)  # Table 6.3's b_A [N s/m]
@@ -236,6 +242,41 @@ def solver_nonlinear() -> None:
     solver_pairs("Nonlinear car, 400 Hz", cells)
 
 
+def band_crossings(
+    params: QuarterCarParams, fs: float, searched: tuple[float, ...]
+) -> list[tuple[float, list[float]]]:
+    """Per sensor (z̈_A, Δz) of the car driven by the training APRBS: the share [%] of lags in
+    [6, 13.15] s at which |phi(u, z)| lies outside +-1.96 / sqrt(N), and the last lag
+    outside it [s] when only the lags up to each of ``searched`` [s] are searched."""
+    u = aprbs(26.3, fs, hold=0.2, max_rate=10.0, low=-0.1, high=0.1, seed=0)
+    n = u.shape[-1]
+    with torch.no_grad():
+        z = QuarterCar(params, fs=fs)(u)  # sprung_acc, spring_defl
+    phi = correlation(u[:, :, None, :], z[:, None, :, :], n - 1)[0, 0]
+    found = []
+    for outside in phi.abs() > CONFIDENCE_Z / math.sqrt(n):
+        share = 100 * outside[int(6.0 * fs) : int(13.15 * fs)].double().mean().item()
+        lasts = [torch.nonzero(outside[: int(t * fs) + 1])[-1].item() / fs for t in searched]
+        found.append((share, lasts))
+    return found
+
+
+def max_lag() -> None:
+    searched = (8.0, 10.0, 12.0)
+    print("phi(u, z) on the training APRBS at 1 kHz, z̈_A and Δz: % of lags in [6, 13.15] s")
+    print(f"outside the band; last lag outside it [s] with lags up to {searched} s searched")
+    for linear in (True, False):
+        for b in DAMPINGS:
+            params = QuarterCarParams(damping=b)
+            params = params.linear() if linear else params
+            cells = [
+                f"{share:.0f} %, " + " / ".join(f"{t:.2f}" for t in lasts)
+                for share, lasts in band_crossings(params, 1000.0, searched)
+            ]
+            car = "linear" if linear else "nonlinear"
+            print(f"  {car} b_A = {b:g}: " + "; ".join(cells))
+
+
 def record() -> None:
     cases = [
         {
@@ -335,6 +376,7 @@ BLOCKS = {
     "solver_nonlinear": solver_nonlinear,
     "draws": draws,
     "nonlinear": nonlinear,
+    "max_lag": max_lag,
     "rates": rates,
 }
 

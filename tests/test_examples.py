@@ -271,3 +271,15 @@ def test_chapter6_crossings_unpadded_validation_delays_the_low_damping_crossing(
     assert padded_t == pytest.approx(5.09, abs=0.01)
     assert bare_t is None and min(bare.values()) > 1.4
     assert all(bare[w] > padded[w] for w in padded)
+
+
+def test_chapter6_crossings_phi_band_is_crossed_up_to_the_lag_range_searched():
+    """Table 6.4's t_phi(u, z): long after the car has settled, |phi(u, z)| of the APRBS
+    record keeps leaving the white-noise band, so the last lag outside it is the end of
+    the range searched, whatever that range (docs/results.md, section 6.1)."""
+    module = example("chapter6_crossings")
+    params = module.QuarterCarParams(damping=500.0).linear()
+    searched = (8.0, 10.0, 12.0)
+    for share, lasts in module.band_crossings(params, 1000.0, searched):
+        assert share > 20.0  # a null correlation leaves 5 % outside
+        assert all(end - 0.5 < last <= end for last, end in zip(lasts, searched))
