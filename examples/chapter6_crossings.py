@@ -35,6 +35,9 @@ through the study runner with one setting changed:
   share of lags between 6 and 13.15 s (past the settling times) at which |phi(u, z)| lies
   outside the +-1.96 / sqrt(N) band, and the last lag outside it when only lags up to 8, 10
   or 12 s are searched. Seconds.
+- ``step_record``: Table 6.4's settling-time columns from a 3 s step record instead of
+  ``step_response_times``' 10 s, a response still outside the band at the record's end
+  counting as settled there. Seconds.
 - ``rates``: ``sampling_frequency --full`` (rig at 1 kHz, T_w = 6 s) on the variable-step
   rig, at the rates around the crossings of the nonlinear k_R = 5000 car (for which Table
   6.2 gives none), the nonlinear k_R = 10000 car and the linear k_R = 5000 car. About
@@ -277,6 +280,59 @@ def max_lag() -> None:
             print(f"  {car} b_A = {b:g}: " + "; ".join(cells))
 
 
+TABLE_6_4_SETTLING = {  # t95 z_R, t95 z_A, t99 z_R, t99 z_A [s]
+    ("linear", 125.0): (0.58, 2.86, 0.88, 2.96),
+    ("linear", 250.0): (0.28, 1.53, 0.52, 2.28),
+    ("linear", 500.0): (0.14, 0.90, 0.31, 1.09),
+    ("linear", 1000.0): (0.09, 0.67, 0.21, 1.55),
+    ("linear", 2000.0): (0.20, 0.17, 0.24, 1.33),
+    ("nonlinear", 125.0): (2.91, 2.95, 2.93, 2.96),
+    ("nonlinear", 250.0): (1.93, 2.87, 2.46, 2.94),
+    ("nonlinear", 500.0): (0.95, 1.57, 1.19, 2.22),
+    ("nonlinear", 1000.0): (0.55, 0.74, 0.77, 1.28),
+    ("nonlinear", 2000.0): (0.39, 0.35, 0.43, 0.46),
+}
+
+
+def settling_times(params: QuarterCarParams, duration: float, fs: float = 1000.0) -> list[float]:
+    """t95 z_R, t95 z_A, t99 z_R, t99 z_A [s] of the 0.2 m road step, read on a record of
+    ``duration`` s as :func:`torchrr.priors.step_response_times` reads them, except that a
+    response still outside the band at the record's end counts as settled there (where the
+    library refuses)."""
+    m = round(duration * fs)
+    rig = QuarterCar(params, sensors=("unsprung_disp", "sprung_disp"), fs=fs)
+    with torch.no_grad():
+        y = rig(torch.full((1, 1, m), 0.2, dtype=torch.float64))[0] / 0.2
+    found = []
+    for band in (0.05, 0.01):
+        for row in y:
+            excess = (row - 1.0).abs() - band
+            outside = torch.nonzero(excess > 0).flatten()
+            if outside.numel() == 0:
+                found.append(0.0)
+                continue
+            k = int(outside[-1])
+            if k == m - 1:
+                found.append(m / fs)
+            else:
+                found.append((k + float(excess[k]) / float(excess[k] - excess[k + 1])) / fs)
+    return found
+
+
+def step_record() -> None:
+    print("Table 6.4's settling times [s], t95 z_R / t95 z_A / t99 z_R / t99 z_A:")
+    print("10 s record (the library's default), 3 s record, Table 6.4")
+    for linear in (True, False):
+        for b in DAMPINGS:
+            params = QuarterCarParams(damping=b)
+            params = params.linear() if linear else params
+            car = "linear" if linear else "nonlinear"
+            rows = [settling_times(params, d) for d in (10.0, 3.0)]
+            rows.append(TABLE_6_4_SETTLING[car, b])
+            cells = " | ".join(" / ".join(f"{t:.2f}" for t in row) for row in rows)
+            print(f"  {car} b_A = {b:g}: {cells}")
+
+
 def record() -> None:
     cases = [
         {
@@ -377,6 +433,7 @@ BLOCKS = {
     "draws": draws,
     "nonlinear": nonlinear,
     "max_lag": max_lag,
+    "step_record": step_record,
     "rates": rates,
 }
 

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import torch
 
+from torchrr.priors import step_response_times
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -283,3 +285,18 @@ def test_chapter6_crossings_phi_band_is_crossed_up_to_the_lag_range_searched():
     for share, lasts in module.band_crossings(params, 1000.0, searched):
         assert share > 20.0  # a null correlation leaves 5 % outside
         assert all(end - 0.5 < last <= end for last, end in zip(lasts, searched))
+
+
+def test_chapter6_crossings_three_second_step_record_gives_table_6_4():
+    """Table 6.4's linear b_A = 125 sprung settling times (2.86 / 2.96 s) come from a 3 s
+    step record; our 10 s record sees the mass leave the band again (docs/results.md)."""
+    module = example("chapter6_crossings")
+    params = module.QuarterCarParams(damping=125.0).linear()
+    short = module.settling_times(params, 3.0)
+    long = module.settling_times(params, 10.0)
+    assert short == pytest.approx([0.58, 2.86, 0.88, 2.96], abs=0.015)
+    assert long[1] > 3.3 and long[3] > 5.0
+    # Where the record ends settled, the reading is the library's.
+    settled = step_response_times(params, fs=1000.0, duration=10.0)["sprung"]
+    assert long[1] == pytest.approx(settled.settling_95)
+    assert long[3] == pytest.approx(settled.settling_99)
