@@ -207,6 +207,11 @@ def test_full_section_gives_the_dissertation_scale() -> None:
         run = scaled["runs"][name]
         assert run["rig"]["fs"] == 250.0 and run["grid"]["window_lengths"]["num"] == 5
     assert scaled["reduced"] == "road band" and output_folder(scaled).name == "typed-full"
+    # Cases the full section lists itself keep their own window lengths.
+    own = dict(full, cases=[{"name": "c"}, {"name": "d", "grid": {"window_lengths": [4.5]}}])
+    listed = validate({**raw, "full": own}, full=True)["runs"]
+    assert listed["c"]["grid"]["window_lengths"]["num"] == 5
+    assert listed["d"]["grid"]["window_lengths"] == [4.5]
     with pytest.raises(ValueError, match="exclude each other"):
         validate(raw, quick=True, full=True)
     with pytest.raises(ValueError, match="has no full section"):

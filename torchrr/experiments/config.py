@@ -406,8 +406,8 @@ class StudyConfig(RunConfig, _StudyText):
             (:data:`QUICK_DEFAULTS`, a short explicit latent grid, one repeat).
         full: a partial study config applied with ``--full``: the dissertation's sampling
             rate and grid for a study whose default is reduced (its window lengths replace
-            the cases' own, as the quick section's do), with ``full_note`` saying what still
-            differs.
+            those of the cases it inherits, as the quick section's do; cases it lists
+            itself keep their own), with ``full_note`` saying what still differs.
         full_note: what a ``--full`` run still changes from the dissertation (it replaces
             ``reduced`` in the report).
         out: default output folder.
@@ -878,8 +878,11 @@ def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
 
 
 def _lengths_win(config: dict[str, Any], section: Mapping[str, Any]) -> dict[str, Any]:
-    """The section's window lengths (if it gives them) replace the cases' own."""
+    """The section's window lengths (if it gives them) replace the cases' own, for cases
+    inherited from the study; cases the section lists itself keep theirs."""
     lengths = (section.get("grid") or {}).get("window_lengths")
+    if "cases" in section:
+        return config
     for case in config["cases"]:
         if lengths is not None and isinstance(case.get("grid"), Mapping):
             if "window_lengths" in case["grid"]:
