@@ -28,6 +28,9 @@ through the study runner with one setting changed:
   on the windows 1.66-2.71 s and b_A = 500 on 2.19-6.35 s. About 25 minutes.
 - ``draws``: the linear b_A = 125 car as in ``dead`` (shipped padding), for the shipped
   training / validation APRBS draw and nine others (seeds 100-117). About 2.5 minutes.
+- ``dead_draws``: the validation record windowed as recorded (d = 0), every b_A on the
+  ``draws`` block's ten draws: how far the draw moves the crossings of the curves that
+  d = 0 leaves hovering near 1 %. About 10 minutes.
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
   the shipped draw and up to five others. About 45 minutes.
@@ -369,6 +372,22 @@ def draws() -> None:
     print(f"  range {min(reached):.2f}-{max(reached):.2f} s; Table 6.4: {table} s")
 
 
+def dead_draws(dampings: tuple[float, ...] = DAMPINGS) -> None:
+    cases = []
+    for b in dampings:
+        for d in (None, *range(9)):
+            found = dead_case(b, 0.0)
+            found["name"] = f"b_A={b:g} draw={'shipped' if d is None else d}"
+            found["signals"].update(draw_signals(d))
+            cases.append(found)
+    found = crossings(linear_config(cases))
+    print("Linear car, 50 Hz, validation windowed as recorded (d = 0): t_1% [s] per APRBS draw")
+    for b in dampings:
+        times = [t for name, (t, _) in found.items() if name.startswith(f"b_A={b:g} ")]
+        shown = ", ".join(show(t) for t in times)
+        print(f"  b_A = {b:g}: {shown} (shipped draw first; Table 6.4: {TABLE_6_4['linear', b]})")
+
+
 def nonlinear() -> None:
     raw = yaml.safe_load(CONFIG.read_text())
     raw["name"] = "chapter6_nonlinear"
@@ -431,6 +450,7 @@ BLOCKS = {
     "solver350": solver350,
     "solver_nonlinear": solver_nonlinear,
     "draws": draws,
+    "dead_draws": dead_draws,
     "nonlinear": nonlinear,
     "max_lag": max_lag,
     "step_record": step_record,
