@@ -18,7 +18,8 @@ through the study runner with one setting changed:
 - ``floor``: how far Simulink-like simulation moves the responses themselves: the MFFE
   between the shipped rig (exact for the linear car, RK4 for the nonlinear one) and a
   variable-step solver at Simulink's default tolerance (``method="rk45"``, rtol 1e-3,
-  interpolated at the samples), on the training and validation drives. Seconds.
+  interpolated at the samples), on the training and validation drives, for the cars of
+  Tables 6.3 (b_A) and 6.1 (k_R, at 1 kHz). About 2 minutes.
 - ``solver``: the ``dead`` study at d = 2 s (1.5 s and more leave t_1% where it is, and the
   variable-step rig's cost grows with the record) with that rig for every set and the
   scoring loop, beside the shipped rig. About 20 minutes.
@@ -31,6 +32,11 @@ through the study runner with one setting changed:
 - ``dead_draws``: the validation record windowed as recorded (d = 0), every b_A on the
   ``draws`` block's ten draws: how far the draw moves the crossings of the curves that
   d = 0 leaves hovering near 1 %. About 10 minutes.
+- ``dead_nonlinear``: the nonlinear b_A = 500 and 1000 cars at 400 Hz (the ``full:``
+  section) with the validation record windowed as recorded, on every other grid window
+  from 1.66 to 8.44 s (and 2.19 s): whether d = 0 moves their crossings towards Table 6.4's
+  as it does the linear ones. The padded curves are the side run's (docs/results.md).
+  About 25 minutes.
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
   the shipped draw and up to five others. About 45 minutes.
@@ -73,6 +79,7 @@ from torchrr.signals import aprbs, pad
 
 CONFIG = Path("configs/window_length.yaml")
 DAMPINGS = (125.0, 250.0, 500.0, 1000.0, 2000.0)  # Table 6.3's b_A [N s/m]
+TYRES = (5000.0, 10000.0, 20000.0, 40000.0, 80000.0)  # Table 6.1's k_R [N/m]
 DEAD_TIMES = ("auto", 0.0, 0.5, 1.0, 1.5, 2.0, 4.0)  # validation padding [s]
 LINEAR_GRID = {"start": 0.1, "stop": 15.0, "num": 30}  # Table 6.3, linear
 NONLINEAR_GRID = np.linspace(0.1, 10.0, 20)  # Table 6.3, nonlinear
@@ -175,22 +182,31 @@ def dead() -> None:
         print(f"| {b:g} | " + " | ".join(row) + f" | {TABLE_6_4[('linear', b)]} |")
 
 
-def floor() -> None:
+def solver_floor(params: QuarterCarParams, fs: float) -> list[str]:
+    """z̈_A / Δz MFFE [%] between the shipped rig and the variable-step one on the training
+    and on the validation drive (Table 5.1's APRBS, anti-aliased, 2 s of rest each side)."""
     raw = yaml.safe_load(CONFIG.read_text())
+    found = []
+    for name in ("train", "val"):
+        u = make_drive(dict(raw["signals"][name], antialias=True), fs, name, 0)
+        u, mask = pad(u, 2.0, fs)
+        shipped = QuarterCar(params, fs=fs)(u)[..., mask]
+        variable = QuarterCar(params, fs=fs, method="rk45")(u)[..., mask]
+        found.append(" / ".join(f"{v:.3f}" for v in mffe(shipped, variable)[0].tolist()))
+    return found
+
+
+def floor() -> None:
     print("Variable-step (rk45, rtol 1e-3) against the shipped rig: response MFFE [%], z̈_A / Δz")
-    for linear, fs in ((True, 50.0), (True, 350.0), (False, 400.0)):
-        for b in DAMPINGS:
-            params = QuarterCarParams(damping=b)
-            params = params.linear() if linear else params
-            found = []
-            for name in ("train", "val"):
-                u = make_drive(dict(raw["signals"][name], antialias=True), fs, name, 0)
-                u, mask = pad(u, 2.0, fs)
-                shipped = QuarterCar(params, fs=fs)(u)[..., mask]
-                variable = QuarterCar(params, fs=fs, method="rk45")(u)[..., mask]
-                found.append(" / ".join(f"{v:.3f}" for v in mffe(shipped, variable)[0].tolist()))
-            car = "linear" if linear else "nonlinear"
-            print(f"  {car} {fs:g} Hz, b_A = {b:g}: train {found[0]}, val {found[1]}")
+    for linear in (True, False):
+        car = "linear" if linear else "nonlinear"
+        rates = (50.0, 350.0) if linear else (400.0,)  # Table 6.3's rate, and 50 Hz
+        cars = [(f"{fs:g} Hz, b_A = {b:g}", fs, {"damping": b}) for fs in rates for b in DAMPINGS]
+        cars += [(f"1000 Hz, k_R = {k:g}", 1000.0, {"tyre_stiffness": k}) for k in TYRES]
+        for label, fs, fields in cars:
+            params = QuarterCarParams(**fields)
+            train, val = solver_floor(params.linear() if linear else params, fs)
+            print(f"  {car} {label}: train {train}, val {val}")
 
 
 def solver() -> None:
@@ -388,6 +404,25 @@ def dead_draws(dampings: tuple[float, ...] = DAMPINGS) -> None:
         print(f"  b_A = {b:g}: {shown} (shipped draw first; Table 6.4: {TABLE_6_4['linear', b]})")
 
 
+def dead_nonlinear() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_dead_nonlinear"
+    windows = [round(float(NONLINEAR_GRID[i]), 6) for i in (3, 4, 6, 8, 10, 12, 14, 16)]
+    cases = []
+    for b in (500.0, 1000.0):
+        found = dead_case(b, 0.0)
+        found["rig"].update(linear=False, fs=400.0)
+        found["grid"] = {"window_lengths": windows}
+        cases.append(found)
+    raw["full"]["cases"] = cases
+    found = crossings(raw, full=True)
+    print("Nonlinear car, 400 Hz, validation windowed as recorded: best validation Δz MFFE [%]")
+    for name, (t, curve) in found.items():
+        points = ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items()))
+        b = float(name.split()[0].split("=")[1])
+        print(f"  {name}: {points}; t_1% {show(t)} (Table 6.4: {TABLE_6_4['nonlinear', b]})")
+
+
 def nonlinear() -> None:
     raw = yaml.safe_load(CONFIG.read_text())
     raw["name"] = "chapter6_nonlinear"
@@ -451,6 +486,7 @@ BLOCKS = {
     "solver_nonlinear": solver_nonlinear,
     "draws": draws,
     "dead_draws": dead_draws,
+    "dead_nonlinear": dead_nonlinear,
     "nonlinear": nonlinear,
     "max_lag": max_lag,
     "step_record": step_record,
