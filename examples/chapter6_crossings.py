@@ -2,9 +2,10 @@
 docs/results.md (sections 6.1 and 6.2).
 
 t_1% is the shortest window whose validation spring-deflection MFFE (best L) reaches 1 %,
-interpolated linearly between grid points (f_1% likewise the lowest model rate). Each block
-reruns ``configs/window_length.yaml`` (the last one ``configs/sampling_frequency.yaml``)
-through the study runner with one setting changed:
+interpolated linearly between grid points (f_1% likewise the lowest model rate). Most
+blocks rerun ``configs/window_length.yaml`` (``rates``: ``configs/sampling_frequency.yaml``)
+through the study runner with one setting changed; ``floor``, ``max_lag`` and
+``step_record`` compute from the rig and the prior tests directly:
 
 - ``dead``: the linear car at 50 Hz on Table 6.3's whole grid (30 windows in [0.1, 15] s),
   every b_A, with the validation record padded by ``d`` seconds of rest before and after
@@ -26,7 +27,7 @@ through the study runner with one setting changed:
 - ``solver350``: the same two rigs at 350 Hz (the ``full:`` section) for b_A = 125 on the
   grid windows 5.24, 7.29 and 9.86 s. About 11 minutes.
 - ``solver_nonlinear``: the two rigs for the nonlinear car at 400 Hz, d = 2 s, b_A = 1000
-  on the windows 1.66-2.71 s and b_A = 500 on 2.19-6.35 s. About 25 minutes.
+  on the windows 1.66-2.71 s and b_A = 500 on 2.19-6.35 s. About 12 minutes.
 - ``draws``: the linear b_A = 125 car as in ``dead`` (shipped padding), for the shipped
   training / validation APRBS draw and nine others (seeds 100-117). About 2.5 minutes.
 - ``dead_draws``: the validation record windowed as recorded (d = 0), every b_A on the
@@ -34,12 +35,12 @@ through the study runner with one setting changed:
   d = 0 leaves hovering near 1 %. About 10 minutes.
 - ``dead_nonlinear``: the nonlinear b_A = 500 and 1000 cars at 400 Hz (the ``full:``
   section) with the validation record windowed as recorded, on every other grid window
-  from 1.66 to 8.44 s (and 2.19 s): whether d = 0 moves their crossings towards Table 6.4's
+  from 2.19 to 8.44 s and on 1.66 s: whether d = 0 moves their crossings towards Table 6.4's
   as it does the linear ones. The padded curves are the side run's (docs/results.md).
   About 25 minutes.
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
-  the shipped draw and up to five others. About 45 minutes.
+  the shipped draw and up to five others. About 25 minutes.
 - ``max_lag``: Table 6.4's t_phi(u, z) columns: on the 26.3 s training APRBS at 1 kHz, the
   share of lags between 6 and 13.15 s (past the settling times) at which |phi(u, z)| lies
   outside the +-1.96 / sqrt(N) band, and the last lag outside it when only lags up to 8, 10
