@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import math
 import warnings
 from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 
 import torch
 
@@ -39,3 +42,14 @@ def first_reach(xs: Iterable[float], ys: Iterable[float], level: float = 1.0) ->
             x0, y0 = pairs[i - 1]
             return x0 + (x - x0) * (y0 - level) / (y0 - y)
     return None
+
+
+def best_per_window(grid_csv: Path, column: str = "val_spring_defl") -> dict[float, float]:
+    """A study's ``grid_<case>.csv`` read as {T_w [s]: lowest ``column`` over its other
+    hyper-parameters}, the MFFE-against-window curve of Figs. 6.6 and 6.8."""
+    best: dict[float, float] = {}
+    with grid_csv.open() as fh:
+        for row in csv.DictReader(fh):
+            t = float(row["window_length_s"])
+            best[t] = min(best.get(t, math.inf), float(row[column]))
+    return best

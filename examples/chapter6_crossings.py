@@ -58,7 +58,6 @@ Run: ``python examples/chapter6_crossings.py [block ...]`` (all when none).
 
 from __future__ import annotations
 
-import csv
 import math
 import sys
 import tempfile
@@ -68,7 +67,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import yaml
-from _blocks import first_reach, run_blocks
+from _blocks import best_per_window, first_reach, run_blocks
 
 from torchrr.experiments import run_study
 from torchrr.experiments.files import slug
@@ -159,11 +158,9 @@ def crossings(raw: dict, *, full: bool = False) -> dict[str, tuple[float | None,
         results = run_study(path, out=Path(tmp) / "out", full=full, executor=pool)
         found = {}
         for name in results["cases"]:
-            curve: Curve = {}
-            with (Path(tmp) / "out" / f"grid_{slug(name)}.csv").open() as fh:
-                for row in csv.DictReader(fh):
-                    t = round(float(row["window_length_s"]), 2)
-                    curve[t] = min(curve.get(t, math.inf), float(row["val_spring_defl"]))
+            best = best_per_window(Path(tmp) / "out" / f"grid_{slug(name)}.csv")
+            # Keyed as printed; the grids' windows lie 0.24 s apart or more.
+            curve: Curve = {round(t, 2): v for t, v in best.items()}
             found[name] = (first_reach(list(curve), list(curve.values())), curve)
     return found
 

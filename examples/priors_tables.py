@@ -22,14 +22,14 @@ Run: ``python examples/priors_tables.py [--fs 1000] [--runs runs] [--out FILE.md
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 from pathlib import Path
 
 import torch
-from _blocks import first_reach
+from _blocks import best_per_window, first_reach
 
+from torchrr.experiments.files import slug
 from torchrr.priors import autocorrelation_frequency, correlation_window_length, step_response_times
 from torchrr.rig import QuarterCar, QuarterCarParams
 from torchrr.signals import aprbs
@@ -88,18 +88,11 @@ def t_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
     out: dict[tuple[str, float], float | None] = {}
     for name in doc["cases"]:
         lin, b = name.split()
-        slug = "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()
-        slug = "_".join(p for p in slug.split("_") if p)
-        grid = runs / "window_length" / f"grid_{slug}.csv"
+        grid = runs / "window_length" / f"grid_{slug(name)}.csv"
         if not grid.is_file():
             out[(lin, float(b.split("=")[1]))] = None
             continue
-        best: dict[float, float] = {}
-        with grid.open() as fh:
-            for row in csv.DictReader(fh):
-                t = float(row["window_length_s"])
-                v = float(row["val_spring_defl"])
-                best[t] = min(best.get(t, math.inf), v)
+        best = best_per_window(grid)
         out[(lin, float(b.split("=")[1]))] = first_reach(list(best), list(best.values()))
     return out
 

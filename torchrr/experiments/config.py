@@ -880,9 +880,9 @@ def resolve_baselines(config: Mapping[str, Any]) -> dict[str, str | None]:
 def _lengths_win(config: dict[str, Any], section: Mapping[str, Any]) -> dict[str, Any]:
     """The section's window lengths (if it gives them) replace the cases' own, for cases
     inherited from the study; cases the section lists itself keep theirs."""
-    lengths = (section.get("grid") or {}).get("window_lengths")
     if "cases" in section:
         return config
+    lengths = (section.get("grid") or {}).get("window_lengths")
     for case in config["cases"]:
         if lengths is not None and isinstance(case.get("grid"), Mapping):
             if "window_lengths" in case["grid"]:
