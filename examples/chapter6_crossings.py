@@ -52,6 +52,10 @@ through the study runner with one setting changed; ``floor``, ``max_lag`` and
   rig, at the rates around the crossings of the nonlinear k_R = 5000 car (for which Table
   6.2 gives none), the nonlinear k_R = 10000 car and the linear k_R = 5000 car. About
   10 minutes.
+- ``tyre_draws``: ``sampling_frequency --full`` on the shipped rig for the nonlinear
+  k_R = 5000 car (no f_1% in Table 6.2) and the k_R = 10000 car, at 118 and 186 Hz, for the
+  shipped training / validation APRBS draw and nine others (seeds 100-117). Under 10
+  minutes.
 
 Run: ``python examples/chapter6_crossings.py [block ...]`` (all when none).
 """
@@ -475,6 +479,41 @@ def rates() -> None:
         print(f"  {car} k_R = {k:g}: {points}; f_1% {shown} (Table 6.2: {TABLE_6_2[car, k]})")
 
 
+# Per nonlinear k_R: the model rates [Hz] run on every draw of ``tyre_draws``.
+TYRE_DRAW_RATES = {5000.0: (118.0, 186.0), 10000.0: (118.0, 186.0)}
+
+
+def tyre_draws(draws: int = 9) -> None:
+    raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
+    raw["name"] = "chapter6_tyre_draws"
+    raw["full"]["cases"] = [
+        {
+            "name": f"k_R={k:g} fs={fs:g} draw={'shipped' if d is None else d}",
+            "fs_model": fs,
+            "rig": {"linear": False, "params": {"tyre_stiffness": k}},
+            "signals": draw_signals(d),
+        }
+        for k, grid in TYRE_DRAW_RATES.items()
+        for d in (None, *range(draws))
+        for fs in grid
+    ]
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+        path = Path(tmp) / "config.yaml"
+        path.write_text(yaml.safe_dump(raw, sort_keys=False))
+        results = run_study(path, out=Path(tmp) / "out", full=True, executor=pool)
+    print("Nonlinear car, rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%] per APRBS draw")
+    for k, grid in TYRE_DRAW_RATES.items():
+        for d in (None, *range(draws)):
+            label = "shipped" if d is None else d
+            values = [
+                results["cases"][f"k_R={k:g} fs={fs:g} draw={label}"]["mffe"]["val"]["spring_defl"]
+                for fs in grid
+            ]
+            points = ", ".join(f"{fs:g} Hz: {v:.2f}" for fs, v in zip(grid, values))
+            print(f"  k_R = {k:g}, draw {label}: {points}")
+        print(f"  Table 6.2, k_R = {k:g}: f_1% {TABLE_6_2.get(('nonlinear', k))}")
+
+
 BLOCKS = {
     "dead": dead,
     "record": record,
@@ -489,6 +528,7 @@ BLOCKS = {
     "max_lag": max_lag,
     "step_record": step_record,
     "rates": rates,
+    "tyre_draws": tyre_draws,
 }
 
 
