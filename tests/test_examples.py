@@ -300,3 +300,37 @@ def test_chapter6_crossings_three_second_step_record_gives_table_6_4():
     settled = step_response_times(params, fs=1000.0, duration=10.0)["sprung"]
     assert long[1] == pytest.approx(settled.settling_95)
     assert long[3] == pytest.approx(settled.settling_99)
+
+
+@pytest.mark.parametrize("decomposition", ["svd", "structured"])
+def test_fir_penalty_layout_stacks_the_penalty_over_every_column(decomposition):
+    """The ``stacked`` layout solves eq. 3.21 with eq. 7.12's W (and 7.13's A) built for all
+    o*s columns as one lag axis; the shipped layout builds it per channel; for FIR-RR both
+    are Gamma = alpha I."""
+    from torchrr.nn import FIRDifferenceTriangular, FIRRidge, FIRTriangular
+    from torchrr.nn.regressors.fir import fir_penalty
+
+    module = example("fir_penalty_layout")
+    gen = torch.Generator().manual_seed(0)
+    n, o, s, alpha = 80, 2, 9, 0.7
+    X = torch.randn(n, o, s, generator=gen, dtype=torch.float64)
+    Y = torch.randn(n, 1, generator=gen, dtype=torch.float64)
+    flat = X.reshape(n, -1).numpy()
+
+    def solve(m):
+        return np.linalg.solve(flat.T @ flat + alpha**2 * m.numpy(), flat.T @ Y.numpy())
+
+    for base, penalty in (
+        (FIRTriangular, "triangular"),
+        (FIRDifferenceTriangular, "difference-triangular"),
+    ):
+        stacked = module.stacked(base)(alpha, decomposition=decomposition).fit(X, Y)
+        shipped = base(alpha, decomposition=decomposition).fit(X, Y)
+        expected = solve(fir_penalty(penalty, o * s, channels=1))
+        np.testing.assert_allclose(stacked.coef_.numpy(), expected, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(
+            shipped.coef_.numpy(), solve(fir_penalty(penalty, s, channels=o)), rtol=1e-8
+        )
+        assert not np.allclose(stacked.coef_.numpy(), shipped.coef_.numpy(), rtol=1e-3)
+    ridge = module.stacked(FIRRidge)(alpha, decomposition=decomposition).fit(X, Y)
+    np.testing.assert_allclose(ridge.coef_.numpy(), solve(torch.eye(o * s)), rtol=1e-8)
