@@ -14,8 +14,9 @@ three cells of the 250 Hz stride study (``configs/ada_stride_nonlinear.yaml``, s
 16 and 64 ms), and the chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
-real-world system, the drive played on the lab rig), and the ADA-RR cell of the illustrative
-case at 350 Hz (noise, mismatch and the real-world validation together).
+real-world system, the drive played on the lab rig), and the cells of the illustrative case
+at 350 Hz (noise, mismatch and the real-world validation together): ADA-RR's on 12 window
+lengths, and all four cases' on the full 50-window grid.
 
 Run: ``python examples/road_amplitude.py`` (about 15 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
@@ -126,11 +127,19 @@ def mismatch() -> None:
 
 
 def illustrative() -> None:
-    # configs/illustrative_case.yaml at 350 Hz (its full settings; docs/results.md's side run
-    # over 12 window lengths chose this cell). Validation is real-world: refit on train.
-    ridge = Ridge(decomposition="gram")
+    # configs/illustrative_case.yaml at 350 Hz (its full settings): ADA-RR's cell of
+    # docs/results.md's side run over 12 window lengths (2 s), then every case's cell on the
+    # full 50-window grid. Validation is real-world: refit on train.
     config, dead = "configs/illustrative_case.yaml", 12.0 + 2 / 350.0
-    scored(config, "ADA-RR", dead, 700, ridge, 32.736612627442646, full=True, refit=False)
+    cells = (
+        ("ADA-RR", 700, Ridge(decomposition="gram"), 32.736612627442646),
+        ("ADA-RR", 290, Ridge(decomposition="gram"), 18.147269186394144),
+        ("FIR-RR", 630, FIRRidge(decomposition="structured"), 1.22e-07),
+        ("FIR-T", 885, FIRTriangular(decomposition="structured"), 4.89),
+        ("FIR-DT", 630, FIRDifferenceTriangular(decomposition="structured"), 25.9),
+    )
+    for case, size, regressor, alpha in cells:
+        scored(config, case, dead, size, regressor, alpha, full=True, refit=False)
 
 
 BLOCKS = {
