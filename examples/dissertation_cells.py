@@ -141,17 +141,23 @@ def mismatch() -> None:
 
 
 def illustrative() -> None:
-    # Table 7.15's ADA-RR cell beside the one docs/results.md's 350 Hz side run chose.
+    # Table 7.15's ADA-RR cell beside the one docs/results.md's 350 Hz side run chose, and
+    # Table 7.16's FIR-DT cell beside the one the full 50-window grid chose.
     ridge = Ridge(decomposition="gram")
-    cells = [("ours", 2.0, ridge, 32.736612627442646), *theirs(7.04, ridge, 6.81e-5)]
-    compare(
-        "configs/illustrative_case.yaml",
-        "ADA-RR",
-        cells,
-        longest=FIR_DEAD,
-        refit=False,
-        scales=(1.0, 4.0),
-    )
+    difference = FIRDifferenceTriangular(decomposition="structured")
+    rows = {
+        "ADA-RR": [("ours", 2.0, ridge, 32.736612627442646), *theirs(7.04, ridge, 6.81e-5)],
+        "FIR-DT": [("ours", 1.8, difference, 25.9), *theirs(on_grid(9.52), difference, 469.42)],
+    }
+    for case, cells in rows.items():
+        compare(
+            "configs/illustrative_case.yaml",
+            case,
+            cells,
+            longest=FIR_DEAD,
+            refit=False,
+            scales=(1.0, 4.0),
+        )
 
 
 def stride() -> None:
