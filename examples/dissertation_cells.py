@@ -11,7 +11,7 @@ picked; if not, it is not the selection.
 Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
 road deflects the spring by a sixth of the training drive).
 
-Run: ``python examples/dissertation_cells.py`` (about 6 minutes on 2 cores), or name blocks:
+Run: ``python examples/dissertation_cells.py`` (about 9 minutes on 2 cores), or name blocks:
 ``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
 5.16's linear cells at 32 and 64 ms (1 kHz).
 """
