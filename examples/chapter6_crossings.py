@@ -151,15 +151,20 @@ def dead_case(damping: float, dead: float | str) -> dict:
     return found
 
 
+def run_raw(raw: dict, folder: Path, *, full: bool = False, executor=None) -> dict:
+    """Write the config ``raw`` into ``folder`` and run it there (results in ``folder/out``)."""
+    path = folder / "config.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return run_study(path, out=folder / "out", full=full, executor=executor)
+
+
 Curve = dict[float, float]
 
 
 def crossings(raw: dict, *, full: bool = False) -> dict[str, tuple[float | None, Curve]]:
     """Run the study on ``raw``; per case, t_1% and the curve {T_w: best validation Δz MFFE}."""
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
-        path = Path(tmp) / "config.yaml"
-        path.write_text(yaml.safe_dump(raw, sort_keys=False))
-        results = run_study(path, out=Path(tmp) / "out", full=full, executor=pool)
+        results = run_raw(raw, Path(tmp), full=full, executor=pool)
         found = {}
         for name in results["cases"]:
             best = best_per_window(Path(tmp) / "out" / f"grid_{slug(name)}.csv")
@@ -465,9 +470,7 @@ def rates() -> None:
         for fs in grid
     ]
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "config.yaml"
-        path.write_text(yaml.safe_dump(raw, sort_keys=False))
-        results = run_study(path, out=Path(tmp) / "out", full=True)
+        results = run_raw(raw, Path(tmp), full=True)
     print("Rig at 1 kHz on the variable-step solver (rk45), T_w = 6 s: validation Δz MFFE [%]")
     for (car, k), grid in RATES.items():
         scores = [results["cases"][f"{car} k_R={k:g} fs={fs:g}"]["mffe"]["val"] for fs in grid]
@@ -498,9 +501,7 @@ def tyre_draws(draws: int = 9) -> None:
         for fs in grid
     ]
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
-        path = Path(tmp) / "config.yaml"
-        path.write_text(yaml.safe_dump(raw, sort_keys=False))
-        results = run_study(path, out=Path(tmp) / "out", full=True, executor=pool)
+        results = run_raw(raw, Path(tmp), full=True, executor=pool)
     print("Nonlinear car, rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%] per APRBS draw")
     for k, grid in TYRE_DRAW_RATES.items():
         for d in (None, *range(draws)):

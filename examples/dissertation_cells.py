@@ -50,6 +50,35 @@ def theirs(window: float, regressor: torch.nn.Module, alpha: float) -> list[tupl
     ]
 
 
+def recordings(
+    config: str,
+    case: str,
+    longest: float,
+    padded: list[str] | None = None,
+    scales: tuple[float, ...] = (1.0,),
+) -> tuple[dict, object, dict, dict[float, tuple[torch.Tensor, torch.Tensor]]]:
+    """One case of a ``--full`` config recorded as the runner records it (dead time: the
+    longest window plus two samples; ``padded`` overrides ``signals.padded``), and its test
+    road scaled by each of ``scales``: ``(run, systems, sets, {k: (u, z)})``."""
+    run = dict(load_config(config, full=True)["runs"][case])
+    if padded is not None:
+        run["signals"] = dict(run["signals"], padded=padded)
+    systems = build_systems(run)
+    sets = simulate_sets(run, systems, longest + 2.0 / float(run["rig"]["fs"]), 0, 0)
+    test = sets["test"]
+    roads = {}
+    for k in scales:
+        u = k * test["u"]
+        roads[k] = (u, record_set(run, systems, "test", u)[0] if k != 1.0 else test["z"])
+    return run, systems, sets, roads
+
+
+def output_scores(systems, model, u, z, mask) -> list[float]:
+    """z̈_A / Δz MFFE [%] of ``model``'s drive for ``z`` played on the lab rig."""
+    out = evaluate(systems.lab, model, u, z, mask=mask)["output"]
+    return [out["sprung_acc"], out["spring_defl"]]
+
+
 def compare(
     config: str,
     case: str,
@@ -78,13 +107,8 @@ def compare(
         ``{label: {"val": [z_A'', dz], "test k=..": [z_A'', dz]}}`` in percent; the
         validation score is out of sample only with ``refit=False``.
     """
-    run = dict(load_config(config, full=True)["runs"][case])
-    if padded is not None:
-        run["signals"] = dict(run["signals"], padded=padded)
+    run, systems, sets, roads = recordings(config, case, longest, padded, scales)
     fs = float(run["rig"]["fs"])
-    dead = longest + 2.0 / fs
-    systems = build_systems(run)
-    sets = simulate_sets(run, systems, dead, 0, 0)
     train, val, test = sets["train"], sets["val"], sets["test"]
     u_fit = [train["u"], val["u"]] if refit else [train["u"]]
     z_fit = [train["z"], val["z"]] if refit else [train["z"]]
@@ -93,13 +117,9 @@ def compare(
         path = ReconstructionPath(round(window * fs), regressor, stride=stride)
         path.fit(u_fit, z_fit)
         model = path.reconstructor(value)
-        out = evaluate(systems.lab, model, val["u"], val["z"], mask=val["mask"])["output"]
-        scores = {"val": [out["sprung_acc"], out["spring_defl"]]}
-        for k in scales:
-            u = k * test["u"]
-            z = record_set(run, systems, "test", u)[0] if k != 1.0 else test["z"]
-            out = evaluate(systems.lab, model, u, z, mask=test["mask"])["output"]
-            scores[f"test k={k:g}"] = [out["sprung_acc"], out["spring_defl"]]
+        scores = {"val": output_scores(systems, model, val["u"], val["z"], val["mask"])}
+        for k, (u, z) in roads.items():
+            scores[f"test k={k:g}"] = output_scores(systems, model, u, z, test["mask"])
         results[label] = scores
         text = " | ".join(f"{key} {a:.2f} / {b:.2f}" for key, (a, b) in scores.items())
         print(f"{case} [{label}: T_w {window:.3g} s, {value:.4g}] z_A'' / dz [%]: {text}")

@@ -13,7 +13,7 @@ move; it is the control.
 
 For each open row, each layout and each window (ours and Table 7.13's, on Table 7.11's grid),
 the FIR path is fitted on the training record, alpha is chosen on validation Δz from the
-study's grid (as the runner does), the cell is refit on training + validation and scored
+study's grid, unrounded (as the runner does), the cell is refit on training + validation and scored
 on the test road (also at k = 4 for the nonlinear car, note (a) of docs/results.md). The
 dissertation's own alpha (both readings, as ``examples/dissertation_cells.py``) is scored
 beside it.
@@ -29,24 +29,22 @@ import sys
 
 import torch
 from _blocks import percents, run_blocks
-from dissertation_cells import FIR_DEAD, on_grid
+from dissertation_cells import FIR_DEAD, on_grid, output_scores, recordings
 
 from torchrr import ReconstructionPath
-from torchrr.experiments import load_config
-from torchrr.experiments.runner import build_systems, record_set, simulate_sets
 from torchrr.nn import FIRDifferenceTriangular, FIRRidge, FIRTriangular
-from torchrr.nn.regressors.fir import FIRPath
-from torchrr.scoring import evaluate
+from torchrr.nn.regressors.fir import FIRPath, lag_blocks
 
 CONFIG = "configs/fir_comparison.yaml"
-ALPHAS = torch.logspace(-8.0, 2.5, 30, dtype=torch.float64).tolist()  # the FIR study's grid
+# The FIR study's grid (configs/fir_comparison.yaml lists it rounded to three digits).
+ALPHAS = torch.logspace(-8.0, 2.5, 30, dtype=torch.float64).tolist()
 
 
 class StackedFIRPath(FIRPath):
     """:class:`FIRPath` with the penalty built for all ``o*s`` columns as one lag axis."""
 
     def fit(self, X: torch.Tensor, Y: torch.Tensor) -> StackedFIRPath:
-        return super().fit(X.reshape(X.shape[0], -1) if X.ndim == 3 else X, Y)
+        return super().fit(lag_blocks(X)[0], Y)
 
     def fit_gram(self, gram, cross, n, *, channels=1, windows=None) -> StackedFIRPath:
         return super().fit_gram(gram, cross, n, channels=1, windows=windows)
@@ -59,38 +57,30 @@ def stacked(base: type) -> type:
         return StackedFIRPath(self.fixed_penalty, self.decomposition, self.rtol)
 
     def fit(self, X: torch.Tensor, Y: torch.Tensor):
-        return base.fit(self, X.reshape(X.shape[0], -1) if X.ndim == 3 else X, Y)
+        return base.fit(self, lag_blocks(X)[0], Y)
 
     return type(f"Stacked{base.__name__}", (base,), {"path": path, "fit": fit})
 
 
-def scores(systems, model, u, z, mask) -> list[float]:
-    out = evaluate(systems.lab, model, u, z, mask=mask)["output"]
-    return [out["sprung_acc"], out["spring_defl"]]
-
-
-def row(case: str, base: type, windows: dict[str, float], theirs: float, padded=None) -> None:
+def row(
+    case: str,
+    base: type,
+    windows: dict[str, float],
+    theirs: float,
+    padded: list[str] | None = None,
+    scales: tuple[float, ...] = (1.0,),
+) -> None:
     """Both layouts of ``base`` at each labelled window of ``case``; prints val / test."""
-    run = dict(load_config(CONFIG, full=True)["runs"][case])
-    if padded is not None:
-        run["signals"] = dict(run["signals"], padded=padded)
+    run, systems, sets, roads = recordings(CONFIG, case, FIR_DEAD, padded, scales)
     fs = float(run["rig"]["fs"])
-    nonlinear = not run["rig"].get("linear", False)
-    systems = build_systems(run)
-    sets = simulate_sets(run, systems, FIR_DEAD + 2.0 / fs, 0, 0)
     train, val, test = sets["train"], sets["val"], sets["test"]
-    scales = (1.0, 4.0) if nonlinear else (1.0,)
-    roads = {}
-    for k in scales:
-        u = k * test["u"]
-        roads[k] = (u, record_set(run, systems, "test", u)[0] if k != 1.0 else test["z"])
     for layout, cls in (("per channel", base), ("stacked", stacked(base))):
         for label, window in windows.items():
             size = round(window * fs)
             path = ReconstructionPath(size, cls(decomposition="structured"))
             path.fit([train["u"]], [train["z"]])
             val_dz = [
-                scores(systems, path.reconstructor(a), val["u"], val["z"], val["mask"])[1]
+                output_scores(systems, path.reconstructor(a), val["u"], val["z"], val["mask"])[1]
                 for a in ALPHAS
             ]
             best = ALPHAS[min(range(len(ALPHAS)), key=val_dz.__getitem__)]
@@ -99,7 +89,7 @@ def row(case: str, base: type, windows: dict[str, float], theirs: float, padded=
             for name, alpha in (("val-chosen", best), ("diss. sqrt", math.sqrt(theirs))):
                 model = refit.reconstructor(alpha)
                 text = " | ".join(
-                    f"test k={k:g} " + percents(scores(systems, model, u, z, test["mask"]))
+                    f"test k={k:g} " + percents(output_scores(systems, model, u, z, test["mask"]))
                     for k, (u, z) in roads.items()
                 )
                 if name == "val-chosen":
@@ -110,13 +100,10 @@ def row(case: str, base: type, windows: dict[str, float], theirs: float, padded=
 
 def nonlinear() -> None:
     # Table 7.13's cells: FIR-T 4.47 s (ours chose it too), FIR-DT 7.63 s (ours 5.20 s).
-    row("nonlinear FIR-T", FIRTriangular, {"ours, diss.": on_grid(4.47)}, 0.480)
-    row(
-        "nonlinear FIR-DT",
-        FIRDifferenceTriangular,
-        {"ours": on_grid(5.20), "diss.": on_grid(7.63)},
-        4.79e-2,
-    )
+    k = (1.0, 4.0)  # note (a): the road at our amplitude and at four times it
+    row("nonlinear FIR-T", FIRTriangular, {"ours, diss.": on_grid(4.47)}, 0.480, scales=k)
+    windows = {"ours": on_grid(5.20), "diss.": on_grid(7.63)}
+    row("nonlinear FIR-DT", FIRDifferenceTriangular, windows, 4.79e-2, scales=k)
 
 
 def linear() -> None:
