@@ -18,14 +18,15 @@ def data():
     return u, z
 
 
-@pytest.mark.parametrize("kind", ["ridge", "mlp"])
+@pytest.mark.parametrize("kind", ["ridge", "mlp", "mlp, middle, edge fill"])
 def test_compiled_reconstructor_matches_eager(data, kind):
     u, z = data
     if kind == "ridge":
         rec = ResponseReconstructor(16, Ridge(1e-3), stride=2).fit(u, z)
     else:
         mlp = MLP(16, 2, 1, hidden=(8,)).double()
-        rec = ResponseReconstructor(16, mlp, stride=2).fit_scalers(u, z)
+        kw = {"merge": "middle", "fill": "edge"} if "edge" in kind else {}
+        rec = ResponseReconstructor(16, mlp, stride=2, **kw).fit_scalers(u, z)
     torch._dynamo.reset()
     compiled = torch.compile(rec, fullgraph=True)
     torch.testing.assert_close(compiled(z), rec(z), rtol=1e-12, atol=1e-12)

@@ -69,6 +69,8 @@ def test_cases_merge_and_are_read_again() -> None:
         ({"signals": {"train": 3}}, r"signals.train must be a mapping, got 3"),
         ({"grid": {"window_lengths": {"start": 1.0, "stop": 2.0}}}, r"missing required .*: num"),
         ({"grid": {"window_lengths": {"start": 1, "stop": 2, "num": 2, "n": 1}}}, r"'n' in grid"),
+        ({"grid": {"fill": "nearest"}}, r"grid.fill must be a finite number or 'edge'"),
+        ({"grid": {"fill": float("nan")}}, r"grid.fill must be a finite number or 'edge'"),
         ({"table": {"sets": ["moon"]}}, r"table.sets\[0\] must be one of train, val, test"),
         ({"figures": {"dpi": 0}}, r"figures.dpi must be an integer >= 1, got 0"),
         ({"name": ""}, r"^name must be a non-empty string"),

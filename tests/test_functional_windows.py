@@ -12,8 +12,10 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from torchrr.functional import (
     MERGE_METHODS,
+    WindowSpec,
     block_columns,
     coverage,
+    fill_edges,
     merge,
     merge_block_columns,
     n_windows,
@@ -106,6 +108,15 @@ def _signal(batch, channels, length, seed, dtype=torch.float64):
     return torch.randn(batch, channels, length, generator=g, dtype=dtype)
 
 
+def _random_windows(cfg):
+    """Random window predictions ``(batch, n, width)`` of a :func:`configs` draw."""
+    method, size, stride, length, batch, channels, seed = cfg
+    width = channels if method == "centre" else channels * size
+    g = torch.Generator().manual_seed(seed)
+    shape = (batch, n_windows(length, size, stride), width)
+    return torch.randn(*shape, generator=g, dtype=torch.float64)
+
+
 def _windows_of(x, method, size, stride):
     return unfold_centre(x, size, stride) if method == "centre" else unfold(x, size, stride)
 
@@ -161,14 +172,63 @@ def test_merge_of_unfold_returns_signal_on_covered_samples(cfg):
     assert bool((u[..., ~mask] == -7.0).all())
 
 
+def _windowed(method, size, stride, length):
+    """Samples that some window holds (not only those its merge rule keeps)."""
+    if method in ("ada", "centre"):
+        return coverage(method, size=size, stride=stride, length=length)
+    return torch.arange(length) < (n_windows(length, size, stride) - 1) * stride + size
+
+
+@SETTINGS
+@given(configs())
+def test_edge_fill_of_unfold_returns_signal_and_holds_past_the_windows(cfg):
+    method, size, stride, length, batch, channels, seed = cfg
+    x = _signal(batch, channels, length, seed)
+    Y = _windows_of(x, method, size, stride)
+    kw = {"size": size, "stride": stride, "channels": channels, "length": length}
+    u = merge(Y, method, **kw, fill="edge")
+    windowed = _windowed(method, size, stride, length)
+    # Every windowed sample comes back; the others repeat the last windowed one before them
+    # (before the first: the first).
+    idx = np.flatnonzero(windowed.numpy())
+    held = idx[np.clip(np.searchsorted(idx, np.arange(length), side="right") - 1, 0, None)]
+    torch.testing.assert_close(u, x[..., held], **TOL[torch.float64])
+
+
+@SETTINGS
+@given(configs())
+def test_edge_fill_takes_the_ends_from_the_outermost_windows(cfg):
+    method, size, stride, length, batch, channels, _ = cfg
+    Y = _random_windows(cfg)
+    n = Y.shape[1]
+    kw = {"size": size, "stride": stride, "channels": channels, "length": length}
+    ref = np_merge(Y.numpy(), method, size, stride, channels, length)  # NaN where not merged
+    if method not in ("ada", "centre"):
+        first = Y[:, 0].reshape(batch, channels, size).numpy()
+        last = Y[:, -1].reshape(batch, channels, size).numpy()
+        start = (n - 1) * stride
+        for j in range(size):  # the samples of the outermost windows that no block gives
+            if np.isnan(ref[0, 0, j]):
+                ref[..., j] = first[..., j]
+            if np.isnan(ref[0, 0, start + j]):
+                ref[..., start + j] = last[..., j]
+    for k in range(1, length):  # then hold the last value
+        if np.isnan(ref[0, 0, k]):
+            ref[..., k] = ref[..., k - 1]
+    first_merged = int(np.flatnonzero(~np.isnan(ref[0, 0]))[0])
+    ref[..., :first_merged] = ref[..., first_merged : first_merged + 1]
+    u = merge(Y, method, **kw, fill="edge")
+    np.testing.assert_allclose(u.numpy(), ref, rtol=1e-12, atol=1e-12)
+    target = "centre" if method == "centre" else "window"
+    spec = WindowSpec(size, stride, "ada" if target == "centre" else method, "edge", target)
+    assert torch.equal(merge(Y, spec, channels=channels, length=length), u)
+
+
 @SETTINGS
 @given(configs())
 def test_merge_matches_loop_reference_on_random_windows(cfg):
-    method, size, stride, length, batch, channels, seed = cfg
-    n = n_windows(length, size, stride)
-    width = channels if method == "centre" else channels * size
-    g = torch.Generator().manual_seed(seed)
-    Y = torch.randn(batch, n, width, generator=g, dtype=torch.float64)
+    method, size, stride, length, batch, channels, _ = cfg
+    Y = _random_windows(cfg)
     u = merge(Y, method, size=size, stride=stride, channels=channels, length=length, fill=0.0)
     ref = np_merge(Y.numpy(), method, size, stride, channels, length)
     valid = ~np.isnan(ref[0, 0])
@@ -242,13 +302,15 @@ def test_merge_dtypes_against_reference(method, dtype):
     torch.testing.assert_close(u, ref.to(dtype), **TOL[dtype])
 
 
+@pytest.mark.parametrize("fill", [0.0, "edge"])
 @pytest.mark.parametrize("method", MERGE_METHODS)
-def test_merge_gradcheck(method):
+def test_merge_gradcheck(method, fill):
     size, stride, length = 4, (4 if method == "none" else 2), 11
     n = n_windows(length, size, stride)
     width = 2 if method == "centre" else 2 * size
     Y = torch.randn(2, n, width, dtype=torch.float64, requires_grad=True)
-    fn = lambda Y: merge(Y, method, size=size, stride=stride, channels=2, length=length)  # noqa: E731
+    kw = {"size": size, "stride": stride, "channels": 2, "length": length, "fill": fill}
+    fn = lambda Y: merge(Y, method, **kw)  # noqa: E731
     assert torch.autograd.gradcheck(fn, (Y,))
 
 
@@ -306,6 +368,19 @@ def test_merge_bad_input():
         merge(Y, "ada", **kw)
     with pytest.raises(ValueError, match="valid names are"):
         coverage("hann", size=4, stride=2, length=20)
+    with pytest.raises(ValueError, match="fill must be a real number or 'edge', got 'nearest'"):
+        merge(Y, "ada", **kw, fill="nearest")
+    with pytest.raises(TypeError, match="fill must be a real number or 'edge', got NoneType"):
+        merge(Y, "ada", **kw, fill=None)
+    with pytest.raises(ValueError, match="fill must be finite"):
+        WindowSpec(4, 2, "middle", fill=float("nan"))
+    u = torch.zeros(1, 2, 20)
+    with pytest.raises(ValueError, match="needs the first and last windows' predictions"):
+        fill_edges(u, "middle", size=4, stride=2)
+    with pytest.raises(ValueError, match=r"ends of shape \(1, 2, 8\), got \(1, 2, 4\)"):
+        fill_edges(u, "middle", size=4, stride=2, ends=torch.zeros(1, 2, 4))
+    held = fill_edges(u, "first", size=4, stride=4)  # first at stride = size needs no ends
+    assert torch.equal(held, u)
 
 
 @SETTINGS
@@ -328,6 +403,11 @@ def test_block_merge_from_kept_columns_equals_merge(cfg):
     assert torch.equal(
         merge_block_columns(poisoned[..., lo:hi].reshape(batch, n, -1), method, **kw), full
     )
+    # fill="edge" reads the outermost windows whole, and only them.
+    kw["fill"] = "edge"
+    ends = Y[:, [0, -1]]
+    edge = merge_block_columns(kept, method, **kw, ends=ends)
+    assert torch.equal(edge, merge(Y, method, **kw))
 
 
 def test_block_columns_and_merge_block_columns_checks():

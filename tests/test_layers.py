@@ -29,6 +29,9 @@ def test_reprs():
         "Merge(method='middle', size=8, stride=2, channels=3)"
     )
     assert repr(ADA(8, length=100)) == "ADA(size=8, stride=1, length=100)"
+    assert repr(Merge("last", 8, 2, fill="edge")) == (
+        "Merge(method='last', size=8, stride=2, fill='edge')"
+    )
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
@@ -94,12 +97,15 @@ def test_batch_consistency_of_pipeline():
     torch.testing.assert_close(model(x), stacked, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("method", ["ada", "sigmoid", "centre"])
-def test_jit_trace_and_compile(method):
+@pytest.mark.parametrize(
+    "method,fill", [("ada", 0.0), ("sigmoid", 0.0), ("centre", 0.0), ("centre", "edge")]
+)
+def test_jit_trace_and_compile(method, fill):
     torch.manual_seed(0)
     size = 7
     width = 2 if method == "centre" else 2 * size
-    model = nn.Sequential(Window(size), nn.Linear(3 * size, width), Merge(method, size)).double()
+    merge = Merge(method, size, fill=fill)
+    model = nn.Sequential(Window(size), nn.Linear(3 * size, width), merge).double()
     x = torch.randn(2, 3, 40, dtype=torch.float64)
     with warnings.catch_warnings():
         # Shape checks turn sizes into constants: the trace is specialised to x's shape.

@@ -83,6 +83,32 @@ def test_path_equals_separate_fits(mimo_data, merge, regressor, grid):
         torch.testing.assert_close(path.reconstructor(value)(z_test), expected)
 
 
+@pytest.mark.parametrize("merge,stride", [("ada", 15), ("ada", 5), ("middle", 5), ("last", 1)])
+def test_edge_fill_path_equals_separate_fits(mimo_data, merge, stride):
+    import torchrr.functional as Fn
+
+    u, z, _, z_test = mimo_data
+    m = 12 + 15 * ((z_test.shape[-1] - 14) // 15) + 2
+    z_test = z_test[..., :m]  # strides 5 and 15 leave a 2-sample tail that no window covers
+    grid = [1e-3, 0.1, 3.0]
+    path = ReconstructionPath(12, "ridge", stride=stride, merge=merge, fill="edge").fit(u, z)
+    drives = path.reconstruct_path(z_test, grid)
+    for g, alpha in enumerate(grid):
+        separate = ResponseReconstructor(12, Ridge(alpha), stride=stride, merge=merge, fill="edge")
+        separate.fit(u, z)
+        expected = Fn.merge(
+            separate.predict_windows(z_test), separate.spec, channels=2, length=z_test.shape[-1]
+        )
+        torch.testing.assert_close(drives[g], expected, rtol=1e-8, atol=1e-10)
+        torch.testing.assert_close(separate(z_test), expected, rtol=1e-10, atol=1e-12)
+    # Nothing is left at a constant: every sample of a drive is some window's prediction.
+    zeroed = ReconstructionPath(12, "ridge", stride=stride, merge=merge).fit(u, z)
+    uncovered = ~Fn.coverage(merge, size=12, stride=stride, length=z_test.shape[-1])
+    assert bool(uncovered.any())
+    assert bool((zeroed.reconstruct_path(z_test, grid)[..., uncovered] == 0).all())
+    assert bool((drives[..., uncovered] != 0).all())
+
+
 def test_bad_input_messages(mimo_data):
     u, z, _, _ = mimo_data
     rec = ResponseReconstructor(12, Ridge(alpha=0.1))
@@ -156,6 +182,8 @@ def test_recordings_must_share_dtype(mimo_data):
     with pytest.raises(TypeError, match="dtype"):
         rec.fit([u[:1], u[1:].float()], [z[:1], z[1:].float()])
     with pytest.raises(TypeError, match="fill"):
+        ResponseReconstructor(12, Ridge(alpha=0.1), fill=[3.0])
+    with pytest.raises(ValueError, match="fill must be a real number or 'edge'"):
         ResponseReconstructor(12, Ridge(alpha=0.1), fill="3")
 
 
@@ -193,15 +221,16 @@ def test_nonoverlapping_windows_need_the_cars_states_beyond_sbtrs_cap():
         ("none", None, 60, True),
     ],
 )
+@pytest.mark.parametrize("fill", [0.0, "edge"])
 def test_block_merges_predict_only_kept_columns(
-    mimo_data, monkeypatch, merge, stride, length, scores_route
+    mimo_data, monkeypatch, merge, stride, length, scores_route, fill
 ):
     import torchrr.functional as Fn
     import torchrr.reconstruct as recmod
 
     u, z, _, z_test = mimo_data
     u, z, size = u[..., :length], z[..., :length], 12
-    path = ReconstructionPath(size, "pcr", stride=stride, merge=merge).fit(u, z)
+    path = ReconstructionPath(size, "pcr", stride=stride, merge=merge, fill=fill).fit(u, z)
     grid = path.default_grid()
     X = path.x_scaler(Fn.unfold(z_test, size, path.spec.stride))
     windows = path.y_scaler.inverse(path.path.predict(X, grid))
@@ -228,12 +257,16 @@ def test_block_merges_predict_only_kept_columns(
 @pytest.mark.parametrize(
     "merge,stride", [("middle", 1), ("average", 1), ("sigmoid", 4), ("last", 3), ("none", None)]
 )
-def test_linear_block_merge_forward_reads_only_kept_columns(mimo_data, monkeypatch, merge, stride):
+@pytest.mark.parametrize("fill", [0.0, "edge"])
+def test_linear_block_merge_forward_reads_only_kept_columns(
+    mimo_data, monkeypatch, merge, stride, fill
+):
     import torchrr.functional as Fn
     import torchrr.reconstruct as recmod
 
     u, z, _, z_test = mimo_data
-    rec = ResponseReconstructor(12, Ridge(alpha=1e-2), stride=stride, merge=merge).fit(u, z)
+    kw = {"stride": stride, "merge": merge, "fill": fill}
+    rec = ResponseReconstructor(12, Ridge(alpha=1e-2), **kw).fit(u, z)
     windows = rec.predict_windows(z_test)  # whole windows, then the merge: the reference
     expected = Fn.merge(windows, rec.spec, channels=2, length=z_test.shape[-1])
 
@@ -243,5 +276,9 @@ def test_linear_block_merge_forward_reads_only_kept_columns(mimo_data, monkeypat
     monkeypatch.setattr(recmod, "unfold", no_window_matrix)
     torch.testing.assert_close(rec(z_test), expected, rtol=1e-10, atol=1e-12)
     lo, _ = Fn.block_columns(rec.spec.merge, 12, rec.spec.stride)
+    if fill == "edge" and lo > 0:  # the outermost windows are predicted whole
+        rec.map.coef_[0, 0] = float("nan")
+        assert bool(rec(z_test).isnan().all())
+        rec.map.coef_[0, 0] = 0.0
     rec.map.coef_[0, lo] = float("nan")  # a kept column: the recording's drive is all NaN
     assert bool(rec(z_test).isnan().all())

@@ -14,7 +14,7 @@ from torchrr.nn import Ridge
 from torchrr.reconstruct import ResponseReconstructor
 from torchrr.rig import FunctionRig, RigDivergedError
 from torchrr.scoring import evaluate
-from torchrr.selection import RigErrorWarning, SkippedCellsWarning, grid_search
+from torchrr.selection import RigErrorWarning, SkippedCellsWarning, grid_search, refit_best
 
 
 @pytest.fixture
@@ -145,6 +145,25 @@ def test_bad_input(mimo_rig, mimo_sets):
         grid_search(mimo_rig, train=train, val=val, cost="spring_defl", **kw)
     with pytest.raises(ValueError, match="valid names"):
         grid_search(mimo_rig, train=train, val=val, window_sizes=[10], regressors=("lasso",))
+
+
+def test_edge_fill_reaches_every_cell_and_the_refit(mimo_rig, mimo_sets):
+    train, val = mimo_sets
+    kw = dict(window_sizes=[24], merges=("middle", "last"), regressors=("ridge",), verbose=False)
+    zero = grid_search(mimo_rig, train=train, val=val, **kw)
+    edge = grid_search(mimo_rig, train=train, val=val, fill="edge", **kw)
+    assert {r["fill"] for r in zero.table} == {0.0} and {r["fill"] for r in edge.table} == {"edge"}
+    assert edge.model.spec.fill == "edge"
+    # The validation record's first samples hold no block: zero-filled drives jump there,
+    # edge-filled ones continue the first window's prediction and score better.
+    first = {r["merge"]: r["cost"] for r in zero.table if r["value"] == zero.best["value"]}
+    better = {r["merge"]: r["cost"] for r in edge.table if r["value"] == zero.best["value"]}
+    assert all(better[m] < first[m] for m in first)
+    u_hat = edge.model(val[1])
+    assert bool((u_hat[..., :11] != 0).all())
+    # A row of an earlier table, without the column, refits with the zero fill.
+    row = {k: v for k, v in edge.best.items() if k != "fill"}
+    assert refit_best(row, "ridge", [train[0]], [train[1]], fs_rig=mimo_rig.fs).spec.fill == 0.0
 
 
 def test_grid_search_compares_fir_with_ada(mimo_rig, mimo_sets):

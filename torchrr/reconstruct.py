@@ -25,6 +25,7 @@ from torch import Tensor, nn
 
 import torchrr._checks as _checks
 from torchrr.functional import (
+    EDGE,
     WindowSpec,
     ada_fir_taps,
     ada_path,
@@ -166,6 +167,14 @@ def _finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
     return torch.where(bad, torch.zeros((), dtype=x.dtype, device=x.device), x), bad
 
 
+def _edge_windows(z: Tensor, spec: WindowSpec) -> Tensor:
+    """The first and the last window of ``z`` ``(B, o, m)``, laid out as :func:`unfold`'s rows:
+    ``(B, 2, o * size)``; what a block merge with ``fill="edge"`` predicts whole."""
+    size, start = spec.size, (n_windows(z.shape[-1], spec.size, spec.stride) - 1) * spec.stride
+    pair = torch.stack([z[..., :size], z[..., start : start + size]], dim=1)
+    return pair.reshape(z.shape[0], 2, -1)
+
+
 def _kept_columns(spec: WindowSpec, channels: int, device: torch.device) -> Tensor:
     """Indices of the window columns a block merge reads, every channel's (channel-major)."""
     lo, hi = block_columns(spec.merge, spec.size, spec.stride)
@@ -181,7 +190,7 @@ def _as_nan(x: Tensor, bad: Tensor) -> Tensor:
 class _WindowedPipeline(Params, nn.Module):
     """What both pipelines share: the window spec, the scalers and the channel counts."""
 
-    def __init__(self, window_size: int, stride: int | None, merge: str, fill: float) -> None:
+    def __init__(self, window_size: int, stride: int | None, merge: str, fill: float | str) -> None:
         super().__init__()
         self.window_size = window_size
         self.stride = stride
@@ -309,8 +318,10 @@ class ResponseReconstructor(_WindowedPipeline):
     ``target`` is ``"centre"`` (the FIR models of section 7.5) predict the drive sample at
     each window's centre and are merged with ``"centre"``.
 
-    Samples that no window covers (the tail when ``stride`` does not divide ``m - s``, or the
-    edges of a centre merge) are filled with ``fill``; pad recordings with dead time
+    Samples that no window's merge rule gives (the ends of a block merge, the tail when
+    ``stride`` does not divide ``m - s``, or the edges of a centre merge) are filled with
+    ``fill``, or with ``fill="edge"`` from the nearest prediction
+    (:func:`torchrr.functional.fill_edges`); pad recordings with dead time
     (:func:`torchrr.signals.pad`, section 4.1.4) so that the scored region is covered.
 
     The pipeline runs in the dtype it was fitted in and returns drives in the dtype of its
@@ -323,7 +334,7 @@ class ResponseReconstructor(_WindowedPipeline):
         stride: window stride in samples; default 1, and ``window_size`` for merge ``"none"``.
         merge: one of ``none, first, middle, last, average, sigmoid, ada``; centre-target
             maps always use ``centre``.
-        fill: value of uncovered drive samples.
+        fill: value of uncovered drive samples, or ``"edge"``.
 
     Shape:
         - fit: ``u`` ``(B, q, m)`` and ``z`` ``(B, o, m)``, or sequences of such tensors with
@@ -347,7 +358,7 @@ class ResponseReconstructor(_WindowedPipeline):
         *,
         stride: int | None = None,
         merge: str = "ada",
-        fill: float = 0.0,
+        fill: float | str = 0.0,
     ) -> None:
         super().__init__(window_size, stride, merge, fill)
         self.map = check_map(map)
@@ -422,7 +433,14 @@ class ResponseReconstructor(_WindowedPipeline):
             z, coef[:, cols], mean=self.x_scaler.mean_, std=self.x_scaler.std_, **window
         )
         Y, bad = _finite_recordings(Y * self.y_scaler.std_[cols] + self.y_scaler.mean_[cols])
-        u_hat = merge_block_columns(Y, spec.merge, channels=q, length=m, fill=spec.fill, **window)
+        ends = None
+        if spec.fill == EDGE:
+            ends = self.y_scaler.inverse(self.map(self.x_scaler(_edge_windows(z, spec))))
+            ends, bad_ends = _finite_recordings(ends)
+            bad = bad | bad_ends
+        u_hat = merge_block_columns(
+            Y, spec.merge, channels=q, length=m, fill=spec.fill, ends=ends, **window
+        )
         return _as_nan(u_hat, bad).to(z.dtype)
 
 
@@ -447,7 +465,7 @@ class ReconstructionPath(_WindowedPipeline):
         stride: window stride; default 1, and ``window_size`` for merge ``"none"``.
         merge: one of ``none, first, middle, last, average, sigmoid, ada``; centre-target
             regressors (FIR) always use ``centre``.
-        fill: value of uncovered drive samples.
+        fill: value of uncovered drive samples, or ``"edge"``.
 
     Shape:
         - fit: as :meth:`ResponseReconstructor.fit`.
@@ -461,7 +479,7 @@ class ReconstructionPath(_WindowedPipeline):
         *,
         stride: int | None = None,
         merge: str = "ada",
-        fill: float = 0.0,
+        fill: float | str = 0.0,
     ) -> None:
         super().__init__(window_size, stride, merge, fill)
         self.regressor = resolve_regressor(regressor)
@@ -606,11 +624,18 @@ class ReconstructionPath(_WindowedPipeline):
         window = {"size": spec.size, "stride": spec.stride}
         kw = {**window, "mean": self.x_scaler.mean_, "std": self.x_scaler.std_}
         merge_kw = {**window, "channels": q, "length": m, "fill": spec.fill}
+        ends = None
+        if spec.fill == EDGE:  # the outermost windows whole, for every grid value
+            end_scores = self.x_scaler(_edge_windows(z, spec)) @ weights  # (B, 2, k)
+            ends = (end_scores * filters[:, None, None, :]) @ self.path.loadings_
+            ends = ends * self.y_scaler.std_ + self.y_scaler.mean_  # (G, B, 2, q * size)
 
-        def merged(Y: Tensor) -> Tensor:  # (g, B, n, c) kept columns -> (g, B, q, m)
+        def merged(Y: Tensor, first: int) -> Tensor:
+            """Kept columns ``(g, B, n, c)`` of grid values ``first...`` -> ``(g, B, q, m)``."""
             g, n = Y.shape[0], Y.shape[2]
             Y = (Y * scale + offset).reshape(g * b, n, c)
-            return merge_block_columns(Y, spec.merge, **merge_kw).reshape(g, b, q, m)
+            e = None if ends is None else ends[first : first + g].reshape(g * b, 2, -1)
+            return merge_block_columns(Y, spec.merge, **merge_kw, ends=e).reshape(g, b, q, m)
 
         out = []
         p, g = weights.shape[0], filters.shape[0]
@@ -622,10 +647,10 @@ class ReconstructionPath(_WindowedPipeline):
                 f = filters[start : start + per_chunk]
                 coef = weights @ (f.mT[:, :, None] * loadings[:, None, :]).reshape(k, -1)
                 Y = window_scores(z, coef, **kw)  # (B, n, g * c)
-                out.append(merged(Y.reshape(b, Y.shape[1], f.shape[0], c).movedim(2, 0)))
+                out.append(merged(Y.reshape(b, Y.shape[1], f.shape[0], c).movedim(2, 0), start))
         else:
             scores = window_scores(z, weights, **kw)
-            out = [merged(((scores * f) @ loadings)[None]) for f in filters]
+            out = [merged(((scores * f) @ loadings)[None], i) for i, f in enumerate(filters)]
         return torch.cat(out, 0)
 
     def _ada_lowrank(self, z: Tensor, filters: Tensor) -> Tensor:

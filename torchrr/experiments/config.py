@@ -52,6 +52,9 @@ from torchrr.rig import QuarterCarParams
 from torchrr.signals import GENERATORS, rational_ratio
 from torchrr.signals.integrate import DETREND_METHODS, RULES
 
+Finite = restricted_number_type(
+    "FiniteFloat", float, [(">", -math.inf), ("<", math.inf)], docstring="A finite float."
+)
 Positive = restricted_number_type(
     "FinitePositiveFloat", float, [(">", 0.0), ("<", math.inf)], docstring="A finite float > 0."
 )
@@ -236,6 +239,9 @@ class GridConfig:
         overlaps: proportions gamma (eqs. 5.2-5.3), giving a stride per window length; they
             replace ``strides`` when given.
         merges: merge methods (none, first, middle, last, average, sigmoid, ada).
+        fill: value of the drive samples that no window's merge rule gives (the ends of
+            the block merges), or ``edge``: from the outermost windows' own predictions
+            (:func:`torchrr.functional.fill_edges`).
         regressors: registry names (pcr, ridge, plssvd, sbtr, ...), import paths of a
             user's regressor class (``mypackage.MyRegressor``), or ``{class_path,
             init_args}`` mappings (see :func:`torchrr.reconstruct.resolve_regressor`).
@@ -257,6 +263,7 @@ class GridConfig:
     strides: list[PositiveInt] = _listed(1)
     overlaps: list[Proportion] | None = field(default=None, metadata=_NON_EMPTY)
     merges: list[str] = _listed("ada")
+    fill: Finite | Literal["edge"] = 0.0
     regressors: list[str | dict[str, Any]] = _listed("sbtr")
     latent_grid: Literal["eq5.1"] | list[PositiveInt] = field(default="eq5.1", metadata=_NON_EMPTY)
     alpha_grid: Literal["dissertation"] | list[NonNegative] = field(
@@ -440,6 +447,7 @@ _PHRASES: dict[Any, tuple[str, str]] = {
     float: ("a number", "numbers"),
     PositiveInt: ("an integer >= 1", "integers >= 1"),
     NonNegativeInt: ("an integer >= 0", "integers >= 0"),
+    Finite: ("a finite number", "finite numbers"),
     Positive: ("a finite number > 0", "finite numbers > 0"),
     NonNegative: ("a finite number >= 0", "finite numbers >= 0"),
     Proportion: ("a proportion in [0, 1) (eq. 5.2)", "proportions in [0, 1)"),

@@ -259,6 +259,7 @@ def search_case(
         train=(sets["train"]["u"], sets["train"]["z"]),
         val=(sets["val"]["u"], sets["val"]["z"]),
         merges=list(grid["merges"]),
+        fill=grid["fill"],
         regressors=templates,
         cost=run["cost"],
         latent_grid=grid["latent_grid"],

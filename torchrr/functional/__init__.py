@@ -10,11 +10,12 @@ from torchrr.functional.lowrank import ada_lowrank, ada_path, window_scores
 from torchrr.functional.metrics import constant_channels, mffe
 from torchrr.functional.psd_eigh import gram_eigh
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
-from torchrr.functional.spec import TARGETS, WindowSpec
+from torchrr.functional.spec import EDGE, TARGETS, WindowSpec
 from torchrr.functional.windows import (
     MERGE_METHODS,
     block_columns,
     coverage,
+    fill_edges,
     merge,
     merge_block_columns,
     n_windows,
@@ -24,6 +25,7 @@ from torchrr.functional.windows import (
 )
 
 __all__ = [
+    "EDGE",
     "MERGE_METHODS",
     "TARGETS",
     "WindowMoments",
@@ -36,6 +38,7 @@ __all__ = [
     "block_columns",
     "constant_channels",
     "coverage",
+    "fill_edges",
     "gram_eigh",
     "merge",
     "merge_block_columns",

@@ -26,8 +26,8 @@ import torch
 from torch import Tensor
 
 from torchrr._checks import check_choice, check_int, check_same_dtype_device, check_tensor
-from torchrr.functional.spec import WindowSpec
-from torchrr.functional.windows import n_windows, unfold
+from torchrr.functional.spec import EDGE, WindowSpec
+from torchrr.functional.windows import fill_edges, n_windows, unfold
 
 __all__ = ["ada_lowrank", "ada_path", "window_scores", "window_scores_use_fft"]
 
@@ -191,12 +191,17 @@ def ada_path(
     if y_scale is not None:
         loadings = loadings * _column_vector(y_scale, "y_scale", r, scores)
     kw = dict(size=spec.size, stride=spec.stride, channels=channels, length=length)
-    out = ada_lowrank(scores, loadings, filters, fill=spec.fill, **kw)
+    edge = spec.fill == EDGE
+    out = ada_lowrank(scores, loadings, filters, fill=0.0 if edge else spec.fill, **kw)
     if y_offset is not None:
         # The same term for every grid value and recording; uncovered samples get fill + 0.
         offset = _column_vector(y_offset, "y_offset", r, scores)
         ones = scores.new_ones(1, scores.shape[1], 1)
         out = out + ada_lowrank(ones, offset[None], filters.new_ones(1, 1), fill=0.0, **kw)
+    if edge:
+        window = {"size": spec.size, "stride": spec.stride}
+        held = fill_edges(out.flatten(0, 1), "ada", **window)  # gaps of stride > size, the tail
+        out = held.reshape(out.shape)
     return out
 
 

@@ -12,7 +12,15 @@ from dataclasses import dataclass
 
 from torchrr._checks import check_choice, check_int, check_real
 
-__all__ = ["BLOCK_MERGES", "MERGE_METHODS", "TARGETS", "WindowSpec", "check_merge_stride"]
+__all__ = [
+    "BLOCK_MERGES",
+    "EDGE",
+    "MERGE_METHODS",
+    "TARGETS",
+    "WindowSpec",
+    "check_fill",
+    "check_merge_stride",
+]
 
 #: Valid merge methods of :func:`torchrr.functional.merge`: the window merges of chapter 5
 #: and ``"centre"``, which places one predicted sample per window.
@@ -35,6 +43,21 @@ BLOCK_MERGES: tuple[str, ...] = ("first", "middle", "last", "average", "sigmoid"
 #: section 7.5), placed by the ``"centre"`` merge.
 TARGETS: tuple[str, ...] = ("window", "centre")
 
+#: ``fill`` value that fills the samples no window's merge rule gives from the nearest
+#: prediction instead of a constant (see :func:`torchrr.functional.fill_edges`).
+EDGE = "edge"
+
+
+def check_fill(fill: object) -> float | str:
+    """Validate a ``fill``: a finite real number, or :data:`EDGE`; returns ``float`` or it."""
+    if isinstance(fill, str):
+        if fill != EDGE:
+            raise ValueError(f"fill must be a real number or {EDGE!r}, got {fill!r}.")
+        return EDGE
+    if isinstance(fill, bool) or not isinstance(fill, (int, float)):
+        raise TypeError(f"fill must be a real number or {EDGE!r}, got {type(fill).__name__}.")
+    return check_real(fill, "fill")
+
 
 def check_merge_stride(method: str, size: int, stride: int) -> tuple[str, int, int]:
     """Validate a merge method with its window size and stride (raises ``ValueError``)."""
@@ -51,7 +74,7 @@ def check_merge_stride(method: str, size: int, stride: int) -> tuple[str, int, i
         raise ValueError(
             f"Merge method {method!r} takes `stride` samples from each window, so it needs "
             f"stride <= size, got stride={stride} > size={size}; use a smaller stride, or "
-            "'ada' / 'centre' (which leave gaps, filled with `fill`)."
+            "'ada' / 'centre' (which leave gaps, filled as `fill` says)."
         )
     return method, size, stride
 
@@ -69,7 +92,9 @@ class WindowSpec:
         size: window length ``s_w`` in samples.
         stride: window step ``s_tau``; default 1, and ``size`` for merge ``"none"``.
         merge: one of ``none, first, middle, last, average, sigmoid, ada``.
-        fill: value of drive samples that no window covers.
+        fill: value of drive samples that no window's merge rule gives, or ``"edge"``:
+            those at the record's ends from the outermost windows' own predictions and
+            the rest from the nearest merged sample (:func:`~torchrr.functional.fill_edges`).
         target: ``"window"`` or ``"centre"`` (see :data:`TARGETS`).
 
     Example:
@@ -82,7 +107,7 @@ class WindowSpec:
     size: int
     stride: int | None = None
     merge: str = "ada"
-    fill: float = 0.0
+    fill: float | str = 0.0
     target: str = "window"
 
     def __post_init__(self) -> None:
@@ -109,7 +134,7 @@ class WindowSpec:
         for name, value in (("size", size), ("stride", stride), ("merge", merge)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "target", target)
-        object.__setattr__(self, "fill", check_real(self.fill, "fill"))
+        object.__setattr__(self, "fill", check_fill(self.fill))
 
     @property
     def predicts_centre(self) -> bool:

@@ -14,12 +14,19 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from torchrr._checks import check_int, check_tensor
-from torchrr.functional.spec import MERGE_METHODS, WindowSpec, check_merge_stride
+from torchrr.functional.spec import (
+    EDGE,
+    MERGE_METHODS,
+    WindowSpec,
+    check_fill,
+    check_merge_stride,
+)
 
 __all__ = [
     "MERGE_METHODS",
     "block_columns",
     "coverage",
+    "fill_edges",
     "merge",
     "merge_block_columns",
     "n_windows",
@@ -194,7 +201,7 @@ def merge(
     stride: int | None = None,
     channels: int,
     length: int,
-    fill: float = 0.0,
+    fill: float | str = 0.0,
 ) -> Tensor:
     """Merge window predictions back into signals.
 
@@ -227,6 +234,10 @@ def merge(
     Samples that no window gives (the ends for first/middle/last/average/sigmoid, gaps for
     ada/centre with ``t > s`` or ``t > 1``) are set to ``fill``. The default ``0.0`` keeps a
     reconstructed drive finite for a rig; :func:`coverage` returns the mask of valid samples.
+    ``fill="edge"`` gives a drive without steps to a constant at its ends instead: the block
+    merges take the samples before their first block and after their last one from the
+    outermost windows' own predictions, and any sample still left repeats the nearest
+    merged one (:func:`fill_edges`).
 
     Args:
         Y: Window predictions, rows are windows, columns channel-major as :func:`unfold`.
@@ -237,7 +248,7 @@ def merge(
         channels: Number of merged channels q.
         length: Length m of the merged signal; ``n`` must equal
             ``floor((length - size) / stride) + 1``, as :func:`unfold` gives.
-        fill: Value of samples that no window predicts. Default: ``0.0``.
+        fill: Value of samples that no window predicts, or ``"edge"``. Default: ``0.0``.
 
     Returns:
         The merged signals.
@@ -265,8 +276,7 @@ def merge(
         raise TypeError("merge() needs size= and stride= when method is a name.")
     method, size, stride = check_merge_stride(method, size, stride)
     channels = check_int(channels, "channels", minimum=1)
-    if not isinstance(fill, (int, float)) or isinstance(fill, bool):
-        raise TypeError(f"fill must be a real number, got {type(fill).__name__}.")
+    fill = check_fill(fill)
     check_tensor(Y, "Y", ndim=3)
     n_expected = n_windows(length, size, stride)
     batch, n, width = Y.shape
@@ -284,7 +294,10 @@ def merge(
             f"n={n_expected}; pass the length of the signal that the windows came from "
             f"(between {(n - 1) * stride + size} and {n * stride + size - 1} for n={n})."
         )
-    fill = float(fill)
+    if fill == EDGE:
+        merged = merge(Y, method, size=size, stride=stride, channels=channels, length=length)
+        ends = None if method in ("ada", "centre") else Y[:, [0, -1]]
+        return fill_edges(merged, method, size=size, stride=stride, ends=ends)
 
     if method == "ada":
         cols = Y.transpose(1, 2)  # (B, channels*size, n): channel-major columns, as fold wants
@@ -348,7 +361,8 @@ def merge_block_columns(
     stride: int,
     channels: int,
     length: int,
-    fill: float = 0.0,
+    fill: float | str = 0.0,
+    ends: Tensor | None = None,
 ) -> Tensor:
     """:func:`merge` for a block merge, from only the columns :func:`block_columns` names.
 
@@ -359,13 +373,16 @@ def merge_block_columns(
         stride: Step s_tau between windows in samples.
         channels: Number of merged channels q.
         length: Length m of the merged signal (as for :func:`merge`).
-        fill: Value of samples that no window gives.
+        fill: Value of samples that no window gives, or ``"edge"`` (see :func:`fill_edges`).
+        ends: The whole predictions of the first and the last window, which
+            ``fill="edge"`` needs (:func:`fill_edges`); ignored otherwise.
 
     Returns:
         The merged signals, equal to ``merge`` of the full windows.
 
     Shape:
         - Y: ``(B, n, channels * (hi - lo))``.
+        - ends: ``(B, 2, channels * size)``.
         - output: ``(B, channels, length)``.
 
     Example:
@@ -391,7 +408,95 @@ def merge_block_columns(
             f"n={n_windows(length, size, stride)}."
         )
     kept = Y.reshape(batch, n, channels, hi - lo)
-    return _merge_kept(kept, lo, method, size, stride, length, float(fill))
+    fill = check_fill(fill)
+    if fill != EDGE:
+        return _merge_kept(kept, lo, method, size, stride, length, fill)
+    merged = _merge_kept(kept, lo, method, size, stride, length, 0.0)
+    return fill_edges(merged, method, size=size, stride=stride, ends=ends)
+
+
+def _edges_needed(method: str, size: int, stride: int) -> bool:
+    """Whether a merge leaves samples at the record's ends that its outermost windows hold."""
+    if method in ("ada", "centre"):
+        return False
+    a = _offset(method, size, stride)
+    return a > 0 or a + stride < size
+
+
+def fill_edges(
+    u: Tensor,
+    method: str,
+    *,
+    size: int,
+    stride: int,
+    ends: Tensor | None = None,
+) -> Tensor:
+    """Fill the samples of a merged signal that no window's merge rule gives (``fill="edge"``).
+
+    A block merge (eqs. 5.6-5.13) keeps ``stride`` samples of every window, so the samples
+    before the first window's block and after the last window's block get none, though
+    those two windows predict them: they are taken from ``ends``, the whole predictions of
+    the outermost windows. Samples that no window predicts at all (past the last window's
+    end when the stride does not divide the record, the gaps of ``stride > size`` for ADA,
+    the ends and gaps of the centre merge) repeat the nearest merged sample before them, or
+    the first merged sample before the first. A reconstructed drive then has no step to a
+    constant at its ends, which a rig would play as a shock.
+
+    Args:
+        u: A merged signal, as :func:`merge` returns it (the values of the samples to fill
+            are ignored).
+        method: The merge that made ``u``, one of :data:`MERGE_METHODS`.
+        size: Window length s_w in samples.
+        stride: Step s_tau between windows in samples.
+        ends: The predictions of the first and the last window (rows 0 and n - 1 of the
+            merged ``Y``); needed by the block merges that leave samples at the ends
+            (all but ``first`` and ``last`` at ``stride == size``, and ``none``).
+
+    Returns:
+        ``u`` with every sample filled.
+
+    Shape:
+        - u: ``(B, q, m)``.
+        - ends: ``(B, 2, q * size)``.
+        - output: ``(B, q, m)``.
+
+    Raises:
+        ValueError: if ``ends`` is needed and missing or of the wrong shape.
+
+    Example:
+        >>> x = torch.arange(1.0, 12.0).reshape(1, 1, 11)
+        >>> Y = unfold(x, size=4, stride=2)  # 4 windows; sample 10 is in none
+        >>> kw = dict(size=4, stride=2, channels=1, length=11)
+        >>> merge(Y, "middle", **kw).tolist()
+        [[[0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 0.0, 0.0]]]
+        >>> merge(Y, "middle", **kw, fill="edge").tolist()
+        [[[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 10.0]]]
+    """
+    check_tensor(u, "u", ndim=3)
+    method, size, stride = check_merge_stride(method, size, stride)
+    batch, q, m = u.shape
+    covered = coverage(method, size=size, stride=stride, length=m, device=u.device)
+    if _edges_needed(method, size, stride):
+        if ends is None or tuple(ends.shape) != (batch, 2, q * size):
+            got = None if ends is None else tuple(ends.shape)
+            raise ValueError(
+                f"fill='edge' with a {method!r} merge needs the first and last windows' "
+                f"predictions, ends of shape {(batch, 2, q * size)}, got {got}."
+            )
+        first, last = ends.reshape(batch, 2, q, size).to(u.dtype).unbind(1)
+        a, start = _offset(method, size, stride), (n_windows(m, size, stride) - 1) * stride
+        head = first[..., :a]
+        tail = last[..., a + stride :]
+        body = u[..., a : start + a + stride]
+        u = torch.cat([head, body, tail, u[..., start + size :]], dim=-1)
+        covered = covered.clone()
+        covered[: start + size] = True
+    # No data-dependent branch (torch.compile): covered samples index themselves.
+    k = torch.arange(m, device=u.device)
+    held = torch.where(covered, k, -1).cummax(0).values  # the last merged sample at or before k
+    first_merged = size // 2 if method == "centre" else 0
+    held = held.clamp_min(first_merged)
+    return u.index_select(-1, held)
 
 
 def _merge_kept(

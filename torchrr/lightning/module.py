@@ -90,7 +90,7 @@ class ReconstructionModule(L.LightningModule):
             ``default_cost`` (section 5.1 for the quarter car).
         rig: the rig that scores reconstructions; default: the data module's ``rig``.
         rig_batch: drives simulated per rig call during evaluation.
-        fill: value of drive samples that no window covers.
+        fill: value of drive samples that no window covers, or ``"edge"``.
 
     Shape:
         - forward: ``(B, o, m) -> (B, q, m)``, in the dtype of the input.
@@ -112,7 +112,7 @@ class ReconstructionModule(L.LightningModule):
         cost: str | Sequence[str] | None = None,
         rig: nn.Module | None = None,
         rig_batch: int = 16,
-        fill: float = 0.0,
+        fill: float | str = 0.0,
     ) -> None:
         super().__init__()
         # Module objects stay out of the hyper-parameters so checkpoints load weights_only.
@@ -316,7 +316,7 @@ def _build_reconstructor(
     reconstructor: ResponseReconstructor | None,
     stride: int,
     merge: str,
-    fill: float,
+    fill: float | str,
 ) -> ResponseReconstructor:
     """The given reconstructor, or one built from a map and its window settings."""
     if reconstructor is not None:

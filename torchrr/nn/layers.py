@@ -7,6 +7,7 @@ from torch import Tensor, nn
 
 import torchrr.functional as Fr
 from torchrr._checks import check_choice, check_int
+from torchrr.functional.spec import check_fill
 
 __all__ = ["ADA", "Merge", "Window"]
 
@@ -67,7 +68,8 @@ class Merge(nn.Module):
         stride: Step s_tau between windows in samples. Default: ``1``.
         channels: Number of merged channels q; inferred from ``Y`` when ``None``.
         length: Length of the merged signal; inferred when ``None``.
-        fill: Value of samples that no window predicts. Default: ``0.0``.
+        fill: Value of samples that no window predicts, or ``"edge"``
+            (:func:`torchrr.functional.fill_edges`). Default: ``0.0``.
 
     Shape:
         - Input: ``(B, n, channels * size)``, or ``(B, n, channels)`` for ``"centre"``.
@@ -91,7 +93,7 @@ class Merge(nn.Module):
         *,
         channels: int | None = None,
         length: int | None = None,
-        fill: float = 0.0,
+        fill: float | str = 0.0,
     ) -> None:
         super().__init__()
         self.method = check_choice(method, "merge method", Fr.MERGE_METHODS)
@@ -99,9 +101,7 @@ class Merge(nn.Module):
         self.stride = check_int(stride, "stride", minimum=1)
         self.channels = None if channels is None else check_int(channels, "channels", minimum=1)
         self.length = None if length is None else check_int(length, "length", minimum=1)
-        if isinstance(fill, bool) or not isinstance(fill, (int, float)):
-            raise TypeError(f"fill must be a real number, got {type(fill).__name__}.")
-        self.fill = float(fill)
+        self.fill = check_fill(fill)
         # Fail at construction, not at the first batch, for a stride the method cannot use.
         Fr.coverage(self.method, size=self.size, stride=self.stride, length=self.size)
 
@@ -142,7 +142,7 @@ class Merge(nn.Module):
         if self.length is not None:
             s += f", length={self.length}"
         if self.fill != 0.0:
-            s += f", fill={self.fill}"
+            s += f", fill={self.fill!r}"
         return s
 
 
@@ -158,7 +158,8 @@ class ADA(Merge):
         channels: Number of merged channels q; inferred from ``Y`` when ``None``.
         length: Length of the merged signal; inferred as ``(n - 1) * stride + size`` when
             ``None``.
-        fill: Value of samples that no window predicts. Default: ``0.0``.
+        fill: Value of samples that no window predicts, or ``"edge"``
+            (:func:`torchrr.functional.fill_edges`). Default: ``0.0``.
 
     Shape:
         - Input: ``(B, n, channels * size)``.
@@ -177,7 +178,7 @@ class ADA(Merge):
         *,
         channels: int | None = None,
         length: int | None = None,
-        fill: float = 0.0,
+        fill: float | str = 0.0,
     ) -> None:
         super().__init__("ada", size, stride, channels=channels, length=length, fill=fill)
 

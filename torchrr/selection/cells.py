@@ -270,6 +270,7 @@ def score_candidate(
             "window_size": cand.spec.size,
             "stride": cand.spec.stride,
             "merge": cand.spec.merge,
+            "fill": cand.spec.fill,
             "regressor": cand.name,
             "regularisation": cand.regularisation,
             "value": value,

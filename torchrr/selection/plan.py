@@ -171,11 +171,14 @@ def expand_candidates(
     regressors: Sequence[Any],
     *,
     decomposition: str | None = None,
+    fill: float | str = 0.0,
 ) -> list[Candidate]:
     """Every valid window configuration for every regressor, checked before any fit.
 
     Merge ``"none"`` uses stride = window size, and centre-target regressors (FIR) use the
     ``"centre"`` merge, so such cells repeat across strides or merges; they appear once.
+    Every configuration fills the samples its merge leaves as ``fill`` says
+    (:class:`~torchrr.functional.WindowSpec`).
     """
     for name, seq in (("window_sizes", window_sizes), ("strides", strides), ("merges", merges)):
         _checks.check_nonempty(list(seq), name)
@@ -188,7 +191,7 @@ def expand_candidates(
                 for t in templates:
                     target = map_target(t)
                     spec = WindowSpec(
-                        size, stride, "ada" if target == "centre" else merge, 0.0, target
+                        size, stride, "ada" if target == "centre" else merge, fill, target
                     )
                     out.setdefault((spec, id(t)), Candidate(spec, t))
     return list(out.values())
@@ -355,6 +358,7 @@ def plan_search(
     val_mask: Tensor | None = None,
     fs_model: float | None = None,
     decomposition: str | None = None,
+    fill: float | str = 0.0,
 ) -> tuple[SearchData, list[tuple[Candidate, dict[str, Any]]]]:
     """Everything of a search that can be checked before the first fit.
 
@@ -368,7 +372,7 @@ def plan_search(
     """
     data = search_data(rig, train, val, val_mask, fs_model)
     candidates = expand_candidates(
-        window_sizes, strides, merges, regressors, decomposition=decomposition
+        window_sizes, strides, merges, regressors, decomposition=decomposition, fill=fill
     )
     grids = {"n_components": latent_grid, "alpha": alpha_grid, **dict(param_grid or {})}
     return data, check_search(candidates, grids, data)

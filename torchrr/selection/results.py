@@ -132,7 +132,8 @@ def refit_best(
     regressor's ``n_components`` says what was used.
 
     Args:
-        best: the chosen row (window_size, stride, merge, regularisation, value).
+        best: the chosen row (window_size, stride, merge, fill, regularisation, value; a
+            row without ``fill``, from an earlier table, fills with 0).
         regressor: the candidate's unfitted template (its other hyper-parameters are kept),
             or a regressor class or name.
         u: drive recordings ``(B_i, q, m_i)`` at the rig rate.
@@ -174,7 +175,6 @@ def _refit(
     reg = clone(resolve_regressor(regressor))
     if name is not None:
         reg.set_params(**{name: value})
-    rec = ResponseReconstructor(
-        best["window_size"], reg, stride=best["stride"], merge=best["merge"]
-    )
+    kw = {"stride": best["stride"], "merge": best["merge"], "fill": best.get("fill", 0.0)}
+    rec = ResponseReconstructor(best["window_size"], reg, **kw)
     return with_rate(rec, fs_rig, fs_model).fit(list(u), list(z))

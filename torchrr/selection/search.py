@@ -47,6 +47,7 @@ def grid_search(
     limits: DriveLimits | None = None,
     executor: Executor | None = None,
     worker_threads: int | None = 1,
+    fill: float | str = 0.0,
 ) -> GridSearchResult:
     """Choose window, merge, regressor and regularisation by validation output MFFE.
 
@@ -59,6 +60,10 @@ def grid_search(
         window_sizes: window lengths in samples (at ``fs_model`` when it is given).
         strides: strides to try; merge ``"none"`` always uses stride = window size.
         merges: merge methods to try.
+        fill: value of the drive samples that no window's merge rule gives, for every
+            candidate, or ``"edge"`` (from the nearest prediction,
+            :func:`~torchrr.functional.fill_edges`); the table's ``fill`` column and the
+            refit model keep it.
         regressors: regressor instances (unfitted templates), classes or lower-case names
             (``"pcr"``, ``"ridge"``, ...); a user's regressor follows :mod:`torchrr.maps`.
         cost: sensor name(s) whose mean validation MFFE is minimised; default: the rig's
@@ -141,6 +146,7 @@ def grid_search(
         val_mask=val_mask,
         fs_model=fs_model,
         decomposition=decomposition,
+        fill=fill,
     )
     cost_sensors = check_cost(rig, cost)
     check_scorable(data.z_val, rig.sensors, cost_sensors, data.val_mask)
