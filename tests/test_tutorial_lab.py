@@ -112,6 +112,38 @@ def test_cli_refuses_bad_input_with_one_line(tmp_path, capsys):
         main(["fit", "--window-sizes", "[10]"])  # missing required options: jsonargparse
 
 
+def test_cli_fit_passes_the_fill_to_every_cell_and_the_model(tmp_path):
+    from torchrr.persist import load_model
+    from torchrr.recording import Recording
+    from torchrr.rig import QuarterCar
+    from torchrr.signals import aprbs
+
+    fs, sensors = 50.0, ("sprung_acc", "spring_defl")
+    rig = QuarterCar(sensors=sensors, fs=fs)
+    files = []
+    for name, duration, seed in (("train", 20.0, 0), ("val", 10.0, 1)):
+        u = aprbs(duration, fs, seed=seed)
+        for suffix, rec in (
+            (".drv", Recording(u, fs, ("z_R",))),
+            (".rsp", Recording(rig(u), fs, sensors)),
+        ):
+            io.save(tmp_path / f"{name}{suffix}", rec)
+        files += [f"--{name}-drive", str(tmp_path / f"{name}.drv")]
+        files += [f"--{name}-response", str(tmp_path / f"{name}.rsp")]
+    rig_arg = json.dumps({"class_path": "torchrr.rig.QuarterCar", "init_args": {"fs": fs}})
+    out = tmp_path / "model.pt"
+    args = [*files, "--rig", rig_arg, "--window-sizes", "[50]", "--merges", "[middle]"]
+    args += ["--out", str(out), "--report", str(tmp_path / "grid.csv"), "--quiet", "true"]
+    assert main(["fit", *args, "--fill", "edge"]) == 0
+    model, meta = load_model(out)
+    assert model.spec.fill == "edge" and meta["best"]["fill"] == "edge"
+    assert ",edge," in (tmp_path / "grid.csv").read_text()
+    u_hat = model(io.load(tmp_path / "val.rsp").data)
+    assert bool((u_hat[..., :24] != 0).all())  # no drive step to zero before the first block
+    with pytest.raises(SystemExit):  # refused by the parser, before any fit
+        main(["fit", *args, "--fill", "nearest", "--overwrite", "true"])
+
+
 def test_selection_on_the_identified_rig_agrees_with_the_true_rig():
     import torchrr
     from torchrr.rig import QuarterCar, QuarterCarParams

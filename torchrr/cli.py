@@ -30,7 +30,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from jsonargparse import ArgumentParser
@@ -75,6 +75,12 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--window-sizes", type=list[int], required=True, help="window lengths")
     p.add_argument("--strides", type=list[int], default=[1])
     p.add_argument("--merges", type=list[str], default=["ada"])
+    p.add_argument(
+        "--fill",
+        type=float | Literal["edge"],
+        default=0.0,
+        help="drive samples no window's merge gives: a value, or edge (the outermost windows)",
+    )
     p.add_argument("--regressors", type=list[str], default=["ridge"])
     p.add_argument("--cost", type=list[str] | None, default=None, help="cost sensors")
     p.add_argument("--out", type=Path, required=True, help="model file to write (.pt)")
@@ -180,6 +186,7 @@ def fit(args: Any) -> None:
         window_sizes=args.window_sizes,
         strides=args.strides,
         merges=args.merges,
+        fill=args.fill,
         regressors=args.regressors,
         cost=args.cost,
         verbose=not args.quiet,
