@@ -8,9 +8,10 @@ there than inside. The training output MFFE of the runner scores the whole recor
 
 Each cell below is refit as the runner does (``examples/road_band.py``) and its training
 drive is scored on the lab rig four ways: as merged (the runner's training column); with the
-uncovered ends filled by the outermost windows' own predictions (window 0 gives the samples
-before the first kept block, the last window those after the last one); with the first and
-last ``s_w`` samples replaced by the true drive (an oracle for the ends); and as merged but
+uncovered ends filled by the outermost windows' own predictions (``fill="edge"``: window 0
+gives the samples before the first kept block, the last window those after the last one);
+with the first and last ``s_w`` samples replaced by the true drive (an oracle for the ends);
+and as merged but
 scored only where every sample is predicted, from ``s_w`` in from each end (the rig's
 response to the ends' errors stays in the record). If the ends carry the gap, the last two
 agree with Table 5.11's and Table 5.21's training columns.
@@ -27,13 +28,14 @@ Run: ``python examples/record_ends.py`` (about a minute on 2 cores), or name a b
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import torch
 from _blocks import percents, run_blocks
 from road_band import Cell, fit_cell
 from window_offsets import MAX_OVERLAP_CELLS, NONMINIMUM
 
-from torchrr.functional import coverage, merge, mffe
+from torchrr.functional import merge, mffe
 from torchrr.nn import SBTR
 
 DRIVES = ("as merged", "ends from edge windows", "ends true", "scored inside")
@@ -58,21 +60,6 @@ NONMINIMUM_PHASE_CELLS = tuple(
 )
 
 
-def edge_filled(u_hat: torch.Tensor, windows: torch.Tensor, spec) -> torch.Tensor:
-    """``u_hat`` with the samples before the first and after the last merged one taken from
-    the first and last predicted windows (single drive channel; samples past the last
-    window's end, for strides that do not divide the record, repeat its last sample)."""
-    length = u_hat.shape[-1]
-    covered = coverage(spec.merge, size=spec.size, stride=spec.stride, length=length)
-    first, last = (int(i) for i in covered.nonzero()[[0, -1], 0])
-    start = (windows.shape[1] - 1) * spec.stride  # the last window's first sample
-    filled = u_hat.clone()
-    filled[:, 0, :first] = windows[:, 0, :first]
-    tail = torch.arange(last + 1, length).clamp_max(start + spec.size - 1) - start
-    filled[:, 0, last + 1 :] = windows[:, -1, tail]
-    return filled
-
-
 def training_scores(cell: Cell) -> dict[str, list[float]]:
     """Training output MFFE [%] of ``cell``'s drive for each of :data:`DRIVES`."""
     fitted = fit_cell(cell)
@@ -83,7 +70,8 @@ def training_scores(cell: Cell) -> dict[str, list[float]]:
     length, size = u.shape[-1], spec.size
     windows = fitted.model.predict_windows(z)
     u_hat = merge(windows, spec, channels=1, length=length)
-    ends = edge_filled(u_hat, windows, spec)  # ADA: unchanged, it covers every sample
+    # fill="edge": the ends from the outermost windows' own predictions (ADA: unchanged).
+    ends = merge(windows, replace(spec, fill="edge"), channels=1, length=length)
     outer = torch.zeros(length, dtype=torch.bool)
     outer[:size] = outer[-size:] = True
     true_ends = torch.where(outer, u, u_hat)

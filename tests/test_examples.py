@@ -192,21 +192,6 @@ def test_record_ends_carry_the_middle_merge_training_column(at_root):
         assert true_ends[k] < edges[k]  # the edge windows' guesses are not the truth
 
 
-def test_record_ends_edge_fill_takes_the_outermost_windows():
-    """Samples before the first merged one come from window 0, after the last from the last
-    window; the merged samples are kept."""
-    module = example("record_ends")
-    from torchrr.functional import WindowSpec, merge
-
-    spec = WindowSpec(size=5, stride=1, merge="middle")
-    windows = torch.arange(8 * 5, dtype=torch.float64).reshape(1, 8, 5)
-    u_hat = merge(windows, spec, channels=1, length=12)
-    filled = module.edge_filled(u_hat, windows, spec)
-    assert filled[0, 0, 2:10].tolist() == u_hat[0, 0, 2:10].tolist()
-    assert filled[0, 0, :2].tolist() == windows[0, 0, :2].tolist()
-    assert filled[0, 0, 10:].tolist() == windows[0, -1, 3:].tolist()
-
-
 @pytest.mark.filterwarnings("ignore")
 def test_causal_lookahead_carries_the_minimum_phase_last_merge(at_root):
     """The 50 Hz sprung-displacement Last cell: even fitted on the road itself, a window that
