@@ -17,6 +17,12 @@ windows of s = 1925 samples (5.5 s), 7000 training windows; the validation recor
 (9205 samples). The largest tensor each route forms is printed beside its time. Accuracy is
 the largest, over the grid, of ``max|a - b| / max|b|``.
 
+Then a search of Table 5.11's kind, the five block merges and ADA with SBTR on the linear
+quarter car at 250 Hz (26.3 s of training APRBS, windows of 2, 4 and 6 s, stride 1, the
+structured route): one ``grid_search`` over all six merges, which decomposes each window once
+and gives that fit to every merge (``ReconstructionPath.fit_like``), against six searches of
+one merge each, which decompose each window six times. Their tables must agree exactly.
+
 Usage: ``python benchmarks/block_merge.py [--small]``.
 """
 
@@ -33,6 +39,9 @@ import torch
 from torchrr import ReconstructionPath
 from torchrr.functional import merge, unfold
 from torchrr.nn import SBTR
+from torchrr.rig import QuarterCar, QuarterCarParams
+from torchrr.selection import grid_search
+from torchrr.signals import aprbs, pad
 
 
 def smooth_drive(b: int, m: int, seed: int) -> torch.Tensor:
@@ -101,6 +110,43 @@ def main() -> None:
             f"{tb:.2f} ({8 * big_b / 2**20:.0f} MiB) | {ta / tb:.1f}x | {err:.1e}",
             flush=True,
         )
+    merge_search(args.small)
+
+
+def merge_search(small: bool) -> None:
+    """One search over six merges (one SBTR decomposition per window) against six searches."""
+    fs = 50.0 if small else 250.0
+    rig = QuarterCar(QuarterCarParams().linear(), sensors=("sprung_acc", "spring_defl"), fs=fs)
+    u_train = aprbs(26.3, fs, seed=0, antialias=True)
+    u_val, mask = pad(aprbs(15.9, fs, seed=1, antialias=True), 6.0, fs)
+    kw = dict(
+        train=(u_train, rig(u_train)),
+        val=(u_val, rig(u_val)),
+        val_mask=mask,
+        window_sizes=[round(t * fs) for t in (2.0, 4.0, 6.0)],
+        regressors=(SBTR(decomposition="structured", rtol=1e-5),),
+        refit=False,
+        verbose=False,
+    )
+    merges = ("first", "middle", "last", "average", "sigmoid", "ada")
+    t0 = time.perf_counter()
+    shared = grid_search(rig, merges=merges, **kw)
+    t_shared = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    alone = [grid_search(rig, merges=(m,), **kw) for m in merges]
+    t_alone = time.perf_counter() - t0
+    cost = {(r["window_size"], r["merge"], r["value"]): r["cost"] for r in shared.table}
+    same = all(
+        cost[(r["window_size"], r["merge"], r["value"])] == r["cost"]
+        for a in alone
+        for r in a.table
+    )
+    print(
+        f"search over {len(merges)} merges, SBTR at {fs:g} Hz, windows {kw['window_sizes']}: "
+        f"one search {t_shared:.1f} s, one search per merge {t_alone:.1f} s, "
+        f"{t_alone / t_shared:.1f}x; tables identical: {same}",
+        flush=True,
+    )
 
 
 if __name__ == "__main__":

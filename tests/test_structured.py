@@ -254,7 +254,7 @@ def test_fit_like_refuses_other_windows_and_paths(mimo_rig):
     for other in (ReconstructionPath(12, "pcr"), ReconstructionPath(10, "pcr", stride=2)):
         with pytest.raises(ValueError, match="same window and decomposition"):
             other.fit_like(ridge)
-    assert ReconstructionPath(10, "sbtr").decomposition_key is None
+    assert ReconstructionPath(10, "sbtr").decomposition_key != ridge.decomposition_key
     with pytest.raises(ValueError, match="same window"):
         ReconstructionPath(10, "sbtr").fit_like(ridge)
     with pytest.raises(TypeError, match="fitted PCR or Ridge path"):
@@ -291,6 +291,47 @@ def test_search_decomposes_each_window_once(mimo_rig, monkeypatch):
     for r in alone[0].table + alone[1].table:
         key = (r["window_size"], r["merge"], r["regressor"], r["value"])
         assert rows[key]["cost"] == pytest.approx(r["cost"], rel=1e-9, abs=1e-12)
+
+
+def test_search_shares_an_sbtr_decomposition_across_merges(mimo_rig, monkeypatch):
+    """SBTR on one window decomposes once for every merge: the other merges' paths take its
+    whole fitted state (same class, same parameters), and score as if fitted on their own."""
+    import torchrr.nn.regressors.sbtr as sbtr_module
+
+    calls = []
+    real = sbtr_module.gram_eigh_flipped
+
+    def counted(gram, n, rtol=None):
+        calls.append(gram.shape[0])
+        return real(gram, n, rtol)
+
+    monkeypatch.setattr(sbtr_module, "gram_eigh_flipped", counted)
+    u_tr, u_val = smooth_noise(1, 2, 500, seed=3, cutoff=30), smooth_noise(1, 2, 250, seed=4)
+    kw = dict(
+        train=(u_tr, mimo_rig(u_tr)),
+        val=(u_val, mimo_rig(u_val)),
+        window_sizes=[8, 12],
+        strides=[2],
+        regressors=("sbtr",),
+        latent_grid=[2, 6],
+        decomposition="structured",
+        fill="edge",
+        verbose=False,
+    )
+    merges = ["middle", "ada", "last"]
+    shared = grid_search(mimo_rig, merges=merges, refit=False, **kw)
+    o, q = len(mimo_rig.sensors), 2
+    assert sorted(calls) == sorted([q * 8, o * 8, q * 12, o * 12])  # X'X and Y'Y per window
+    rows = {(r["window_size"], r["merge"], r["value"]): r["cost"] for r in shared.table}
+    assert len(rows) == 2 * 3 * 2
+    for merge in merges:
+        for r in grid_search(mimo_rig, merges=[merge], refit=False, **kw).table:
+            assert rows[(r["window_size"], merge, r["value"])] == r["cost"]
+    fitted = ReconstructionPath(8, SBTR(decomposition="structured"), merge="ada").fit(*kw["train"])
+    custom = ReconstructionPath(8, SBTR(rtol=1e-3), merge="ada")
+    assert custom.decomposition_key != fitted.decomposition_key  # other parameters: no sharing
+    with pytest.raises(ValueError, match="same window and decomposition"):
+        custom.fit_like(fitted)
 
 
 @pytest.mark.parametrize("length", [150, 700])  # the low-rank ADA, the FIR route

@@ -512,20 +512,31 @@ class ReconstructionPath(_WindowedPipeline):
     @property
     def decomposition_key(self) -> tuple | None:
         """What this path's one decomposition depends on, besides the recordings: paths with
-        equal keys fitted on the same recordings hold the same thin SVD, and one can take
-        the other's (:meth:`fit_like`). ``None`` for paths that decompose otherwise (SBTR,
-        PLS-SVD) or not at all.
+        equal keys fitted on the same recordings hold the same decomposition, and one can
+        take the other's (:meth:`fit_like`). PCR and Ridge paths hold the same thin SVD and
+        share it with each other. The other factor paths of the library (SBTR, PLS-SVD, the
+        FIR models) share their whole fitted state with the paths of the same regressor
+        class and parameters, so that a search comparing merges on one window decomposes
+        once. ``None`` for a user's path, whose fit the library cannot copy.
         """
-        if not isinstance(self.path, DecompositionOption):
-            return None
         spec = self.spec
         path = self.path
-        return (spec.size, spec.stride, spec.predicts_centre, path.decomposition, path.rtol)
+        window = (spec.size, spec.stride, spec.predicts_centre)
+        if isinstance(path, DecompositionOption):
+            return (*window, path.decomposition, path.rtol)
+        get_params = getattr(self.regressor, "get_params", None)
+        # Only the library's own paths are known to keep their whole fit in buffers.
+        own = isinstance(path, RegularisationPath) and type(path).__module__.startswith("torchrr.")
+        if not own or get_params is None:
+            return None
+        params = tuple(sorted((k, repr(v)) for k, v in get_params(deep=False).items()))
+        return ("state", type(self.regressor).__qualname__, *window, params)
 
     def fit_like(self, fitted: ReconstructionPath) -> ReconstructionPath:
         """Take the scalers and the decomposition of ``fitted``, a path with the same
         :attr:`decomposition_key` fitted on the recordings this one is meant for, instead of
-        decomposing again (a PCR path from a Ridge path, say); returns ``self``.
+        decomposing again (a PCR path from a Ridge path, or an SBTR path of another merge);
+        returns ``self``.
         """
         fitted._check_fitted()
         key = self.decomposition_key
@@ -536,7 +547,11 @@ class ReconstructionPath(_WindowedPipeline):
             )
         for mine, theirs in ((self.x_scaler, fitted.x_scaler), (self.y_scaler, fitted.y_scaler)):
             mine.mean_, mine.std_ = theirs.mean_.clone(), theirs.std_.clone()
-        self.path.adopt(fitted.path)
+        if isinstance(self.path, DecompositionOption):
+            self.path.adopt(fitted.path)
+        else:  # the same class and parameters: its whole fitted state, copied
+            state = {k: v.clone() for k, v in fitted.path.state_dict().items()}
+            self.path.load_state_dict(state)
         return self
 
     def default_grid(self) -> list:
@@ -733,7 +748,8 @@ def reconstruct_shared(
 def _joint(paths: Sequence[ReconstructionPath]) -> bool:
     """Whether :func:`reconstruct_shared` can evaluate ``paths`` as one path."""
     base = paths[0]
-    if base.spec.merge != "ada" or base.decomposition_key is None:
+    # One thin SVD weighed by each path's filters: PCR and Ridge only.
+    if base.spec.merge != "ada" or not isinstance(base.path, DecompositionOption):
         return False
     s0 = base.path.singular_values_
     for p in paths[1:]:
