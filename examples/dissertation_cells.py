@@ -13,7 +13,9 @@ road deflects the spring by a sixth of the training drive).
 
 Run: ``python examples/dissertation_cells.py`` (about 9 minutes on 2 cores), or name blocks:
 ``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
-5.16's linear cells at 32 and 64 ms (1 kHz).
+5.16's linear cells at 32 and 64 ms (1 kHz); ``max_overlap`` scores the First and Last cells
+that the full grid of Table 5.10 chose at 1 kHz (Table 5.12's own need more latent variables
+than the structured route's cutoff leaves).
 """
 
 from __future__ import annotations
@@ -103,18 +105,20 @@ def compare(
         scales: test road scales k.
         stride: the window stride in samples (ADA merges strided windows).
 
+    Each cell is merged as its case's grid merges (its first merge).
+
     Returns:
         ``{label: {"val": [z_A'', dz], "test k=..": [z_A'', dz]}}`` in percent; the
         validation score is out of sample only with ``refit=False``.
     """
     run, systems, sets, roads = recordings(config, case, longest, padded, scales)
-    fs = float(run["rig"]["fs"])
+    fs, merge = float(run["rig"]["fs"]), run["grid"]["merges"][0]
     train, val, test = sets["train"], sets["val"], sets["test"]
     u_fit = [train["u"], val["u"]] if refit else [train["u"]]
     z_fit = [train["z"], val["z"]] if refit else [train["z"]]
     results = {}
     for label, window, regressor, value in cells:
-        path = ReconstructionPath(round(window * fs), regressor, stride=stride)
+        path = ReconstructionPath(round(window * fs), regressor, stride=stride, merge=merge)
         path.fit(u_fit, z_fit)
         model = path.reconstructor(value)
         scores = {"val": output_scores(systems, model, val["u"], val["z"], val["mask"])}
@@ -199,7 +203,24 @@ def stride() -> None:
             compare(config, case, cells, longest=6.0, stride=step, refit=refit)
 
 
-BLOCKS = {"fir": fir, "mismatch": mismatch, "illustrative": illustrative, "stride": stride}
+def max_overlap() -> None:
+    # First and Last of Table 5.11 on the full 25-window grid at 1 kHz (one search over the
+    # five block merges of configs/max_overlap.yaml --full, docs/results.md): the cells its
+    # validation chose, refit on train + val as the runner does. Middle, Average and
+    # Sigmoidal chose T_w = 6 s with L = 4365, the cell of the single-window runs there.
+    sbtr, grid = SBTR(decomposition="structured", rtol=1e-5), {"stop": 6.0, "num": 25}
+    for case, window, latent in (("First", 3.54, 823), ("Last", 4.28, 902)):
+        cells = [("ours, full grid", on_grid(window, **grid), sbtr, latent)]
+        compare("configs/max_overlap.yaml", case, cells, longest=6.0)
+
+
+BLOCKS = {
+    "fir": fir,
+    "mismatch": mismatch,
+    "illustrative": illustrative,
+    "stride": stride,
+    "max_overlap": max_overlap,
+}
 
 
 def main(names: list[str]) -> None:
