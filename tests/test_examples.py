@@ -110,6 +110,9 @@ def test_dissertation_cells_snap_to_the_study_grid_and_refuse_unknown_blocks(at_
     assert round(module.on_grid(4.47) * 350.0) == 1565
     assert module.on_grid(12.0) == pytest.approx(12.0)
     assert module.on_grid(0.1) == pytest.approx(0.1)
+    # Table 5.10's grid (25 values in [0.1, 6] s) at 1 kHz: the max_overlap block's windows.
+    grid = {"stop": 6.0, "num": 25}
+    assert [round(module.on_grid(t, **grid) * 1000.0) for t in (3.54, 4.28)] == [3542, 4279]
     with pytest.raises(SystemExit, match=r"unknown block\(s\) \['roads'\]; choose from"):
         module.main(["fir", "roads"])
     # The dissertation's alpha read as squared units and as eq. 3.23's singular-value units.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -197,6 +197,7 @@ def test_edge_fill_of_unfold_returns_signal_and_holds_past_the_windows(cfg):
 
 @SETTINGS
 @given(configs())
+@example(("middle", 5, 1, 6, 1, 1, 0))  # two windows: sample 1 is window 0's, not the last's
 def test_edge_fill_takes_the_ends_from_the_outermost_windows(cfg):
     method, size, stride, length, batch, channels, _ = cfg
     Y = _random_windows(cfg)
@@ -207,11 +208,11 @@ def test_edge_fill_takes_the_ends_from_the_outermost_windows(cfg):
         first = Y[:, 0].reshape(batch, channels, size).numpy()
         last = Y[:, -1].reshape(batch, channels, size).numpy()
         start = (n - 1) * stride
-        for j in range(size):  # the samples of the outermost windows that no block gives
-            if np.isnan(ref[0, 0, j]):
-                ref[..., j] = first[..., j]
-            if np.isnan(ref[0, 0, start + j]):
-                ref[..., start + j] = last[..., j]
+        merged = np.flatnonzero(~np.isnan(ref[0, 0]))
+        for k in range(merged[0]):  # before the first block: window 0's own prediction
+            ref[..., k] = first[..., k]
+        for k in range(merged[-1] + 1, start + size):  # after the last: the last window's
+            ref[..., k] = last[..., k - start]
     for k in range(1, length):  # then hold the last value
         if np.isnan(ref[0, 0, k]):
             ref[..., k] = ref[..., k - 1]
