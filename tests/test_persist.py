@@ -25,6 +25,7 @@ def data():
     [
         lambda: ResponseReconstructor(16, Ridge(1e-3, decomposition="gram"), stride=2),
         lambda: ResponseReconstructor(12, PCR(5), merge="average", stride=3),
+        lambda: ResponseReconstructor(12, PCR(5), merge="middle", stride=3, fill="edge"),
         lambda: ResponseReconstructor(15, FIRTriangular(0.1)),
         lambda: ResampledReconstructor(
             ResponseReconstructor(8, Ridge(0.1)), fs_rig=50.0, fs_model=25.0
