@@ -261,23 +261,28 @@ def test_fit_like_refuses_other_windows_and_paths(mimo_rig):
         PCR().path().adopt(ReconstructionPath(10, "sbtr").fit(u, mimo_rig(u)).path)
 
 
-def test_search_decomposes_each_window_once(mimo_rig, monkeypatch):
-    """PCR and Ridge on one window, with any merge, share one decomposition."""
-    import torchrr.nn.regressors.paths as paths_module
-
+def counted_eighs(monkeypatch, module, rig) -> tuple[list[int], dict]:
+    """Record the size of every Gram ``module`` eigendecomposes; and the search recordings
+    and settings that the sharing tests below use."""
     calls = []
-    real = paths_module.gram_eigh_flipped
+    real = module.gram_eigh_flipped
 
     def counted(gram, n, rtol=None):
         calls.append(gram.shape[0])
         return real(gram, n, rtol)
 
-    monkeypatch.setattr(paths_module, "gram_eigh_flipped", counted)
+    monkeypatch.setattr(module, "gram_eigh_flipped", counted)
     u_tr, u_val = smooth_noise(1, 2, 500, seed=3, cutoff=30), smooth_noise(1, 2, 250, seed=4)
-    kw = dict(
-        train=(u_tr, mimo_rig(u_tr)),
-        val=(u_val, mimo_rig(u_val)),
-        window_sizes=[8, 12],
+    kw = dict(train=(u_tr, rig(u_tr)), val=(u_val, rig(u_val)), window_sizes=[8, 12])
+    return calls, kw
+
+
+def test_search_decomposes_each_window_once(mimo_rig, monkeypatch):
+    """PCR and Ridge on one window, with any merge, share one decomposition."""
+    import torchrr.nn.regressors.paths as paths_module
+
+    calls, kw = counted_eighs(monkeypatch, paths_module, mimo_rig)
+    kw.update(
         merges=["ada", "average"],
         latent_grid=[2, 6],
         decomposition="structured",
@@ -298,19 +303,8 @@ def test_search_shares_an_sbtr_decomposition_across_merges(mimo_rig, monkeypatch
     whole fitted state (same class, same parameters), and score as if fitted on their own."""
     import torchrr.nn.regressors.sbtr as sbtr_module
 
-    calls = []
-    real = sbtr_module.gram_eigh_flipped
-
-    def counted(gram, n, rtol=None):
-        calls.append(gram.shape[0])
-        return real(gram, n, rtol)
-
-    monkeypatch.setattr(sbtr_module, "gram_eigh_flipped", counted)
-    u_tr, u_val = smooth_noise(1, 2, 500, seed=3, cutoff=30), smooth_noise(1, 2, 250, seed=4)
-    kw = dict(
-        train=(u_tr, mimo_rig(u_tr)),
-        val=(u_val, mimo_rig(u_val)),
-        window_sizes=[8, 12],
+    calls, kw = counted_eighs(monkeypatch, sbtr_module, mimo_rig)
+    kw.update(
         strides=[2],
         regressors=("sbtr",),
         latent_grid=[2, 6],
