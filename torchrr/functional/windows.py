@@ -141,9 +141,9 @@ def coverage(
 ) -> Tensor:
     """Which samples of a merged signal come from at least one window.
 
-    The other samples of :func:`merge`'s output hold ``fill``; exclude them when scoring (for
-    instance with ``mffe(z, z_hat, mask=coverage(...))``) or pad the signals with dead time
-    (section 4.1.4).
+    The other samples of :func:`merge`'s output hold ``fill`` (with ``fill="edge"``, the
+    nearest prediction: :func:`fill_edges`); exclude them when scoring (for instance with
+    ``mffe(z, z_hat, mask=coverage(...))``) or pad the signals with dead time (section 4.1.4).
 
     Args:
         method: One of :data:`MERGE_METHODS`.
