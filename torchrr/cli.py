@@ -52,11 +52,7 @@ def _subparser(description: str) -> ArgumentParser:
     return parser
 
 
-def build_parser() -> ArgumentParser:
-    """The ``torchrr`` parser with its subcommands."""
-    parser = ArgumentParser(prog="torchrr", description="The lab workflow on files.")
-    sub = parser.add_subcommands(required=True, dest="command")
-
+def _identify_parser() -> ArgumentParser:
     p = _subparser("Fit a stand-in FIR rig to a recorded identification run.")
     p.add_argument("--drive", type=Path, required=True, help="drive file of the run")
     p.add_argument("--response", type=Path, required=True, help="response file of the run")
@@ -66,8 +62,10 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="rig file to write (.pt)")
     p.add_argument("--frf-plot", type=Path, default=None, help="H1 FRF figure to write")
     p.add_argument("--overwrite", type=bool, default=False)
-    sub.add_subcommand("identify", p)
+    return p
 
+
+def _fit_parser() -> ArgumentParser:
     p = _subparser("Select and fit a reconstructor by validation output MFFE through a rig.")
     for name in ("train-drive", "train-response", "val-drive", "val-response"):
         p.add_argument(f"--{name}", type=Path, required=True)
@@ -87,15 +85,19 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--report", type=Path, default=None, help="grid CSV to write")
     p.add_argument("--overwrite", type=bool, default=False)
     p.add_argument("--quiet", type=bool, default=False)
-    sub.add_subcommand("fit", p)
+    return p
 
+
+def _reconstruct_parser() -> ArgumentParser:
     p = _subparser("Reconstruct the drive of a measured target with a fitted model.")
     p.add_argument("--model", type=Path, required=True)
     p.add_argument("--target", type=Path, required=True, help="measured responses")
     p.add_argument("--out", type=Path, required=True, help="drive file to write")
     p.add_argument("--overwrite", type=bool, default=False)
-    sub.add_subcommand("reconstruct", p)
+    return p
 
+
+def _iterate_parser() -> ArgumentParser:
     p = _subparser("Correct a drive iteratively on a rig behind a file exchange.")
     p.add_argument("--model", type=Path, required=True)
     p.add_argument("--target", type=Path, required=True, help="measured responses")
@@ -126,19 +128,41 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="best drive file to write")
     p.add_argument("--history", type=Path, default=None, help="Markdown history to write")
     p.add_argument("--overwrite", type=bool, default=False)
-    sub.add_subcommand("iterate", p)
+    return p
 
+
+def _report_parser() -> ArgumentParser:
     p = _subparser("Compare achieved responses with their target by durability measures.")
     p.add_argument("--target", type=Path, required=True)
     p.add_argument("--achieved", type=Path, required=True)
     p.add_argument("--dead-time", type=float, default=0.0, help="seconds left out at each end")
     p.add_argument("--out", type=Path, required=True, help="report folder")
     p.add_argument("--overwrite", type=bool, default=False)
-    sub.add_subcommand("report", p)
+    return p
 
+
+def _study_parser() -> ArgumentParser:
     # Listed for --help; main() hands "study" and what follows to torchrr.experiments.
-    p = _subparser("Run dissertation studies: torchrr study CONFIG... [--quick] [--out DIR].")
-    sub.add_subcommand("study", p)
+    return _subparser("Run dissertation studies: torchrr study CONFIG... [--quick] [--out DIR].")
+
+
+#: Each subcommand's parser, in the order ``--help`` lists them.
+_SUBCOMMANDS = {
+    "identify": _identify_parser,
+    "fit": _fit_parser,
+    "reconstruct": _reconstruct_parser,
+    "iterate": _iterate_parser,
+    "report": _report_parser,
+    "study": _study_parser,
+}
+
+
+def build_parser() -> ArgumentParser:
+    """The ``torchrr`` parser with its subcommands."""
+    parser = ArgumentParser(prog="torchrr", description="The lab workflow on files.")
+    sub = parser.add_subcommands(required=True, dest="command")
+    for name, make in _SUBCOMMANDS.items():
+        sub.add_subcommand(name, make())
     return parser
 
 
