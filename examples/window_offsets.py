@@ -26,8 +26,10 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
-``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS)
-and ``training_draws`` (that cell refit on 20 other training draws).
+``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
+``training_draws`` (that cell refit on 20 other training draws), ``solver`` (the 50 Hz
+block-merge cells on a variable-step rig at Simulink's tolerance) and ``concatenated``
+(those cells refit on training and validation joined into one record).
 
 Run: ``python examples/window_offsets.py`` (about 75 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
@@ -35,6 +37,7 @@ Run: ``python examples/window_offsets.py`` (about 75 minutes on 2 cores), or nam
 
 from __future__ import annotations
 
+import copy
 import sys
 from collections.abc import Callable
 
@@ -42,6 +45,7 @@ import torch
 from _blocks import percents, run_blocks
 from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
 
+from torchrr import ReconstructionPath
 from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import PCR, SBTR
 
@@ -256,6 +260,45 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
     return found
 
 
+def solver(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, dict]:
+    """The 50 Hz block-merge cells recorded, refit and scored on a variable-step rig at
+    Simulink's default tolerance (``rig.method: rk45``, rtol 1e-3, interpolated at the
+    samples), as chapter 2 ran the car: whether its simulation error informs the guesses."""
+    return {c.case: split_scores(c, edit=_variable_step) for c in cells}
+
+
+def _variable_step(spec: dict) -> None:
+    spec["rig"]["method"] = "rk45"
+
+
+def concatenated(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, dict]:
+    """The 50 Hz block-merge cells refit on training and validation joined into one record
+    and then windowed (section 4.4.3 read literally), in both orders, beside the runner's
+    refit on the two records apart; test ``[z_A'', dz]`` [%] per cell and refit."""
+    found = {}
+    for cell in cells:
+        fitted = fit_cell(cell)
+        train, val, test = (fitted.sets[name] for name in ("train", "val", "test"))
+        models = {"two records": fitted.model}
+        for label, first, second in (("train+val", train, val), ("val+train", val, train)):
+            u, z = (torch.cat([first[k], second[k]], dim=-1) for k in ("u", "z"))
+            path = ReconstructionPath(
+                cell.size,
+                copy.deepcopy(cell.regressor),
+                stride=cell.stride,
+                merge=fitted.model.spec.merge,
+            )
+            models[label] = path.fit([u], [z]).reconstructor(cell.value)
+        scores = {
+            label: mffe(test["z"], fitted.systems.lab(model(test["z"])), mask=test["mask"])[0]
+            for label, model in models.items()
+        }
+        found[cell.case] = {label: v.tolist() for label, v in scores.items()}
+        text = " | ".join(f"{label} {percents(v.tolist())}" for label, v in scores.items())
+        print(f"  {fitted.name}, test z_A'' / dz [%]: {text}", flush=True)
+    return found
+
+
 def _summary(found: torch.Tensor) -> list[list[float]]:
     return [v.tolist() for v in (found.mean(0), found.std(0), found.min(0)[0], found.max(0)[0])]
 
@@ -272,6 +315,8 @@ BLOCKS = {
     "middle_spring_1khz": middle_spring_1khz,
     "training_length": training_length,
     "training_draws": training_draws,
+    "solver": solver,
+    "concatenated": concatenated,
 }
 
 

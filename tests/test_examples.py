@@ -168,6 +168,22 @@ def test_window_offsets_carry_the_whole_integrated_velocity_error(at_root):
         assert only[0] == pytest.approx(model[0], rel=0.05)
 
 
+@pytest.mark.filterwarnings("ignore")
+def test_refit_on_one_joined_record_leaves_the_middle_merge_gap(at_root):
+    """Training and validation joined into one record before windowing move the 50 Hz
+    Middle cell's road error by under a quarter, in either order, and leave it above 1.5
+    times Table 5.11 (docs/results.md, note (e))."""
+    module = example("window_offsets")
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    found = module.concatenated(cells=(middle,))["Middle"]
+    apart = found["two records"]
+    for label in ("train+val", "val+train"):
+        for k, table_5_11 in enumerate((4.94, 3.75)):
+            assert found[label][k] != pytest.approx(apart[k], rel=1e-6)  # the refit differs
+            assert found[label][k] == pytest.approx(apart[k], rel=0.25)
+            assert found[label][k] > 1.5 * table_5_11
+
+
 def test_offset_ramp_projector_keeps_only_offset_or_ramp():
     module = example("window_offsets")
     offset = module.offset_ramp_projector(5, torch.float64, degree=0)
