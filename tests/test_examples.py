@@ -184,6 +184,27 @@ def test_refit_on_one_joined_record_leaves_the_middle_merge_gap(at_root):
             assert found[label][k] > 1.5 * table_5_11
 
 
+@pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
+def test_squared_fir_penalty_path_solves_the_squared_tikhonov_problem(penalty):
+    """fir_penalty_power's path: ``(X'X + alpha^2 M^2) beta = X'Y`` with M of eqs. 7.12-7.14,
+    against a dense solve, and its structured ``M^-1`` against ``torch.linalg.solve``."""
+    from torchrr.nn.regressors.fir import fir_penalty
+
+    module = example("fir_penalty_power")
+    gen = torch.Generator().manual_seed(0)
+    X = torch.randn(300, 2, 13, dtype=torch.float64, generator=gen)
+    Y = torch.randn(300, 1, dtype=torch.float64, generator=gen)
+    M = fir_penalty(penalty, 13, 2)
+    x = torch.randn(26, 3, dtype=torch.float64, generator=gen)
+    inverse = module.penalty_inverse_times(penalty, 2, x)
+    assert torch.allclose(inverse, torch.linalg.solve(M, x), rtol=0, atol=1e-12)
+    path = module.SquaredPenaltyFIRPath(penalty, "structured").fit(X, Y)
+    flat = X.reshape(300, -1)
+    for alpha in (1e-3, 0.7, 5.0):
+        expected = torch.linalg.solve(flat.T @ flat + alpha**2 * M @ M, flat.T @ Y)
+        assert torch.allclose(path.regressor(alpha).coef_, expected, rtol=0, atol=1e-11)
+
+
 def test_offset_ramp_projector_keeps_only_offset_or_ramp():
     module = example("window_offsets")
     offset = module.offset_ramp_projector(5, torch.float64, degree=0)
