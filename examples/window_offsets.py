@@ -28,8 +28,9 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
 ``training_draws`` (that cell refit on 20 other training draws), ``solver`` (the 50 Hz
-block-merge cells on a variable-step rig at Simulink's tolerance) and ``concatenated``
-(those cells refit on training and validation joined into one record).
+block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
+(those cells refit on training and validation joined into one record) and
+``training_padding`` (those cells with the training record padded by dead time).
 
 Run: ``python examples/window_offsets.py`` (about 75 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
@@ -299,6 +300,28 @@ def concatenated(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, d
     return found
 
 
+def training_padding(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, dict]:
+    """The 50 Hz block-merge cells with the training record padded by dead time as the
+    validation and test records are (``padded: [train, val, test]``), beside the shipped
+    record windowed as recorded; test ``[z_A'', dz]`` [%] per cell."""
+    found = {}
+    for cell in cells:
+        scores = {}
+        for label, edit in (("as recorded", None), ("padded", _pad_every_record)):
+            fitted = fit_cell(cell, edit)
+            test = fitted.sets["test"]
+            z_hat = fitted.systems.lab(fitted.model(test["z"]))
+            scores[label] = mffe(test["z"], z_hat, mask=test["mask"])[0].tolist()
+        found[cell.case] = scores
+        text = " | ".join(f"{label} {percents(v)}" for label, v in scores.items())
+        print(f"  max_overlap {cell.case}, test z_A'' / dz [%]: {text}", flush=True)
+    return found
+
+
+def _pad_every_record(spec: dict) -> None:
+    spec["signals"]["padded"] = ["train", "val", "test"]
+
+
 def _summary(found: torch.Tensor) -> list[list[float]]:
     return [v.tolist() for v in (found.mean(0), found.std(0), found.min(0)[0], found.max(0)[0])]
 
@@ -317,6 +340,7 @@ BLOCKS = {
     "training_draws": training_draws,
     "solver": solver,
     "concatenated": concatenated,
+    "training_padding": training_padding,
 }
 
 
