@@ -249,9 +249,7 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
         fitted = fit_cell(
             middle, lambda spec, seed=seed: spec["signals"]["train"].update(seed=seed)
         )
-        test = fitted.sets["test"]
-        z_hat = fitted.systems.lab(fitted.model(test["z"]))
-        scores.append(mffe(test["z"], z_hat, mask=test["mask"])[0])
+        scores.append(torch.tensor(_test_scores(fitted, fitted.model), dtype=torch.float64))
     found = torch.stack(scores)
     for label, row in zip(("mean", "std", "min", "max"), _summary(found)):
         print(
@@ -279,7 +277,7 @@ def concatenated(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, d
     found = {}
     for cell in cells:
         fitted = fit_cell(cell)
-        train, val, test = (fitted.sets[name] for name in ("train", "val", "test"))
+        train, val = fitted.sets["train"], fitted.sets["val"]
         models = {"two records": fitted.model}
         for label, first, second in (("train+val", train, val), ("val+train", val, train)):
             u, z = (torch.cat([first[k], second[k]], dim=-1) for k in ("u", "z"))
@@ -290,13 +288,8 @@ def concatenated(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, d
                 merge=fitted.model.spec.merge,
             )
             models[label] = path.fit([u], [z]).reconstructor(cell.value)
-        scores = {
-            label: mffe(test["z"], fitted.systems.lab(model(test["z"])), mask=test["mask"])[0]
-            for label, model in models.items()
-        }
-        found[cell.case] = {label: v.tolist() for label, v in scores.items()}
-        text = " | ".join(f"{label} {percents(v.tolist())}" for label, v in scores.items())
-        print(f"  {fitted.name}, test z_A'' / dz [%]: {text}", flush=True)
+        found[cell.case] = {label: _test_scores(fitted, m) for label, m in models.items()}
+        _print_scores(fitted.name, found[cell.case])
     return found
 
 
@@ -309,17 +302,26 @@ def training_padding(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[st
         scores = {}
         for label, edit in (("as recorded", None), ("padded", _pad_every_record)):
             fitted = fit_cell(cell, edit)
-            test = fitted.sets["test"]
-            z_hat = fitted.systems.lab(fitted.model(test["z"]))
-            scores[label] = mffe(test["z"], z_hat, mask=test["mask"])[0].tolist()
+            scores[label] = _test_scores(fitted, fitted.model)
         found[cell.case] = scores
-        text = " | ".join(f"{label} {percents(v)}" for label, v in scores.items())
-        print(f"  max_overlap {cell.case}, test z_A'' / dz [%]: {text}", flush=True)
+        _print_scores(fitted.name, scores)
     return found
 
 
 def _pad_every_record(spec: dict) -> None:
     spec["signals"]["padded"] = ["train", "val", "test"]
+
+
+def _test_scores(fitted, model) -> list[float]:
+    """Test ``[z_A'', dz]`` [%] of ``model``'s drive for the road, played on the lab rig."""
+    test = fitted.sets["test"]
+    z_hat = fitted.systems.lab(model(test["z"]))
+    return mffe(test["z"], z_hat, mask=test["mask"])[0].tolist()
+
+
+def _print_scores(name: str, scores: dict[str, list[float]]) -> None:
+    text = " | ".join(f"{label} {percents(v)}" for label, v in scores.items())
+    print(f"  {name}, test z_A'' / dz [%]: {text}", flush=True)
 
 
 def _summary(found: torch.Tensor) -> list[list[float]]:
