@@ -40,6 +40,20 @@ CONFIG = "configs/fir_comparison.yaml"
 ALPHAS = torch.logspace(-8.0, 2.5, 30, dtype=torch.float64).tolist()
 
 
+# The open nonlinear rows and their windows: Table 7.13's cells, FIR-T 4.47 s (ours chose it
+# too) and FIR-DT 7.63 s (ours 5.20 s); (case, regressor, windows, the dissertation's alpha).
+NONLINEAR_ROWS = (
+    ("nonlinear FIR-T", FIRTriangular, {"ours, diss.": on_grid(4.47)}, 0.480),
+    (
+        "nonlinear FIR-DT",
+        FIRDifferenceTriangular,
+        {"ours": on_grid(5.20), "diss.": on_grid(7.63)},
+        4.79e-2,
+    ),
+)
+ROAD_SCALES = (1.0, 4.0)  # note (a): the road at our amplitude and at four times it
+
+
 class StackedFIRPath(FIRPath):
     """:class:`FIRPath` with the penalty built for all ``o*s`` columns as one lag axis."""
 
@@ -62,6 +76,27 @@ def stacked(base: type) -> type:
     return type(f"Stacked{base.__name__}", (base,), {"path": path, "fit": fit})
 
 
+def choose_alpha(
+    cls: type, size: int, systems, train: dict, val: dict, alphas: list[float] = ALPHAS
+) -> tuple[float, float, ReconstructionPath]:
+    """Fit ``cls`` on the training record, choose alpha on validation Δz over ``alphas``
+    (unrounded, as the runner does) and refit on training + validation.
+
+    Returns:
+        ``(alpha, its validation Δz [%], the refit path)``.
+    """
+    path = ReconstructionPath(size, cls(decomposition="structured"))
+    path.fit([train["u"]], [train["z"]])
+    val_dz = [
+        output_scores(systems, path.reconstructor(a), val["u"], val["z"], val["mask"])[1]
+        for a in alphas
+    ]
+    best = min(range(len(alphas)), key=val_dz.__getitem__)
+    refit = ReconstructionPath(size, cls(decomposition="structured"))
+    refit.fit([train["u"], val["u"]], [train["z"], val["z"]])
+    return alphas[best], val_dz[best], refit
+
+
 def row(
     case: str,
     base: type,
@@ -76,16 +111,7 @@ def row(
     train, val, test = sets["train"], sets["val"], sets["test"]
     for layout, cls in (("per channel", base), ("stacked", stacked(base))):
         for label, window in windows.items():
-            size = round(window * fs)
-            path = ReconstructionPath(size, cls(decomposition="structured"))
-            path.fit([train["u"]], [train["z"]])
-            val_dz = [
-                output_scores(systems, path.reconstructor(a), val["u"], val["z"], val["mask"])[1]
-                for a in ALPHAS
-            ]
-            best = ALPHAS[min(range(len(ALPHAS)), key=val_dz.__getitem__)]
-            refit = ReconstructionPath(size, cls(decomposition="structured"))
-            refit.fit([train["u"], val["u"]], [train["z"], val["z"]])
+            best, val_dz, refit = choose_alpha(cls, round(window * fs), systems, train, val)
             for name, alpha in (("val-chosen", best), ("diss. sqrt", math.sqrt(theirs))):
                 model = refit.reconstructor(alpha)
                 text = " | ".join(
@@ -93,17 +119,14 @@ def row(
                     for k, (u, z) in roads.items()
                 )
                 if name == "val-chosen":
-                    text = f"val dz {min(val_dz):.2f} | " + text
+                    text = f"val dz {val_dz:.2f} | " + text
                 cell = f"T_w {window:.2f} s ({label}), {name} alpha {alpha:.3g}"
                 print(f"  {case}, {layout}, {cell}: {text}")
 
 
 def nonlinear() -> None:
-    # Table 7.13's cells: FIR-T 4.47 s (ours chose it too), FIR-DT 7.63 s (ours 5.20 s).
-    k = (1.0, 4.0)  # note (a): the road at our amplitude and at four times it
-    row("nonlinear FIR-T", FIRTriangular, {"ours, diss.": on_grid(4.47)}, 0.480, scales=k)
-    windows = {"ours": on_grid(5.20), "diss.": on_grid(7.63)}
-    row("nonlinear FIR-DT", FIRDifferenceTriangular, windows, 4.79e-2, scales=k)
+    for case, base, windows, theirs in NONLINEAR_ROWS:
+        row(case, base, windows, theirs, scales=ROAD_SCALES)
 
 
 def linear() -> None:

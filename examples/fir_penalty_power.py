@@ -27,9 +27,9 @@ import sys
 import torch
 from _blocks import percents, run_blocks
 from dissertation_cells import FIR_DEAD, on_grid, output_scores, recordings
+from fir_penalty_layout import NONLINEAR_ROWS, ROAD_SCALES, choose_alpha
 from torch import Tensor
 
-from torchrr import ReconstructionPath
 from torchrr.nn import FIRDifferenceTriangular, FIRTriangular
 from torchrr.nn.regressors.base import gram_eigh_flipped
 from torchrr.nn.regressors.fir import FIRPath
@@ -95,16 +95,7 @@ def row(
     cls = squared(base)
     found = {}
     for label, window in windows.items():
-        size = round(window * fs)
-        path = ReconstructionPath(size, cls(decomposition="structured"))
-        path.fit([train["u"]], [train["z"]])
-        val_dz = [
-            output_scores(systems, path.reconstructor(a), val["u"], val["z"], val["mask"])[1]
-            for a in ALPHAS
-        ]
-        best = ALPHAS[min(range(len(ALPHAS)), key=val_dz.__getitem__)]
-        refit = ReconstructionPath(size, cls(decomposition="structured"))
-        refit.fit([train["u"], val["u"]], [train["z"], val["z"]])
+        best, val_dz, refit = choose_alpha(cls, round(window * fs), systems, train, val, ALPHAS)
         for name, alpha in (("val-chosen", best), ("diss.", theirs)):
             model = refit.reconstructor(alpha)
             scores = {
@@ -112,7 +103,7 @@ def row(
                 for k, (u, z) in roads.items()
             }
             if name == "val-chosen":
-                scores = {"val dz": [min(val_dz)], **scores}
+                scores = {"val dz": [val_dz], **scores}
             found[f"{label}, {name}"] = scores
             text = " | ".join(f"{key} {percents(v)}" for key, v in scores.items())
             cell = f"T_w {window:.2f} s ({label}), {name} alpha {alpha:.3g}"
@@ -121,11 +112,8 @@ def row(
 
 
 def nonlinear() -> None:
-    # Table 7.13's cells: FIR-T 4.47 s (ours chose it too), FIR-DT 7.63 s (ours 5.20 s).
-    k = (1.0, 4.0)  # note (a): the road at our amplitude and at four times it
-    row("nonlinear FIR-T", FIRTriangular, {"ours, diss.": on_grid(4.47)}, 0.480, scales=k)
-    windows = {"ours": on_grid(5.20), "diss.": on_grid(7.63)}
-    row("nonlinear FIR-DT", FIRDifferenceTriangular, windows, 4.79e-2, scales=k)
+    for case, base, windows, theirs in NONLINEAR_ROWS:
+        row(case, base, windows, theirs, scales=ROAD_SCALES)
 
 
 def linear() -> None:
