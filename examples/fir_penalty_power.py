@@ -32,25 +32,17 @@ from torch import Tensor
 
 from torchrr.nn import FIRDifferenceTriangular, FIRTriangular
 from torchrr.nn.regressors.base import gram_eigh_flipped
-from torchrr.nn.regressors.fir import FIRPath
+from torchrr.nn.regressors.fir import FIRPath, _inverse_root_apply, _inverse_root_times
 
 CONFIG = "configs/fir_comparison.yaml"
 ALPHAS = torch.logspace(-16.0, 5.0, 30, dtype=torch.float64).tolist()  # Table 7.11's grid
 
 
 def penalty_inverse_times(penalty: str, channels: int, x: Tensor) -> Tensor:
-    """``M^-1 x`` per channel block of rows, ``M = W`` or ``A'WA`` of eqs. 7.12-7.14, from
-    the structure (``A^-1`` sums from the first lag, ``A^-T`` to the last), never inverting
-    the ill-conditioned ``M``."""
-    size = x.shape[0] // channels
-    blocks = x.reshape(channels, size, -1)
-    weights = (torch.arange(size, dtype=x.dtype) - size // 2).abs().add(1)
-    if penalty == "difference-triangular":
-        blocks = blocks.flip(1).cumsum(1).flip(1)  # A^-T
-    blocks = blocks / weights[:, None]  # W^-1
-    if penalty == "difference-triangular":
-        blocks = blocks.cumsum(1)  # A^-1
-    return blocks.reshape(x.shape)
+    """``M^-1 x`` per channel block of rows, ``M = W`` or ``A'WA`` of eqs. 7.12-7.14, as
+    ``G^-1 G^-T x`` with the library's structured ``G`` (``G'G = M``), never inverting the
+    ill-conditioned ``M``."""
+    return _inverse_root_apply(penalty, channels, _inverse_root_times(penalty, channels, x))
 
 
 class SquaredPenaltyFIRPath(FIRPath):
