@@ -23,6 +23,7 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
+``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
@@ -32,7 +33,7 @@ block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenate
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 75 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 90 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -174,6 +175,21 @@ STRIDE_1KHZ_CELLS = tuple(
     )
     for step, size, latent in ((32, 5754, 527), (32, 4525, 487), (64, 3296, 267), (64, 2067, 330))
 )
+# The linear strided ADA cells at 2, 4 and 8 ms that the 1 kHz side run of
+# configs/ada_stride.yaml --full chose on the grid's top three windows (all 5.51 s).
+SHORT_STRIDE_1KHZ_CELLS = tuple(
+    Cell(
+        "configs/ada_stride.yaml",
+        f"linear s={step}",
+        None,
+        6.0,
+        5508,
+        STRUCTURED_SBTR,
+        latent,
+        stride=step,
+    )
+    for step, latent in ((2, 1636), (4, 1313), (8, 1067))
+)
 # The spring-deflection First cells at 1 kHz: the one configs/nonminimum_phase.yaml --full
 # chose (3.54 s, L = 1071, which the refit clamps to 1063) and Table 5.22's (6 s, L = 5580,
 # fitted by the SVD).
@@ -211,6 +227,11 @@ def middle_spring_1khz() -> dict:
 def stride_1khz() -> dict[tuple[int, int], dict]:
     """The strided ADA cells of :data:`STRIDE_1KHZ_CELLS` (about 6 minutes)."""
     return {(c.stride, c.size): split_scores(c) for c in STRIDE_1KHZ_CELLS}
+
+
+def short_stride_1khz() -> dict[int, dict]:
+    """:data:`SHORT_STRIDE_1KHZ_CELLS` on all three records (about 15 minutes and 7 GB)."""
+    return {c.stride: split_scores(c, sets=("train", *SETS)) for c in SHORT_STRIDE_1KHZ_CELLS}
 
 
 def first_1khz() -> dict[int, dict]:
@@ -335,6 +356,7 @@ BLOCKS = {
     "strided_1khz": strided_1khz,
     "integration": integration,
     "stride_1khz": stride_1khz,
+    "short_stride_1khz": short_stride_1khz,
     "first_1khz": first_1khz,
     "nonlinear_stride_1khz": nonlinear_stride_1khz,
     "middle_spring_1khz": middle_spring_1khz,
