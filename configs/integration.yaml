@@ -11,7 +11,8 @@ description: >
   the rig in the validation loop, so the scored signals are the integrated ones, as in
   Table 5.18. Noisy cases add 2 % Gaussian noise (eq. 5.25) to the recorded accelerations of
   all three sets before integration; the rig in the loop is noise-free. SBTR throughout;
-  cost: the mean MFFE of both channels.
+  cost: the mean MFFE of both channels, except for the displacements, where it is the sprung
+  displacement alone (section 5.1's rule, the runner's default).
 reduced: >
   Sampling rate 1 kHz -> 50 Hz. ADA: 6 window lengths in [0.1, 6] s instead of 25;
   non-overlapping windows keep 25. Latent grid: eq. 5.1. Road: ISO 8608 class C at 10 m/s,

@@ -169,6 +169,21 @@ def test_window_offsets_carry_the_whole_integrated_velocity_error(at_root):
 
 
 @pytest.mark.filterwarnings("ignore")
+def test_integration_cutoff_drops_the_displacement_content(at_root):
+    """The 250 Hz noise-free ADA displacement cell of Table 5.18, fitted by the SVD: at the
+    latent count the rtol = 1e-5 cutoff leaves (592), the unsprung displacement misses by
+    percents on training; with every latent variable (824) it is below 0.1 % on all three
+    records (docs/results.md, integration)."""
+    module = example("integration_cutoff")
+    cell = module.CELL_250HZ._replace(regressor=module.SBTR())
+    found = module.latent_scores(cell, "SVD", (1.0,))
+    assert sorted({value for value, _ in found}) == [592, 824]
+    assert found[592, "train"][1] > 2.0
+    for name in module.SETS:
+        assert max(found[824, name]) < 0.1 < found[592, name][1]
+
+
+@pytest.mark.filterwarnings("ignore")
 def test_refit_on_one_joined_record_leaves_the_middle_merge_gap(at_root):
     """Training and validation joined into one record before windowing move the 50 Hz
     Middle cell's road error by under a quarter, in either order, and leave it above 1.5
