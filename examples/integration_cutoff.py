@@ -1,20 +1,21 @@
 """The integrated displacements' latent count: the isolating experiment of Table 5.18's
 noise-free *Displacement: ADA* row in docs/results.md.
 
-Twice-integrated accelerations decay steeply in frequency, so the wheel-hop content of a
-displacement window lies in its smallest singular values. The structured route's cutoff
-(``rtol = 1e-5``) keeps 592 of 824 components at 250 Hz and 1275 of 5754 at 1 kHz in the
-refit on training and validation, and the final models use all of them. SBTR's map at
-``L`` latent variables uses only the first ``L`` components of X and of Y (eq. 3.35), so
-one fit that keeps more components gives the cutoff's cell and every larger latent count:
-the cell is refit as the runner does (``examples/road_band.py``) without the cutoff, and
-scored along ``L`` on all three records.
+Twice-integrated accelerations decay steeply in frequency, so the singular values of a
+displacement window matrix spread far, and the unsprung displacement needs the smallest.
+The structured route's cutoff (``rtol = 1e-5``) keeps 592 of 824 components at 250 Hz and
+1275 of 5754 at 1 kHz in the refit on training and validation, and the final models use
+all of them. SBTR's map at ``L`` latent variables uses only the first ``L`` components of
+X and of Y (eq. 3.35), so one fit that keeps more components gives the cutoff's cell and
+every larger latent count: the cell is refit as the runner does
+(``examples/road_band.py``) without the cutoff, and scored along ``L`` on all three
+records.
 
 Blocks: ``at_250hz`` (the 250 Hz side run's cell, 3.30 s: with the cutoff, by the
 structured route without it, and by the SVD of the window matrix, which resolves every
-component), ``at_1khz`` (the 1 kHz side run's cell, 5.75 s: by the structured route without the
-cutoff, which keeps down to its resolution ``sqrt(min(n, p) eps)`` of about ``1.6e-6
-s_max``; the SVD of this window matrix does not fit the machine's memory) and
+component), ``at_1khz`` (the 1 kHz side run's cell, 5.75 s: by the structured route
+without the cutoff, which keeps down to its resolution ``sqrt(min(n, p) eps)`` of about
+``1.6e-6 s_max``; the SVD of this window matrix does not fit the machine's memory) and
 ``dissertation_cell`` (Table 5.19's cell at 1 kHz, 0.10 s, by the SVD).
 
 Run: ``python examples/integration_cutoff.py`` (about 30 minutes on 2 cores and 12 GB, most

@@ -22,6 +22,7 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
+``integration_1khz`` (its velocity cell at 1 kHz),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
@@ -33,7 +34,7 @@ block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenate
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 90 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 100 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -155,6 +156,13 @@ INTEGRATION_CELLS = tuple(
 ) + (Cell("configs/integration.yaml", "Raw Acceleration: ADA", 50.0, 6.0, 300, PCR(), 302),)
 
 
+# The noise-free ADA velocity cell of the 1 kHz side run of configs/integration.yaml --full
+# (T_w = 5.75 s; validation chose L = 4358, which the refit clamps to its 4323).
+INTEGRATION_1KHZ_CELL = Cell(
+    "configs/integration.yaml", "Velocity: ADA", None, 6.0, 5754, STRUCTURED_SBTR, 4323
+)
+
+
 def integration() -> dict[tuple[str, str, int], dict]:
     """The noise-free ADA cells of Table 5.18 (:data:`INTEGRATION_CELLS`), on all three
     records, split by offset and ramp and by offset alone."""
@@ -165,6 +173,12 @@ def integration() -> dict[tuple[str, str, int], dict]:
         for c in INTEGRATION_CELLS
         for degree in (1, 0)
     }
+
+
+def integration_1khz() -> dict:
+    """:data:`INTEGRATION_1KHZ_CELL` on all three records, split by its offset alone (about
+    10 minutes and 13 GB)."""
+    return split_scores(INTEGRATION_1KHZ_CELL, sets=("train", *SETS), degree=0)
 
 
 # Table 5.16's linear cells at strides of 32 and 64 ms beside the ones the 1 kHz side run of
@@ -355,6 +369,7 @@ BLOCKS = {
     "at_1khz": at_1khz,
     "strided_1khz": strided_1khz,
     "integration": integration,
+    "integration_1khz": integration_1khz,
     "stride_1khz": stride_1khz,
     "short_stride_1khz": short_stride_1khz,
     "first_1khz": first_1khz,
