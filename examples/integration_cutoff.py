@@ -82,7 +82,8 @@ def at_250hz() -> dict[str, dict]:
 
 
 def at_1khz() -> dict[tuple, list]:
-    """:data:`CELL_1KHZ` by the structured route without the cutoff (about 25 minutes)."""
+    """:data:`CELL_1KHZ` by the structured route without the cutoff (about 28 minutes and
+    12 GB)."""
     fractions = (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
     return latent_scores(CELL_1KHZ, "structured, no cutoff", fractions)
 
