@@ -22,7 +22,7 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
-``integration_1khz`` (its velocity cell at 1 kHz),
+``integration_250hz`` and ``integration_1khz`` (its velocity cell at 250 Hz and 1 kHz),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
@@ -156,8 +156,12 @@ INTEGRATION_CELLS = tuple(
 ) + (Cell("configs/integration.yaml", "Raw Acceleration: ADA", 50.0, 6.0, 300, PCR(), 302),)
 
 
-# The noise-free ADA velocity cell of the 1 kHz side run of configs/integration.yaml --full
-# (T_w = 5.75 s; validation chose L = 4358, which the refit clamps to its 4323).
+# The noise-free ADA velocity cells of the 250 Hz and 1 kHz side runs of
+# configs/integration.yaml --full (T_w = 5.75 s; at 1 kHz validation chose L = 4358, which
+# the refit clamps to its 4323).
+INTEGRATION_250HZ_CELL = Cell(
+    "configs/integration.yaml", "Velocity: ADA", 250.0, 6.0, 1439, STRUCTURED_SBTR, 1434
+)
 INTEGRATION_1KHZ_CELL = Cell(
     "configs/integration.yaml", "Velocity: ADA", None, 6.0, 5754, STRUCTURED_SBTR, 4323
 )
@@ -173,6 +177,11 @@ def integration() -> dict[tuple[str, str, int], dict]:
         for c in INTEGRATION_CELLS
         for degree in (1, 0)
     }
+
+
+def integration_250hz() -> dict:
+    """:data:`INTEGRATION_250HZ_CELL` on all three records, split by its offset alone."""
+    return split_scores(INTEGRATION_250HZ_CELL, sets=("train", *SETS), degree=0)
 
 
 def integration_1khz() -> dict:
@@ -369,6 +378,7 @@ BLOCKS = {
     "at_1khz": at_1khz,
     "strided_1khz": strided_1khz,
     "integration": integration,
+    "integration_250hz": integration_250hz,
     "integration_1khz": integration_1khz,
     "stride_1khz": stride_1khz,
     "short_stride_1khz": short_stride_1khz,
