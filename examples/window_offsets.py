@@ -23,6 +23,7 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``integration_250hz`` and ``integration_1khz`` (its velocity cell at 250 Hz and 1 kHz),
+``raw_acceleration_1khz`` (its raw-acceleration cell at 1 kHz),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
@@ -165,6 +166,10 @@ INTEGRATION_250HZ_CELL = Cell(
 INTEGRATION_1KHZ_CELL = Cell(
     "configs/integration.yaml", "Velocity: ADA", None, 6.0, 5754, STRUCTURED_SBTR, 4323
 )
+# The raw-acceleration cell of the same 1 kHz side run (T_w = 6 s, L = s_w = 6000).
+RAW_ACCELERATION_1KHZ_CELL = Cell(
+    "configs/integration.yaml", "Raw Acceleration: ADA", None, 6.0, 6000, STRUCTURED_SBTR, 6000
+)
 
 
 def integration() -> dict[tuple[str, str, int], dict]:
@@ -182,6 +187,12 @@ def integration() -> dict[tuple[str, str, int], dict]:
 def integration_250hz() -> dict:
     """:data:`INTEGRATION_250HZ_CELL` on all three records, split by its offset alone."""
     return split_scores(INTEGRATION_250HZ_CELL, sets=("train", *SETS), degree=0)
+
+
+def raw_acceleration_1khz() -> dict:
+    """:data:`RAW_ACCELERATION_1KHZ_CELL` on all three records, split by offset and ramp
+    (about 10 minutes and 14 GB)."""
+    return split_scores(RAW_ACCELERATION_1KHZ_CELL, sets=("train", *SETS))
 
 
 def integration_1khz() -> dict:
@@ -380,6 +391,7 @@ BLOCKS = {
     "integration": integration,
     "integration_250hz": integration_250hz,
     "integration_1khz": integration_1khz,
+    "raw_acceleration_1khz": raw_acceleration_1khz,
     "stride_1khz": stride_1khz,
     "short_stride_1khz": short_stride_1khz,
     "first_1khz": first_1khz,
