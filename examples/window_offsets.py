@@ -35,7 +35,7 @@ block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenate
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 100 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 110 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
