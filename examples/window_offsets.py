@@ -54,6 +54,7 @@ from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import PCR, SBTR
 
 SETS = ("val", "test")
+ALL_SETS = ("train", *SETS)  # the training record split too
 DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "guessed zero")
 # The 50 Hz max-overlap cells (MERGE_CELLS) and the ADA cell of the same run.
 MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
@@ -176,9 +177,7 @@ def integration() -> dict[tuple[str, str, int], dict]:
     """The noise-free ADA cells of Table 5.18 (:data:`INTEGRATION_CELLS`), on all three
     records, split by offset and ramp and by offset alone."""
     return {
-        (c.case, type(c.regressor).__name__, degree): split_scores(
-            c, sets=("train", *SETS), degree=degree
-        )
+        (c.case, type(c.regressor).__name__, degree): split_scores(c, sets=ALL_SETS, degree=degree)
         for c in INTEGRATION_CELLS
         for degree in (1, 0)
     }
@@ -186,19 +185,19 @@ def integration() -> dict[tuple[str, str, int], dict]:
 
 def integration_250hz() -> dict:
     """:data:`INTEGRATION_250HZ_CELL` on all three records, split by its offset alone."""
-    return split_scores(INTEGRATION_250HZ_CELL, sets=("train", *SETS), degree=0)
+    return split_scores(INTEGRATION_250HZ_CELL, sets=ALL_SETS, degree=0)
 
 
 def raw_acceleration_1khz() -> dict:
     """:data:`RAW_ACCELERATION_1KHZ_CELL` on all three records, split by offset and ramp
     (about 10 minutes and 14 GB)."""
-    return split_scores(RAW_ACCELERATION_1KHZ_CELL, sets=("train", *SETS))
+    return split_scores(RAW_ACCELERATION_1KHZ_CELL, sets=ALL_SETS)
 
 
 def integration_1khz() -> dict:
     """:data:`INTEGRATION_1KHZ_CELL` on all three records, split by its offset alone (about
     10 minutes and 13 GB)."""
-    return split_scores(INTEGRATION_1KHZ_CELL, sets=("train", *SETS), degree=0)
+    return split_scores(INTEGRATION_1KHZ_CELL, sets=ALL_SETS, degree=0)
 
 
 # Table 5.16's linear cells at strides of 32 and 64 ms beside the ones the 1 kHz side run of
@@ -250,7 +249,7 @@ MIDDLE_SPRING_1KHZ = Cell(
 
 def nonlinear_stride_1khz() -> dict[str, dict]:
     """:data:`NONLINEAR_STRIDE_1KHZ_CELLS` on all three records (about 20 minutes)."""
-    return {c.case: split_scores(c, sets=("train", *SETS)) for c in NONLINEAR_STRIDE_1KHZ_CELLS}
+    return {c.case: split_scores(c, sets=ALL_SETS) for c in NONLINEAR_STRIDE_1KHZ_CELLS}
 
 
 def middle_spring_1khz() -> dict:
@@ -265,7 +264,7 @@ def stride_1khz() -> dict[tuple[int, int], dict]:
 
 def short_stride_1khz() -> dict[int, dict]:
     """:data:`SHORT_STRIDE_1KHZ_CELLS` on all three records (about 15 minutes and 7 GB)."""
-    return {c.stride: split_scores(c, sets=("train", *SETS)) for c in SHORT_STRIDE_1KHZ_CELLS}
+    return {c.stride: split_scores(c, sets=ALL_SETS) for c in SHORT_STRIDE_1KHZ_CELLS}
 
 
 def first_1khz() -> dict[int, dict]:
