@@ -60,8 +60,8 @@ class StackedFIRPath(FIRPath):
     def fit(self, X: torch.Tensor, Y: torch.Tensor) -> StackedFIRPath:
         return super().fit(lag_blocks(X)[0], Y)
 
-    def fit_gram(self, gram, cross, n, *, channels=1, windows=None) -> StackedFIRPath:
-        return super().fit_gram(gram, cross, n, channels=1, windows=windows)
+    def fit_gram(self, gram, cross, n, *, channels=1, windows=None, factor=None) -> StackedFIRPath:
+        return super().fit_gram(gram, cross, n, channels=1, windows=windows, factor=factor)
 
 
 def stacked(base: type) -> type:

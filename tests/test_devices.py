@@ -13,10 +13,12 @@ import os
 import pytest
 import torch
 from conftest import smooth_noise
+from test_structured import band_limited
 
 from torchrr import ReconstructionPath, ResponseReconstructor
-from torchrr.functional import WindowSpec, merge, unfold, window_moments
+from torchrr.functional import WindowSpec, merge, unfold, window_moments, window_triangular_factor
 from torchrr.nn import ADA, PCR, PLSSVD, SBTR, FIRRidge, Merge, Ridge, Window
+from torchrr.nn.regressors.base import StructuredRouteWarning
 from torchrr.reconstruct import reconstruct_shared
 
 
@@ -108,3 +110,23 @@ def test_paths_and_shared_reconstruction(device, records, decomposition, long):
     want = sbtr.fit(u, z).reconstruct_path(zt, grids[0])
     got = sbtr.fit(u.to(device), z.to(device)).reconstruct_path(zt.to(device), grids[0])
     _close(got, want, device, 1e-7)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("regressor", ["ridge", "sbtr", "fir_ridge"])
+def test_structured_fallback_by_the_streamed_factor(device, regressor):
+    # Noise-free band-limited windows with rtol = 0: the Gram cannot resolve them, and the
+    # structured route takes the SVD of the triangular factor streamed on the device.
+    u, z = band_limited(600, seed=1)
+    _, zv = band_limited(300, seed=2)
+    spec = {"class_path": regressor, "init_args": {"decomposition": "structured", "rtol": 0.0}}
+    with pytest.warns(StructuredRouteWarning, match="QR factor"):
+        want = ReconstructionPath(20, spec, stride=2).fit(u, z)
+    grid = want.default_grid()[-8:]
+    factor = window_triangular_factor(
+        [z[0].to(device)], 20, 2, want.x_scaler.mean_.to(device), want.x_scaler.std_.to(device)
+    )
+    assert factor.r.device.type == torch.device(device).type
+    with pytest.warns(StructuredRouteWarning, match="QR factor"):
+        got = ReconstructionPath(20, spec, stride=2).fit(u.to(device), z.to(device))
+    _close(got.reconstruct_path(zv.to(device), grid), want.reconstruct_path(zv, grid), device, 1e-7)

@@ -391,7 +391,7 @@ def test_structured_sbtr_errors_and_fallback():
     with pytest.raises(TypeError, match="target_gram"):
         path.fit_gram(g, g[:, :2], 10)
     rp = ReconstructionPath(20, SBTR(decomposition="structured"))
-    with pytest.warns(StructuredRouteWarning, match=r"X'X \(40 columns\).*SVDs"):
+    with pytest.warns(StructuredRouteWarning, match=r"X'X \(40 columns\).*QR factor of each"):
         rp.fit(u.float(), z.float())  # float32, rank-deficient: the SVDs of the windows
     ref = ReconstructionPath(20, "sbtr").fit(u.float(), z.float())
     assert rp.max_components == ref.max_components

@@ -17,7 +17,8 @@ Every (drive, response) pair is passed drive first: ``fit(u, z)``.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping, Sequence
+import inspect
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import torch
@@ -26,6 +27,7 @@ from torch import Tensor, nn
 import torchrr._checks as _checks
 from torchrr.functional import (
     EDGE,
+    TriangularFactor,
     WindowSpec,
     ada_fir_taps,
     ada_path,
@@ -39,6 +41,7 @@ from torchrr.functional import (
     window_moments,
     window_pairs,
     window_scores,
+    window_triangular_factor,
 )
 from torchrr.maps import check_map, is_closed_form, map_target, path_max_components
 from torchrr.nn import Standardize
@@ -167,6 +170,12 @@ def _finite_recordings(x: Tensor) -> tuple[Tensor, Tensor]:
     return torch.where(bad, torch.zeros((), dtype=x.dtype, device=x.device), x), bad
 
 
+def _takes_keyword(function: Callable[..., Any], name: str) -> bool:
+    """Whether ``function`` accepts the keyword ``name`` (a user's ``fit_gram`` may not)."""
+    params = inspect.signature(function).parameters.values()
+    return any(p.name == name or p.kind is inspect.Parameter.VAR_KEYWORD for p in params)
+
+
 def _edge_windows(z: Tensor, spec: WindowSpec) -> Tensor:
     """The first and the last window of ``z`` ``(B, o, m)``, laid out as :func:`unfold`'s rows:
     ``(B, 2, o * size)``; what a block merge with ``fill="edge"`` predicts whole."""
@@ -252,8 +261,11 @@ class _WindowedPipeline(Params, nn.Module):
         The column statistics and the products ``X_s'X_s``, ``X_s'Y_s`` (and ``Y_s'Y_s`` for
         a model with ``uses_target_gram``, SBTR) come from the signals
         (:func:`~torchrr.functional.window_moments`), so no window matrix is formed: memory
-        is ``O(p^2)``. ``model.fit_gram`` gets the windows only as a fallback (see
-        :func:`~torchrr.nn.regressors.base.gram_route`).
+        is ``O(p^2)``. For the SVD fallback (see
+        :func:`~torchrr.nn.regressors.base.gram_route`) ``model.fit_gram`` gets ``factor``,
+        the windows' triangular factor streamed from the signals
+        (:func:`~torchrr.functional.window_triangular_factor`, still ``O(p^2)``), where it
+        takes that keyword, and ``windows`` (which forms them) in any case.
         """
         structured = getattr(model, "decomposition", None) == "structured"
         if not structured or not hasattr(model, "fit_gram"):
@@ -279,8 +291,26 @@ class _WindowedPipeline(Params, nn.Module):
             Xs, Ys = self._scaled_training_windows(u, z)
             return self._fit_layout(Xs.detach()), Ys.detach()
 
+        def factor(side: str) -> TriangularFactor:
+            stride, xs, ys = self.spec.stride, self.x_scaler, self.y_scaler
+            if side == "y":
+                return window_triangular_factor(us, size, stride, ys.mean_, ys.std_)
+            return window_triangular_factor(
+                zs,
+                size,
+                stride,
+                xs.mean_,
+                xs.std_,
+                u=us,
+                u_mean=ys.mean_,
+                u_std=ys.std_,
+                centre=self.spec.predicts_centre,
+            )
+
         if target_gram:
             extra["target_gram"] = mom.target_gram.to(dtype)
+        if _takes_keyword(model.fit_gram, "factor"):
+            extra["factor"] = factor  # O(p^2) fallback; windows() forms X
         model.fit_gram(mom.gram.to(dtype), cross.to(dtype), mom.n, windows=windows, **extra)
         return True
 

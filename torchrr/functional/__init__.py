@@ -11,6 +11,11 @@ from torchrr.functional.metrics import constant_channels, mffe
 from torchrr.functional.psd_eigh import gram_eigh
 from torchrr.functional.scaling import zscore, zscore_inverse, zscore_stats
 from torchrr.functional.spec import EDGE, TARGETS, WindowSpec
+from torchrr.functional.window_qr import (
+    TriangularFactor,
+    stacked_triangular_factor,
+    window_triangular_factor,
+)
 from torchrr.functional.windows import (
     MERGE_METHODS,
     block_columns,
@@ -28,6 +33,7 @@ __all__ = [
     "EDGE",
     "MERGE_METHODS",
     "TARGETS",
+    "TriangularFactor",
     "WindowMoments",
     "WindowSpec",
     "ada_fir_taps",
@@ -44,11 +50,13 @@ __all__ = [
     "merge_block_columns",
     "mffe",
     "n_windows",
+    "stacked_triangular_factor",
     "unfold",
     "unfold_centre",
     "window_moments",
     "window_pairs",
     "window_scores",
+    "window_triangular_factor",
     "zscore",
     "zscore_inverse",
     "zscore_stats",

@@ -42,6 +42,7 @@ __all__ = [
     "check_rtol",
     "check_xy",
     "decomposition_repr",
+    "factor_svd_flipped",
     "gram_eigh_flipped",
     "gram_route",
     "gram_svd_flipped",
@@ -51,6 +52,7 @@ __all__ = [
     "svd_fallback_windows",
     "svd_flipped",
     "thin_svd",
+    "warn_structured_fallback",
 ]
 
 #: Ways of computing the thin SVD of X accepted by ``decomposition=`` (see :func:`thin_svd`);
@@ -229,6 +231,34 @@ def gram_eigh_flipped(
     return s[:rank], v * _flip_signs(v), rank, route, resolved
 
 
+def factor_svd_flipped(
+    r: Tensor, n: int, rtol: float | None = None
+) -> tuple[Tensor, Tensor, Tensor, int]:
+    """Thin SVD of X from the triangular factor of ``X = QR``: ``R = U_R diag(s) V'``.
+
+    X has R's singular values and right singular vectors, to the SVD of X's own accuracy
+    (:mod:`torchrr.functional.window_qr`), and its left ones are ``Q U_R``, so
+    ``U'Y = U_R' (Q'Y)``. The rank is the SVD's (:func:`matrix_rank_tol` of the ``n x p`` X),
+    then ``rtol`` (:func:`retained_rank`). Signs make the entry of largest magnitude of every
+    column of ``V`` positive, as :func:`gram_eigh_flipped` does (products
+    ``V f(s) U_R' Q'Y`` do not depend on them).
+
+    Args:
+        r: R ``(k, p)``, ``k = min(n, p)``.
+        n: the number of rows of X.
+        rtol: a relative cutoff, or ``None``.
+
+    Returns:
+        ``U_R (k, K)``, ``s (K,)``, ``V (p, K)`` and the rank ``K``.
+    """
+    u, s, vh = torch.linalg.svd(r, full_matrices=False)
+    rank = int((s > matrix_rank_tol(s, (n, r.shape[1]))).sum())
+    rank = retained_rank(s[:rank], rtol)
+    v = vh[:rank].mT
+    signs = _flip_signs(v)
+    return u[:, :rank] * signs, s[:rank], v * signs, rank
+
+
 def gram_route(
     rank: int, shape: tuple[int, int], dtype: torch.dtype, rtol: float | None = None
 ) -> str:
@@ -290,11 +320,22 @@ def decomposition_repr(decomposition: str, rtol: float | None) -> str:
     return ", ".join(parts + ([] if rtol is None else [f"rtol={rtol:g}"]))
 
 
+def warn_structured_fallback(message: str, what: str, stacklevel: int = 4) -> None:
+    """Warn (:class:`StructuredRouteWarning`) that a structured fit decomposes ``what``
+    because :func:`gram_route` refused its Gram matrix for the reason ``message``."""
+    warnings.warn(
+        f"{message}: decomposing the windows by the {what} instead.",
+        StructuredRouteWarning,
+        stacklevel=stacklevel,
+    )
+
+
 def svd_fallback_windows(
     message: str, windows: Callable[[], tuple[Tensor, Tensor]] | None, what: str
 ) -> tuple[Tensor, Tensor]:
     """The windows a structured fit decomposes instead, when :func:`gram_route` refused its
-    Gram matrix: warn (:class:`StructuredRouteWarning`) and return ``windows()``.
+    Gram matrix and no triangular factor was given: warn (:class:`StructuredRouteWarning`)
+    and return ``windows()``.
 
     Args:
         message: why the Gram route was refused.
@@ -305,12 +346,12 @@ def svd_fallback_windows(
         ValueError: without ``windows``.
     """
     if windows is None:
-        raise ValueError(f"{message}; pass windows= for the {what}, or use float64.")
-    warnings.warn(
-        f"{message}: decomposing the windows by the {what} instead.",
-        StructuredRouteWarning,
-        stacklevel=4,
-    )
+        raise ValueError(
+            f"{message}; pass factor= (the streamed QR factor of the windows, "
+            f"torchrr.functional.window_triangular_factor) or windows= for the {what}, or "
+            "use float64."
+        )
+    warn_structured_fallback(message, what, stacklevel=5)
     return windows()
 
 

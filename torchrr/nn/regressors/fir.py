@@ -38,12 +38,19 @@ from torchrr.nn.regressors.base import (
     check_rtol,
     check_xy,
     decomposition_repr,
+    factor_svd_flipped,
     gram_eigh_flipped,
     ridge_filters,
     svd_fallback_windows,
     thin_svd,
+    warn_structured_fallback,
 )
-from torchrr.nn.regressors.paths import AlphaPath, DecompositionParams, check_gram_products
+from torchrr.nn.regressors.paths import (
+    AlphaPath,
+    DecompositionParams,
+    FactorFn,
+    check_gram_products,
+)
 
 __all__ = [
     "FIR",
@@ -215,10 +222,13 @@ class FIR(LinearRegressor):
         *,
         channels: int = 1,
         windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+        factor: FactorFn | None = None,
     ) -> FIR:
         """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
         :meth:`FIRPath.fit_gram`)."""
-        path = self.path().fit_gram(gram, cross, n, channels=channels, windows=windows)
+        path = self.path().fit_gram(
+            gram, cross, n, channels=channels, windows=windows, factor=factor
+        )
         return self._from_path(path)
 
     def _from_path(self, path: FIRPath) -> FIR:
@@ -285,14 +295,16 @@ class FIRPath(DecompositionParams, AlphaPath):
         *,
         channels: int = 1,
         windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+        factor: FactorFn | None = None,
     ) -> FIRPath:
         """Decompose from ``gram = X'X`` and ``cross = X'Y`` of ``n`` windows, never forming X.
 
         The standard form's Gram is ``G^-T X'X G^-1`` (G per channel block) and its cross
         product ``G^-T X'Y``; they are decomposed as
         :meth:`~.paths.DecompositionOption.fit_gram` decomposes ``X'X``, with the SVD of the
-        standard-form windows (``windows()``, which warns) where :func:`~.base.gram_route`
-        refuses the Gram.
+        standard-form windows where :func:`~.base.gram_route` refuses the Gram (with a
+        warning): of ``R G^-1`` for the streamed QR factor ``R`` of ``factor("x")`` (see
+        :data:`~.paths.FactorFn`; memory ``O(p^2)``), else of ``windows()``.
 
         Args:
             gram: ``X'X`` of the (z-scored) windows, columns channel-major ``(o*s)``.
@@ -300,6 +312,7 @@ class FIRPath(DecompositionParams, AlphaPath):
             n: the number of windows.
             channels: ``o``, the response channels (blocks of ``s`` lags).
             windows: returns ``(X, Y)`` (X ``(n, o, s)`` or ``(n, o*s)``) for the fallback.
+            factor: returns the streamed QR factor for the fallback; taken before ``windows``.
         """
         n = check_gram_products(gram, cross, n)
         channels = check_int(channels, "channels", minimum=1)
@@ -322,6 +335,15 @@ class FIRPath(DecompositionParams, AlphaPath):
             f"{min(n, p)} components in {gram.dtype}, too few for rtol={self.rtol} "
             "(see torchrr.nn.regressors.base.gram_route)"
         )
+        if factor is not None:
+            warn_structured_fallback(message, "SVD of the standard-form QR factor (streamed)")
+            qr = factor("x")
+            standard = _inverse_root_times(self.penalty, channels, qr.r.mT).mT  # X G^-1 = Q R G^-1
+            u, s, v, _ = factor_svd_flipped(standard, n, self.rtol)
+            self.singular_values_ = s
+            self.weights_ = _inverse_root_apply(self.penalty, channels, v)
+            self.loadings_ = u.mT @ qr.qty
+            return self
         X, Y = svd_fallback_windows(message, windows, "SVD of the standard-form windows")
         if X.ndim == 2:
             X = X.reshape(X.shape[0], channels, -1)

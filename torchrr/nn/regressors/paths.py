@@ -40,6 +40,7 @@ from torchrr._checks import (
     check_same_dtype_device,
     check_tensor,
 )
+from torchrr.functional.window_qr import TriangularFactor
 from torchrr.nn.regressors.base import (
     FittedModule,
     LinearRegressor,
@@ -47,16 +48,24 @@ from torchrr.nn.regressors.base import (
     check_rtol,
     check_xy,
     decomposition_repr,
+    factor_svd_flipped,
     gram_eigh_flipped,
     gram_rank_tol,
     ridge_filters,
     svd_fallback_windows,
     thin_svd,
+    warn_structured_fallback,
 )
 from torchrr.params import Params
 
+#: ``factor(side)`` gives the streamed QR factor of the z-scored windows
+#: (:func:`torchrr.functional.window_triangular_factor`): for ``"x"`` R of ``X_s = QR`` with
+#: ``Q'Y_s``, for ``"y"`` R of the drive windows ``Y_s`` alone.
+FactorFn = Callable[[str], TriangularFactor]
+
 __all__ = [
     "AlphaPath",
+    "FactorFn",
     "DecompositionOption",
     "DecompositionParams",
     "LatentPath",
@@ -287,7 +296,7 @@ class DecompositionOption(DecompositionParams):
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
         if self.decomposition == "structured":
-            self._decompose_gram(X.mT @ X, X.mT @ Y, X.shape[0], lambda: (X, Y))
+            self._decompose_gram(X.mT @ X, X.mT @ Y, X.shape[0], lambda: (X, Y), None)
             return
         u, s, v, _ = thin_svd(X, self.decomposition, self.rtol)
         self._store(s, v, u.mT @ Y)
@@ -299,6 +308,7 @@ class DecompositionOption(DecompositionParams):
         n: int,
         *,
         windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+        factor: FactorFn | None = None,
     ) -> DecompositionOption:
         """Decompose from ``gram = X'X`` and ``cross = X'Y`` of ``n`` windows, never forming X.
 
@@ -306,20 +316,24 @@ class DecompositionOption(DecompositionParams):
         ``U'Y = S^-1 V' (X'Y)``: the same factors as ``fit(X, Y)`` with the SVD, for every
         component that the Gram matrix resolves. When :func:`~.base.gram_route` finds the
         spectrum too ill-conditioned for the dtype, the path warns
-        (:class:`~.base.StructuredRouteWarning`) and decomposes ``windows()`` by the SVD; it
-        raises ``ValueError`` if no ``windows`` are given then.
+        (:class:`~.base.StructuredRouteWarning`) and takes the SVD instead: of the triangular
+        factor ``R`` of ``X = QR`` from ``factor("x")`` (:func:`~.base.factor_svd_flipped`,
+        ``U'Y = U_R' (Q'Y)``; memory ``O(p (p + r))``), else of ``windows()``' X; it raises
+        ``ValueError`` if neither is given then.
 
         Args:
             gram: ``X'X`` of the (z-scored) windows.
             cross: ``X'Y``.
             n: the number of windows (rows of X).
             windows: a function returning ``(X, Y)`` for the fallback.
+            factor: a function returning the streamed QR factor for the fallback (see
+                :data:`FactorFn`); taken before ``windows``.
 
         Shape:
             - gram: ``(p, p)``; cross: ``(p, r)``.
         """
         n = check_gram_products(gram, cross, n)
-        self._decompose_gram(gram.detach(), cross.detach(), n, windows)
+        self._decompose_gram(gram.detach(), cross.detach(), n, windows, factor)
         return self
 
     def _decompose_gram(
@@ -328,6 +342,7 @@ class DecompositionOption(DecompositionParams):
         cross: Tensor,
         n: int,
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
+        factor: FactorFn | None,
     ) -> None:
         s, v, rank, route, resolved = gram_eigh_flipped(gram, n, self.rtol)
         p = gram.shape[0]
@@ -343,6 +358,12 @@ class DecompositionOption(DecompositionParams):
             f"components in {gram.dtype}, and its resolution sqrt(min(n, p) eps) is above "
             f"{bound} (see torchrr.nn.regressors.base.gram_route)"
         )
+        if factor is not None:
+            warn_structured_fallback(message, "SVD of the QR factor R of X (streamed)")
+            qr = factor("x")
+            u, s, v, _ = factor_svd_flipped(qr.r, n, self.rtol)
+            self._store(s, v, u.mT @ qr.qty)
+            return
         X, Y = svd_fallback_windows(message, windows, "SVD of X")
         u, s, v, _ = thin_svd(X, "svd", self.rtol)
         self._store(s, v, u.mT @ Y)

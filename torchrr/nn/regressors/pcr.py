@@ -59,10 +59,10 @@ class PCR(LatentSVDRegressor):
         self.coef_ = (v[:, :L] / s[:L]) @ (u[:, :L].mT @ Y)
         return self
 
-    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None) -> PCR:
+    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None, factor=None) -> PCR:
         """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
         :meth:`~.paths.DecompositionOption.fit_gram`)."""
-        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows))
+        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows, factor=factor))
 
     def _from_path(self, path: PCRPath) -> PCR:
         check_n_components(self.n_components, path.max_components_, "the numerical rank of X")

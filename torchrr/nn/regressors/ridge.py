@@ -77,10 +77,10 @@ class Ridge(LinearRegressor):
         self.coef_ = (v * d) @ (u.mT @ Y)
         return self
 
-    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None) -> Ridge:
+    def fit_gram(self, gram: Tensor, cross: Tensor, n: int, *, windows=None, factor=None) -> Ridge:
         """Fit ``coef_`` from ``X'X`` and ``X'Y`` of ``n`` windows (see
         :meth:`~.paths.DecompositionOption.fit_gram`)."""
-        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows))
+        return self._from_path(self.path().fit_gram(gram, cross, n, windows=windows, factor=factor))
 
     def _from_path(self, path: RidgePath) -> Ridge:
         self.coef_ = path.regressor(self.alpha).coef_

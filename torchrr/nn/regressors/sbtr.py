@@ -13,11 +13,13 @@ from torchrr.nn.regressors.base import (
     LatentSVDRegressor,
     check_n_components,
     check_xy,
+    factor_svd_flipped,
     gram_eigh_flipped,
     svd_fallback_windows,
     thin_svd,
+    warn_structured_fallback,
 )
-from torchrr.nn.regressors.paths import DecompositionParams, LatentPath
+from torchrr.nn.regressors.paths import DecompositionParams, FactorFn, LatentPath
 
 __all__ = ["SBTR", "SBTRPath"]
 
@@ -70,10 +72,13 @@ class SBTR(LatentSVDRegressor):
         *,
         target_gram: Tensor,
         windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+        factor: FactorFn | None = None,
     ) -> SBTR:
         """Fit ``coef_`` from ``X'X``, ``X'Y`` and ``Y'Y`` of ``n`` windows (see
         :meth:`SBTRPath.fit_gram`)."""
-        path = self.path().fit_gram(gram, cross, n, target_gram=target_gram, windows=windows)
+        path = self.path().fit_gram(
+            gram, cross, n, target_gram=target_gram, windows=windows, factor=factor
+        )
         return self._from_path(path)
 
     def _from_path(self, path: SBTRPath) -> SBTR:
@@ -112,7 +117,8 @@ class SBTRPath(DecompositionParams, LatentPath):
 
     def _decompose(self, X: Tensor, Y: Tensor) -> None:
         if self.decomposition == "structured":
-            self._decompose_gram(X.mT @ X, X.mT @ Y, Y.mT @ Y, X.shape[0], lambda: (X, Y))
+            gram, cross, target = X.mT @ X, X.mT @ Y, Y.mT @ Y
+            self._decompose_gram(gram, cross, target, X.shape[0], lambda: (X, Y), None)
             return
         ux, sx, vx, _ = thin_svd(X, self.decomposition, self.rtol)
         uy, sy, vy, _ = thin_svd(Y, self.decomposition, self.rtol)
@@ -126,14 +132,17 @@ class SBTRPath(DecompositionParams, LatentPath):
         *,
         target_gram: Tensor,
         windows: Callable[[], tuple[Tensor, Tensor]] | None = None,
+        factor: FactorFn | None = None,
     ) -> SBTRPath:
         """Decompose from ``X'X``, ``X'Y`` and ``Y'Y`` of ``n`` windows, never forming them.
 
         Both Gram matrices are eigendecomposed (:func:`~.base.gram_eigh_flipped`) and
         ``C = S_x^-1 V_x' (X'Y) V_y``. Where :func:`~.base.gram_route` finds either spectrum
         too ill-conditioned for the dtype, the path warns
-        (:class:`~.base.StructuredRouteWarning`) and decomposes ``windows()`` by their SVDs;
-        it raises ``ValueError`` without ``windows``.
+        (:class:`~.base.StructuredRouteWarning`) and takes the SVD instead: with ``factor``
+        (see :data:`~.paths.FactorFn`), of the streamed QR factor of each side the Gram
+        refused (``C = U_R' (Q'Y) V_y`` where X's was), memory ``O(p (p + r))``; else of
+        ``windows()``' X and Y. It raises ``ValueError`` with neither.
 
         Shape:
             - gram: ``(p, p)``; cross: ``(p, r)``; target_gram: ``(r, r)``.
@@ -148,7 +157,8 @@ class SBTRPath(DecompositionParams, LatentPath):
                 f"{tuple(gram.shape)}, {tuple(cross.shape)} and {tuple(target_gram.shape)}."
             )
         n = check_int(n, "n", minimum=1)
-        self._decompose_gram(gram.detach(), cross.detach(), target_gram.detach(), n, windows)
+        gram, cross, target_gram = gram.detach(), cross.detach(), target_gram.detach()
+        self._decompose_gram(gram, cross, target_gram, n, windows, factor)
         return self
 
     def _decompose_gram(
@@ -158,6 +168,7 @@ class SBTRPath(DecompositionParams, LatentPath):
         target_gram: Tensor,
         n: int,
         windows: Callable[[], tuple[Tensor, Tensor]] | None,
+        factor: FactorFn | None,
     ) -> None:
         sx, vx, _, route_x, rx = gram_eigh_flipped(gram, n, self.rtol)
         sy, vy, _, route_y, ry = gram_eigh_flipped(target_gram, n, self.rtol)
@@ -178,6 +189,17 @@ class SBTRPath(DecompositionParams, LatentPath):
             f"and the resolution sqrt(min(n, p) eps) is above {bound} (see "
             "torchrr.nn.regressors.base.gram_route)"
         )
+        if factor is not None:
+            warn_structured_fallback(message, "SVD of the streamed QR factor of each")
+            if route_y == "svd":
+                _, sy, vy, _ = factor_svd_flipped(factor("y").r, n, self.rtol)
+            if route_x == "eigh":
+                self._store(sx, vx, sy, vy, (vx.mT @ cross @ vy) / sx[:, None])
+                return
+            qr = factor("x")
+            ux, sx, vx, _ = factor_svd_flipped(qr.r, n, self.rtol)
+            self._store(sx, vx, sy, vy, ux.mT @ qr.qty @ vy)  # U_x'Y V_y = U_x'U_y S_y
+            return
         X, Y = svd_fallback_windows(message, windows, "SVDs of X and Y")
         ux, sx, vx, _ = thin_svd(X, "svd", self.rtol)
         uy, sy, vy, _ = thin_svd(Y, "svd", self.rtol)
