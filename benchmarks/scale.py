@@ -13,6 +13,10 @@ decomposition) by:
   factor of X'X and eigh of its ``r x r`` Gram where that is as accurate as eigh of X'X
   (``torchrr.functional.gram_eigh``), else eigh (``torchrr.functional.window_moments``);
   X is never formed;
+- ``exact``: the structured route asked for every component the SVD of X resolves
+  (``rtol=0``): where the Gram cannot see them (noise-free responses) it falls back to the
+  SVD of the triangular factor R of X = QR, streamed a block of windows at a time
+  (``torchrr.functional.window_triangular_factor``), so X is never formed either;
 - ``numpy``: the library's windows and z-scores, then ``numpy.linalg.svd`` of X and U'Y;
 - sklearn ``RidgeCV`` is left out when scikit-learn is not installed (it is not a
   dependency).
@@ -58,7 +62,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-ROUTES = ("svd", "gram", "structured", "numpy")
+ROUTES = ("svd", "gram", "structured", "exact", "numpy")
 
 
 def make_data(path: Path, noise: float) -> None:
@@ -103,6 +107,9 @@ def fit_route(route: str, size: int, data: dict, grid: list[float] | None):
                     "loadings_": torch.from_numpy(loadings),
                 }
             )
+        elif route == "exact":
+            ridge = Ridge(decomposition="structured", rtol=0.0)
+            path = ReconstructionPath(size, ridge).fit(u, z)
         else:
             path = ReconstructionPath(size, Ridge(decomposition=route)).fit(u, z)
         info["fit_s"] = time.perf_counter() - t0
