@@ -16,15 +16,20 @@ structured route without it, and by the SVD of the window matrix, which resolves
 component), ``at_1khz`` (the 1 kHz side run's cell, 5.75 s: by the structured route
 without the cutoff, which keeps down to its resolution ``sqrt(min(n, p) eps)`` of about
 ``1.6e-6 s_max``; the SVD of this window matrix does not fit the machine's memory) and
+``at_1khz_exact`` (the same cell with every component the SVD of X resolves, ``rtol = 0``:
+the structured route's fallback, the SVD of the window matrix's triangular factor streamed
+from the signals, which fits in memory where the SVD of the window matrix does not) and
 ``dissertation_cell`` (Table 5.19's cell at 1 kHz, 0.10 s, by the SVD).
 
-Run: ``python examples/integration_cutoff.py`` (about 30 minutes on 2 cores and 12 GB, most
-of it the 1 kHz cell's predictions along L), or name a block.
+Run: ``python examples/integration_cutoff.py`` (about an hour on 2 cores and 12 GB, most of
+it the 1 kHz cell's predictions along L), or name a block.
 """
 
 from __future__ import annotations
 
+import resource
 import sys
+import time
 
 from _blocks import percents, run_blocks
 from road_band import Cell, fit_cell
@@ -37,6 +42,7 @@ CASE = "Displacement: ADA"
 SETS = ("train", "val", "test")
 CUTOFF = SBTR(decomposition="structured", rtol=1e-5)
 UNCUT = SBTR(decomposition="structured")
+EXACT = SBTR(decomposition="structured", rtol=0.0)
 # The cells the side runs chose with the cutoff (docs/results.md, integration): window
 # samples and the latent count validation chose (606 of 606, 1314 of 1314), which the refit
 # clamps to its own L_max under the cutoff (592 and 1275).
@@ -88,12 +94,29 @@ def at_1khz() -> dict[tuple, list]:
     return latent_scores(CELL_1KHZ, "structured, no cutoff", fractions)
 
 
+def at_1khz_exact() -> dict[tuple, list]:
+    """:data:`CELL_1KHZ` with every component the SVD of X resolves (``rtol = 0``): the
+    structured route falls back to the SVD of the window matrix's triangular factor, streamed
+    from the signals (``torchrr.functional.window_triangular_factor``), which fits in memory
+    where the SVD of the window matrix itself does not."""
+    t0 = time.perf_counter()
+    out = latent_scores(CELL_1KHZ._replace(regressor=EXACT), "streamed QR, rtol 0", (0.5, 1.0))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB on Linux
+    print(f"at_1khz_exact: {time.perf_counter() - t0:.0f} s, peak resident memory {peak:.1f} GiB")
+    return out
+
+
 def dissertation_cell() -> dict[tuple, list]:
     """:data:`DISSERTATION_CELL` at 1 kHz by the SVD, at its L and with every component."""
     return latent_scores(DISSERTATION_CELL, "SVD, Table 5.19's cell", (1.0,))
 
 
-BLOCKS = {"at_250hz": at_250hz, "at_1khz": at_1khz, "dissertation_cell": dissertation_cell}
+BLOCKS = {
+    "at_250hz": at_250hz,
+    "at_1khz": at_1khz,
+    "at_1khz_exact": at_1khz_exact,
+    "dissertation_cell": dissertation_cell,
+}
 
 
 def main(names: list[str]) -> None:
