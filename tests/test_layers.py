@@ -211,6 +211,8 @@ def test_standardize_gradcheck():
         "torchrr.functional.windows",
         "torchrr.functional.metrics",
         "torchrr.functional.scaling",
+        "torchrr.functional.gram",
+        "torchrr.functional.window_qr",
         "torchrr.nn.layers",
         "torchrr.nn.scaling",
         "torchrr.reconstruct",
