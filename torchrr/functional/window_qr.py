@@ -19,9 +19,10 @@ band-limited windows (``s_min / s_max`` about ``1e-13``) put ridge paths 4e-4 to
 SVD's where ``Q'Y`` stays within 1.2e-8 (``tests/test_window_qr.py``).
 
 Blocks of ``2p`` windows (or more, for narrow windows) keep the repeated factorisation of R
-to a third of the work: at ``p = 4000``, ``r = 2000``, ``N = 24 301`` (one thread) the stream
-took 31 s for R alone against 22 s for one QR of the whole X (41 s with blocks of ``p``),
-and 64 s with ``Q'Y``.
+to a third of the work. At ``p = 4000``, ``r = 2000``, ``N = 24 301`` (one thread) R and
+``Q'Y`` took 52 s and the SVD of R 37 s, against 126 s for the SVD of X with its U, at
+2.8 times less memory (``benchmarks/scale.py``, the ``exact`` route); allocating each stacked
+block afresh took 64 s, and blocks of ``p`` 77 s.
 """
 
 from __future__ import annotations
@@ -84,11 +85,11 @@ class _StreamedQR:
     change neither R nor the first rows of ``Q'Y``.
     """
 
-    def __init__(self, p: int, r: int, rows: int, like: Tensor) -> None:
+    def __init__(self, p: int, r: int | None, rows: int, like: Tensor) -> None:
         kw = {"dtype": like.dtype, "device": like.device}
         self.p, self.rows, self.count, self.filled = p, rows, 0, 0
         self.stack = torch.zeros(p, p + rows, **kw).mT
-        self.target_stack = torch.zeros(r, p + rows, **kw).mT if r else None
+        self.target_stack = None if r is None else torch.zeros(r, p + rows, **kw).mT
         self.tau = torch.empty(p, **kw)
 
     def _top(self) -> int:
@@ -170,7 +171,7 @@ def stacked_triangular_factor(
         check_tensor(block, f"block {i}", ndim=2)
         target = None if paired is None else _paired_target(next(paired, None), i, block)
         if acc is None:
-            width = 0 if target is None else target.shape[1]
+            width = None if target is None else target.shape[1]
             acc = _StreamedQR(block.shape[1], width, max(1, block.shape[0]), block)
         check_same_dtype_device(("block 0", acc.stack), (f"block {i}", block))
         if block.shape[1] != acc.p:
@@ -261,9 +262,10 @@ def window_triangular_factor(
     z = list(z)
     if not z:
         raise ValueError("z must hold at least one recording.")
-    channels = z[0].shape[0] if z[0].ndim == 2 else 0
     for i, x in enumerate(z):
         check_tensor(x, f"z[{i}]", ndim=2)
+    channels = z[0].shape[0]
+    for i, x in enumerate(z):
         if x.shape[0] != channels:
             raise ValueError(f"z[{i}] has {x.shape[0]} channels, z[0] has {channels}.")
     _check_scale(mean, std, channels * size, "mean", "std")
@@ -281,7 +283,7 @@ def window_triangular_factor(
     counts = [n_windows(x.shape[-1], size, stride) for x in z]
     rows = check_int(default_rows(channels * size) if rows is None else rows, "rows", minimum=1)
     rows = even_rows(sum(counts), channels * size, rows)
-    acc = _StreamedQR(channels * size, 0 if targets is None else u_mean.numel(), rows, mean)
+    acc = _StreamedQR(channels * size, None if targets is None else u_mean.numel(), rows, mean)
     for i, (x, n) in enumerate(zip(z, counts)):
 
         def fill(offset: int, x_rows: Tensor, y_rows: Tensor | None, i=i, x=x) -> None:
