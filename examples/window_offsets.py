@@ -30,21 +30,25 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
-``training_draws`` (that cell refit on 20 other training draws), ``solver`` (the 50 Hz
+``training_draws`` (that cell refit on 20 other training draws), ``joint_draws`` (the
+50 Hz block-merge cells refit on 80 redraws of all three records, beside Table 5.11's
+validation and test), ``solver`` (the 50 Hz
 block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 110 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 120 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import sys
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from _blocks import percents, run_blocks
 from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
@@ -313,6 +317,83 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
     return found
 
 
+# Table 5.11's validation and test [z_A'', dz] [%] for the block merges.
+TABLE_5_11 = {
+    "First": (8.20, 7.03, 14.39, 12.43),
+    "Middle": (2.71, 1.97, 4.94, 3.75),
+    "Last": (9.82, 8.92, 17.05, 13.20),
+    "Average": (2.68, 2.15, 4.91, 3.75),
+}
+
+
+def joint_draws(
+    cases: tuple[str, ...] = tuple(TABLE_5_11), draws: int = 80, near: float = 1.25
+) -> dict[str, torch.Tensor]:
+    """The 50 Hz block-merge cells refit as the runner does on ``draws`` redraws of all
+    three records (training and validation APRBS and the road, seeds ``200 + 3 k`` on),
+    beside Table 5.11: whether the road adds more to the error than the validation record
+    shows, and what test error our draws give where their validation is at Table 5.11's.
+
+    Args:
+        cases: block merges of :data:`TABLE_5_11`.
+        draws: redraws per case.
+        near: the draws whose validation is within ``near`` times Table 5.11's on both
+            outputs are summarised apart.
+
+    Returns:
+        ``{case: (draws, 4)}``: validation then test ``[z_A'', dz]`` [%] per draw.
+    """
+    found = {}
+    for case in cases:
+        cell = next(c for c in MAX_OVERLAP_CELLS if c.case == case)
+        rows = []
+        for k in range(draws):
+            fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
+            val = fitted.sets["val"]
+            z_hat = fitted.systems.lab(fitted.model(val["z"]))
+            rows.append(mffe(val["z"], z_hat, mask=val["mask"])[0].tolist())
+            rows[-1] += _test_scores(fitted, fitted.model)
+        found[case] = torch.tensor(rows, dtype=torch.float64)
+        _print_draws(case, found[case], torch.tensor(TABLE_5_11[case]), near)
+    return found
+
+
+def _redraw(spec: dict, seed: int) -> None:
+    for offset, name in enumerate(("train", "val", "test")):
+        spec["signals"][name]["seed"] = seed + offset
+
+
+def _print_draws(case: str, scores: torch.Tensor, table: torch.Tensor, near: float) -> None:
+    val, test = scores[:, :2], scores[:, 2:]
+    print(
+        f"{case}, {len(scores)} draws, z_A'' / dz [%]: median val "
+        f"{percents(val.median(0).values)}, test {percents(test.median(0).values)}; Table "
+        f"5.11 val {percents(table[:2])}, test {percents(table[2:])}, at percentile "
+        f"{percents(100 * (scores <= table).double().mean(0), '.0f')} of ours"
+    )
+    print(
+        f"  test / val, median of the draws: {percents((test / val).median(0).values)}; "
+        f"Table 5.11: {percents(table[2:] / table[:2])}"
+    )
+    chosen = (val <= near * table[:2]).all(1)
+    if chosen.any():
+        median = test[chosen].median(0).values
+        print(
+            f"  {int(chosen.sum())} draws with val within {near:g} times Table 5.11's: test "
+            f"{percents(test[chosen].min(0).values)} to {percents(test[chosen].max(0).values)}, "
+            f"median {percents(median)} ({percents(median / table[2:])} times Table 5.11)"
+        )
+    logs = scores.log().numpy()
+    for i, label in enumerate(("z_A''", "dz")):
+        slope, icept = np.polyfit(logs[:, i], logs[:, 2 + i], 1)
+        at = math.exp(icept + slope * math.log(float(table[i])))
+        r = np.corrcoef(logs[:, i], logs[:, 2 + i])[0, 1]
+        print(
+            f"  {label}: log test = {slope:.2f} log val + c (r = {r:.2f}); at Table 5.11's "
+            f"val {at:.2f} % ({at / float(table[2 + i]):.2f} times its test)"
+        )
+
+
 def solver(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, dict]:
     """The 50 Hz block-merge cells recorded, refit and scored on a variable-step rig at
     Simulink's default tolerance (``rig.method: rk45``, rtol 1e-3, interpolated at the
@@ -398,6 +479,7 @@ BLOCKS = {
     "middle_spring_1khz": middle_spring_1khz,
     "training_length": training_length,
     "training_draws": training_draws,
+    "joint_draws": joint_draws,
     "solver": solver,
     "concatenated": concatenated,
     "training_padding": training_padding,

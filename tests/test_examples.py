@@ -199,6 +199,24 @@ def test_refit_on_one_joined_record_leaves_the_middle_merge_gap(at_root):
             assert found[label][k] > 1.5 * table_5_11
 
 
+@pytest.mark.filterwarnings("ignore")
+def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
+    """The 50 Hz Middle cell on redraws of all three records: the road multiplies every
+    draw's validation error by more than one and less than four, and a draw that validates
+    better does better on the road (docs/results.md, note (e))."""
+    module = example("window_offsets")
+    scores = module.joint_draws(("Middle",), draws=6)["Middle"]
+    assert scores.shape == (6, 4)
+    shipped = torch.tensor([3.51, 3.05, 9.30, 7.17], dtype=torch.float64)
+    assert (scores - shipped).abs().amin(1).gt(0.01).all()  # every record redrawn
+    ratio = scores[:, 2:] / scores[:, :2]
+    assert ratio.gt(1.2).all() and ratio.lt(4.0).all()
+    logs = scores.log()
+    for k in range(2):
+        assert torch.corrcoef(torch.stack([logs[:, k], logs[:, 2 + k]]))[0, 1] > 0.3
+    assert "Table 5.11 val 2.71 / 1.97" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
 def test_squared_fir_penalty_path_solves_the_squared_tikhonov_problem(penalty):
     """fir_penalty_power's path: ``(X'X + alpha^2 M^2) beta = X'Y`` with M of eqs. 7.12-7.14,
