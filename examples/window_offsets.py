@@ -31,8 +31,8 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
 ``training_draws`` (that cell refit on 20 other training draws), ``joint_draws`` (the
-50 Hz block-merge cells refit on 80 redraws of all three records, beside Table 5.11's
-validation and test), ``solver`` (the 50 Hz
+50 Hz block-merge cells, and First and Last at Table 5.12's 6 s window, refit on 80
+redraws of all three records, beside Table 5.11's validation and test), ``solver`` (the 50 Hz
 block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
@@ -326,26 +326,37 @@ TABLE_5_11 = {
 }
 
 
+# First and Last at Table 5.12's window (T_w = 6 s) with every latent variable: at 50 Hz
+# these give the 1 kHz cells of that window ("Maximum overlap", item 3) to within a tenth.
+WINDOW_6S_CELLS = tuple(
+    Cell("configs/max_overlap.yaml", case, 50.0, 6.0, 300, SBTR(), 300)
+    for case in ("First", "Last")
+)
+
+
 def joint_draws(
-    cases: tuple[str, ...] = tuple(TABLE_5_11), draws: int = 80, near: float = 1.25
+    cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4] + WINDOW_6S_CELLS,
+    draws: int = 80,
+    near: float = 1.25,
 ) -> dict[str, torch.Tensor]:
-    """The 50 Hz block-merge cells refit as the runner does on ``draws`` redraws of all
-    three records (training and validation APRBS and the road, seeds ``200 + 3 k`` on),
-    beside Table 5.11: whether the road adds more to the error than the validation record
-    shows, and what test error our draws give where their validation is at Table 5.11's.
+    """Block-merge cells refit as the runner does on ``draws`` redraws of all three records
+    (training and validation APRBS and the road, seeds ``200 + 3 k`` on), beside Table 5.11:
+    whether the road adds more to the error than the validation record shows, and what test
+    error our draws give where their validation is at Table 5.11's.
 
     Args:
-        cases: block merges of :data:`TABLE_5_11`.
-        draws: redraws per case.
+        cells: 50 Hz max-overlap cells of a merge in :data:`TABLE_5_11`; by default the
+            study's own and First and Last at Table 5.12's window (:data:`WINDOW_6S_CELLS`).
+        draws: redraws per cell.
         near: the draws whose validation is within ``near`` times Table 5.11's on both
             outputs are summarised apart.
 
     Returns:
-        ``{case: (draws, 4)}``: validation then test ``[z_A'', dz]`` [%] per draw.
+        ``{"<case> (<size> samples)": (draws, 4)}``: validation then test ``[z_A'', dz]`` [%]
+        per draw.
     """
     found = {}
-    for case in cases:
-        cell = next(c for c in MAX_OVERLAP_CELLS if c.case == case)
+    for cell in cells:
         rows = []
         for k in range(draws):
             fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
@@ -353,8 +364,9 @@ def joint_draws(
             z_hat = fitted.systems.lab(fitted.model(val["z"]))
             rows.append(mffe(val["z"], z_hat, mask=val["mask"])[0].tolist())
             rows[-1] += _test_scores(fitted, fitted.model)
-        found[case] = torch.tensor(rows, dtype=torch.float64)
-        _print_draws(case, found[case], torch.tensor(TABLE_5_11[case]), near)
+        label = f"{cell.case} ({cell.size} samples)"
+        found[label] = torch.tensor(rows, dtype=torch.float64)
+        _print_draws(label, found[label], torch.tensor(TABLE_5_11[cell.case]), near)
     return found
 
 

@@ -205,7 +205,8 @@ def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
     draw's validation error by more than one and less than four, and a draw that validates
     better does better on the road (docs/results.md, note (e))."""
     module = example("window_offsets")
-    scores = module.joint_draws(("Middle",), draws=6)["Middle"]
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    scores = module.joint_draws((middle,), draws=6)["Middle (300 samples)"]
     assert scores.shape == (6, 4)
     shipped = torch.tensor([3.51, 3.05, 9.30, 7.17], dtype=torch.float64)
     assert (scores - shipped).abs().amin(1).gt(0.01).all()  # every record redrawn
