@@ -31,8 +31,11 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
 ``training_draws`` (that cell refit on 20 other training draws), ``joint_draws`` (the
-50 Hz block-merge cells, and First and Last at Table 5.12's 6 s window, refit on 80
-redraws of all three records, beside Table 5.11's validation and test), ``solver`` (the 50 Hz
+50 Hz max-overlap cells, ADA among them as a control, and First and Last at Table 5.12's
+6 s window, refit on 80 redraws of all three records, beside Table 5.11's validation and
+test),
+``joint_draws_nonminimum`` (the same for the 50 Hz spring-deflection block merges of
+Table 5.21, and First at Table 5.22's 6 s window), ``solver`` (the 50 Hz
 block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
@@ -317,13 +320,24 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
     return found
 
 
-# Table 5.11's validation and test [z_A'', dz] [%] for the block merges.
-TABLE_5_11 = {
-    "First": (8.20, 7.03, 14.39, 12.43),
-    "Middle": (2.71, 1.97, 4.94, 3.75),
-    "Last": (9.82, 8.92, 17.05, 13.20),
-    "Average": (2.68, 2.15, 4.91, 3.75),
+# The dissertation's validation then test output MFFE [%] of the max-overlap merges:
+# Table 5.11 ([z_A'', dz]) and Table 5.21 (spring deflection alone).
+DISSERTATION = {
+    ("configs/max_overlap.yaml", "First"): ("Table 5.11", (8.20, 7.03, 14.39, 12.43)),
+    ("configs/max_overlap.yaml", "Middle"): ("Table 5.11", (2.71, 1.97, 4.94, 3.75)),
+    ("configs/max_overlap.yaml", "Last"): ("Table 5.11", (9.82, 8.92, 17.05, 13.20)),
+    ("configs/max_overlap.yaml", "Average"): ("Table 5.11", (2.68, 2.15, 4.91, 3.75)),
+    ("configs/max_overlap.yaml", "ADA"): ("Table 5.11", (0.11, 0.46, 0.46, 1.41)),
+    (NONMINIMUM, "Spring disp.: First"): ("Table 5.21", (7.03, 11.20)),
+    (NONMINIMUM, "Spring disp.: Middle"): ("Table 5.21", (1.96, 3.93)),
+    (NONMINIMUM, "Spring disp.: Last"): ("Table 5.21", (8.53, 17.16)),
 }
+# The 50 Hz spring-deflection block merges of configs/nonminimum_phase.yaml as chosen, and
+# First at Table 5.22's window (T_w = 6 s) with every latent variable.
+NONMINIMUM_DRAW_CELLS = tuple(
+    Cell(NONMINIMUM, f"Spring disp.: {merge}", 50.0, 6.0, size, SBTR(), size)
+    for merge, size in (("First", 182), ("Middle", 300), ("Last", 182), ("First", 300))
+)
 
 
 # First and Last at Table 5.12's window (T_w = 6 s) with every latent variable: at 50 Hz
@@ -335,28 +349,31 @@ WINDOW_6S_CELLS = tuple(
 
 
 def joint_draws(
-    cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4] + WINDOW_6S_CELLS,
+    cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS + WINDOW_6S_CELLS,
     draws: int = 80,
     near: float = 1.25,
 ) -> dict[str, torch.Tensor]:
     """Block-merge cells refit as the runner does on ``draws`` redraws of all three records
-    (training and validation APRBS and the road, seeds ``200 + 3 k`` on), beside Table 5.11:
-    whether the road adds more to the error than the validation record shows, and what test
-    error our draws give where their validation is at Table 5.11's.
+    (training and validation APRBS and the road, seeds ``200 + 3 k`` on), beside the
+    dissertation's table: whether the road adds more to the error than the validation
+    record shows, and what test error our draws give where their validation is at the
+    dissertation's.
 
     Args:
-        cells: 50 Hz max-overlap cells of a merge in :data:`TABLE_5_11`; by default the
-            study's own and First and Last at Table 5.12's window (:data:`WINDOW_6S_CELLS`).
+        cells: 50 Hz cells of a merge in :data:`DISSERTATION`; by default the max-overlap
+            study's own (ADA among them, as a control) and First and Last at Table 5.12's
+            window (:data:`WINDOW_6S_CELLS`).
         draws: redraws per cell.
-        near: the draws whose validation is within ``near`` times Table 5.11's on both
-            outputs are summarised apart.
+        near: the draws whose validation is within ``near`` times the dissertation's on
+            every output are summarised apart.
 
     Returns:
-        ``{"<case> (<size> samples)": (draws, 4)}``: validation then test ``[z_A'', dz]`` [%]
-        per draw.
+        ``{"<case> (<size> samples)": (draws, 2 C)}``: validation then test output MFFE
+        [%] of the ``C`` sensors, per draw.
     """
-    found = {}
+    found, ratios = {}, {}  # ratios: {window samples: {case: draws' ratios to the table}}
     for cell in cells:
+        table, reference = DISSERTATION[cell.config, cell.case]
         rows = []
         for k in range(draws):
             fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
@@ -366,7 +383,24 @@ def joint_draws(
             rows[-1] += _test_scores(fitted, fitted.model)
         label = f"{cell.case} ({cell.size} samples)"
         found[label] = torch.tensor(rows, dtype=torch.float64)
-        _print_draws(label, found[label], torch.tensor(TABLE_5_11[cell.case]), near)
+        sensors = " / ".join(fitted.systems.sensors)
+        _print_draws(label, sensors, found[label], table, torch.tensor(reference), near)
+        ratios.setdefault(cell.size, {})[cell.case] = found[label] / torch.tensor(reference)
+    # One draw serves every merge of a table: can one of ours give all its rows at once?
+    for size, by_case in ratios.items():
+        if len(by_case) > 1:
+            every = torch.cat(list(by_case.values()), dim=1).amax(1)
+            best = int(every.argmin())
+            print(
+                f"draws on which every {size}-sample cell ({', '.join(by_case)}) is within "
+                f"1.5 times the dissertation on validation and road: {int(every.le(1.5).sum())} "
+                f"of {draws}; the best, seeds {200 + 3 * best} on, at most "
+                f"{float(every[best]):.2f} times:"
+            )
+            for case in by_case:
+                row = found[f"{case} ({size} samples)"][best]
+                half = len(row) // 2
+                print(f"  {case}: val {percents(row[:half])}, test {percents(row[half:])}")
     return found
 
 
@@ -375,34 +409,39 @@ def _redraw(spec: dict, seed: int) -> None:
         spec["signals"][name]["seed"] = seed + offset
 
 
-def _print_draws(case: str, scores: torch.Tensor, table: torch.Tensor, near: float) -> None:
-    val, test = scores[:, :2], scores[:, 2:]
+def _print_draws(
+    label: str, sensors: str, scores: torch.Tensor, table: str, reference: torch.Tensor, near: float
+) -> None:
+    c = scores.shape[1] // 2
+    val, test = scores[:, :c], scores[:, c:]
     print(
-        f"{case}, {len(scores)} draws, z_A'' / dz [%]: median val "
-        f"{percents(val.median(0).values)}, test {percents(test.median(0).values)}; Table "
-        f"5.11 val {percents(table[:2])}, test {percents(table[2:])}, at percentile "
-        f"{percents(100 * (scores <= table).double().mean(0), '.0f')} of ours"
+        f"{label}, {len(scores)} draws, {sensors} [%]: median val "
+        f"{percents(val.median(0).values)}, test {percents(test.median(0).values)}; {table} "
+        f"val {percents(reference[:c])}, test {percents(reference[c:])}, at percentile "
+        f"{percents(100 * (scores <= reference).double().mean(0), '.0f')} of ours"
     )
     print(
         f"  test / val, median of the draws: {percents((test / val).median(0).values)}; "
-        f"Table 5.11: {percents(table[2:] / table[:2])}"
+        f"{table}: {percents(reference[c:] / reference[:c])}"
     )
-    chosen = (val <= near * table[:2]).all(1)
+    within = int((scores <= 1.5 * reference).all(1).sum())
+    print(f"  {within} of {len(scores)} draws within 1.5 times {table} on validation and road")
+    chosen = (val <= near * reference[:c]).all(1)
     if chosen.any():
         median = test[chosen].median(0).values
         print(
-            f"  {int(chosen.sum())} draws with val within {near:g} times Table 5.11's: test "
+            f"  {int(chosen.sum())} draws with val within {near:g} times {table}'s: test "
             f"{percents(test[chosen].min(0).values)} to {percents(test[chosen].max(0).values)}, "
-            f"median {percents(median)} ({percents(median / table[2:])} times Table 5.11)"
+            f"median {percents(median)} ({percents(median / reference[c:])} times {table})"
         )
     logs = scores.log().numpy()
-    for i, label in enumerate(("z_A''", "dz")):
-        slope, icept = np.polyfit(logs[:, i], logs[:, 2 + i], 1)
-        at = math.exp(icept + slope * math.log(float(table[i])))
-        r = np.corrcoef(logs[:, i], logs[:, 2 + i])[0, 1]
+    for i, sensor in enumerate(sensors.split(" / ")):
+        slope, icept = np.polyfit(logs[:, i], logs[:, c + i], 1)
+        at = math.exp(icept + slope * math.log(float(reference[i])))
+        r = np.corrcoef(logs[:, i], logs[:, c + i])[0, 1]
         print(
-            f"  {label}: log test = {slope:.2f} log val + c (r = {r:.2f}); at Table 5.11's "
-            f"val {at:.2f} % ({at / float(table[2 + i]):.2f} times its test)"
+            f"  {sensor}: log test = {slope:.2f} log val + c (r = {r:.2f}); at {table}'s "
+            f"val {at:.2f} % ({at / float(reference[c + i]):.2f} times its test)"
         )
 
 
@@ -492,6 +531,7 @@ BLOCKS = {
     "training_length": training_length,
     "training_draws": training_draws,
     "joint_draws": joint_draws,
+    "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
     "solver": solver,
     "concatenated": concatenated,
     "training_padding": training_padding,

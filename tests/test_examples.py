@@ -201,12 +201,14 @@ def test_refit_on_one_joined_record_leaves_the_middle_merge_gap(at_root):
 
 @pytest.mark.filterwarnings("ignore")
 def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
-    """The 50 Hz Middle cell on redraws of all three records: the road multiplies every
+    """The 50 Hz Middle cells on redraws of all three records: the road multiplies every
     draw's validation error by more than one and less than four, and a draw that validates
     better does better on the road (docs/results.md, note (e))."""
     module = example("window_offsets")
     middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
-    scores = module.joint_draws((middle,), draws=6)["Middle (300 samples)"]
+    spring = next(c for c in module.NONMINIMUM_DRAW_CELLS if c.case.endswith("Middle"))
+    found = module.joint_draws((middle, spring), draws=6)
+    scores = found["Middle (300 samples)"]
     assert scores.shape == (6, 4)
     shipped = torch.tensor([3.51, 3.05, 9.30, 7.17], dtype=torch.float64)
     assert (scores - shipped).abs().amin(1).gt(0.01).all()  # every record redrawn
@@ -215,7 +217,12 @@ def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
     logs = scores.log()
     for k in range(2):
         assert torch.corrcoef(torch.stack([logs[:, k], logs[:, 2 + k]]))[0, 1] > 0.3
-    assert "Table 5.11 val 2.71 / 1.97" in capsys.readouterr().out
+    single = found["Spring disp.: Middle (300 samples)"]  # the spring deflection alone
+    assert single.shape == (6, 2)
+    assert single[:, 1].div(single[:, 0]).gt(1.2).all()
+    out = capsys.readouterr().out
+    assert "Table 5.11 val 2.71 / 1.97" in out and "Table 5.21 val 1.96, test 3.93" in out
+    assert "every 300-sample cell (Middle, Spring disp.: Middle) is within 1.5 times" in out
 
 
 @pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
