@@ -35,7 +35,8 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 6 s window, refit on 80 redraws of all three records, beside Table 5.11's validation and
 test),
 ``joint_draws_nonminimum`` (the same for the 50 Hz spring-deflection block merges of
-Table 5.21, and First at Table 5.22's 6 s window), ``solver`` (the 50 Hz
+Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_strided`` (40 redraws of
+Table 5.8's strided Middle cell at 1 kHz), ``solver`` (the 50 Hz
 block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
@@ -320,14 +321,15 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
     return found
 
 
-# The dissertation's validation then test output MFFE [%] of the max-overlap merges:
-# Table 5.11 ([z_A'', dz]) and Table 5.21 (spring deflection alone).
+# The dissertation's validation then test output MFFE [%] of block merges: Tables 5.11 and
+# 5.8 ([z_A'', dz]) and Table 5.21 (spring deflection alone).
 DISSERTATION = {
     ("configs/max_overlap.yaml", "First"): ("Table 5.11", (8.20, 7.03, 14.39, 12.43)),
     ("configs/max_overlap.yaml", "Middle"): ("Table 5.11", (2.71, 1.97, 4.94, 3.75)),
     ("configs/max_overlap.yaml", "Last"): ("Table 5.11", (9.82, 8.92, 17.05, 13.20)),
     ("configs/max_overlap.yaml", "Average"): ("Table 5.11", (2.68, 2.15, 4.91, 3.75)),
     ("configs/max_overlap.yaml", "ADA"): ("Table 5.11", (0.11, 0.46, 0.46, 1.41)),
+    ("configs/merge_methods.yaml", "Middle"): ("Table 5.8", (12.97, 6.05, 10.43, 4.92)),
     (NONMINIMUM, "Spring disp.: First"): ("Table 5.21", (7.03, 11.20)),
     (NONMINIMUM, "Spring disp.: Middle"): ("Table 5.21", (1.96, 3.93)),
     (NONMINIMUM, "Spring disp.: Last"): ("Table 5.21", (8.53, 17.16)),
@@ -340,6 +342,11 @@ NONMINIMUM_DRAW_CELLS = tuple(
 )
 
 
+# Table 5.8's Middle cell of configs/merge_methods.yaml --full (1 kHz, T_w 4.28 s, stride
+# 43), as a cell at a rate so that its records can be redrawn.
+STRIDED_MIDDLE_1KHZ = Cell(
+    "configs/merge_methods.yaml", "Middle", 1000.0, 6.0, 4279, SBTR(), 302, stride=43
+)
 # First and Last at Table 5.12's window (T_w = 6 s) with every latent variable: at 50 Hz
 # these give the 1 kHz cells of that window ("Maximum overlap", item 3) to within a tenth.
 WINDOW_6S_CELLS = tuple(
@@ -360,7 +367,7 @@ def joint_draws(
     dissertation's.
 
     Args:
-        cells: 50 Hz cells of a merge in :data:`DISSERTATION`; by default the max-overlap
+        cells: cells at a rate, of a merge in :data:`DISSERTATION`; by default the max-overlap
             study's own (ADA among them, as a control) and First and Last at Table 5.12's
             window (:data:`WINDOW_6S_CELLS`).
         draws: redraws per cell.
@@ -532,6 +539,7 @@ BLOCKS = {
     "training_draws": training_draws,
     "joint_draws": joint_draws,
     "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
+    "joint_draws_strided": lambda: joint_draws((STRIDED_MIDDLE_1KHZ,), draws=40),
     "solver": solver,
     "concatenated": concatenated,
     "training_padding": training_padding,
