@@ -378,9 +378,12 @@ def joint_draws(
         ``{"<case> (<size> samples)": (draws, 2 C)}``: validation then test output MFFE
         [%] of the ``C`` sensors, per draw.
     """
+    if draws < 2:
+        raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
     found, ratios = {}, {}  # ratios: {window samples: {case: draws' ratios to the table}}
     for cell in cells:
-        table, reference = DISSERTATION[cell.config, cell.case]
+        table, numbers = DISSERTATION[cell.config, cell.case]
+        reference = torch.tensor(numbers, dtype=torch.float64)
         rows = []
         for k in range(draws):
             fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
@@ -391,8 +394,8 @@ def joint_draws(
         label = f"{cell.case} ({cell.size} samples)"
         found[label] = torch.tensor(rows, dtype=torch.float64)
         sensors = " / ".join(fitted.systems.sensors)
-        _print_draws(label, sensors, found[label], table, torch.tensor(reference), near)
-        ratios.setdefault(cell.size, {})[cell.case] = found[label] / torch.tensor(reference)
+        _print_draws(label, sensors, found[label], table, reference, near)
+        ratios.setdefault(cell.size, {})[cell.case] = found[label] / reference
     # One draw serves every merge of a table: can one of ours give all its rows at once?
     for size, by_case in ratios.items():
         if len(by_case) > 1:
