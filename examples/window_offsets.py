@@ -311,7 +311,7 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
         fitted = fit_cell(
             middle, lambda spec, seed=seed: spec["signals"]["train"].update(seed=seed)
         )
-        scores.append(torch.tensor(_test_scores(fitted, fitted.model), dtype=torch.float64))
+        scores.append(torch.tensor(_scores(fitted, fitted.model), dtype=torch.float64))
     found = torch.stack(scores)
     for label, row in zip(("mean", "std", "min", "max"), _summary(found)):
         print(
@@ -387,10 +387,7 @@ def joint_draws(
         rows = []
         for k in range(draws):
             fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
-            val = fitted.sets["val"]
-            z_hat = fitted.systems.lab(fitted.model(val["z"]))
-            rows.append(mffe(val["z"], z_hat, mask=val["mask"])[0].tolist())
-            rows[-1] += _test_scores(fitted, fitted.model)
+            rows.append(_scores(fitted, fitted.model, "val") + _scores(fitted, fitted.model))
         label = f"{cell.case} ({cell.size} samples)"
         found[label] = torch.tensor(rows, dtype=torch.float64)
         sensors = " / ".join(fitted.systems.sensors)
@@ -484,7 +481,7 @@ def concatenated(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, d
                 merge=fitted.model.spec.merge,
             )
             models[label] = path.fit([u], [z]).reconstructor(cell.value)
-        found[cell.case] = {label: _test_scores(fitted, m) for label, m in models.items()}
+        found[cell.case] = {label: _scores(fitted, m) for label, m in models.items()}
         _print_scores(fitted.name, found[cell.case])
     return found
 
@@ -498,7 +495,7 @@ def training_padding(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[st
         scores = {}
         for label, edit in (("as recorded", None), ("padded", _pad_every_record)):
             fitted = fit_cell(cell, edit)
-            scores[label] = _test_scores(fitted, fitted.model)
+            scores[label] = _scores(fitted, fitted.model)
         found[cell.case] = scores
         _print_scores(fitted.name, scores)
     return found
@@ -508,11 +505,12 @@ def _pad_every_record(spec: dict) -> None:
     spec["signals"]["padded"] = ["train", "val", "test"]
 
 
-def _test_scores(fitted, model) -> list[float]:
-    """Test ``[z_A'', dz]`` [%] of ``model``'s drive for the road, played on the lab rig."""
-    test = fitted.sets["test"]
-    z_hat = fitted.systems.lab(model(test["z"]))
-    return mffe(test["z"], z_hat, mask=test["mask"])[0].tolist()
+def _scores(fitted, model, name: str = "test") -> list[float]:
+    """Output MFFE [%] per sensor of ``model``'s drive for record ``name`` (the road by
+    default), played on the lab rig."""
+    data = fitted.sets[name]
+    z_hat = fitted.systems.lab(model(data["z"]))
+    return mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
 
 
 def _print_scores(name: str, scores: dict[str, list[float]]) -> None:
