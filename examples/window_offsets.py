@@ -27,6 +27,7 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
+``first_250hz`` (those cells at 250 Hz, at Table 5.22's window and the shipped draw's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
@@ -35,13 +36,19 @@ at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alo
 6 s window, refit on 80 redraws of all three records, beside Table 5.11's validation and
 test),
 ``joint_draws_nonminimum`` (the same for the 50 Hz spring-deflection block merges of
-Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_strided`` (40 redraws of
-Table 5.8's strided Middle cell at 1 kHz), ``solver`` (the 50 Hz
-block-merge cells on a variable-step rig at Simulink's tolerance), ``concatenated``
+Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_first_250hz`` (the two 250 Hz
+*First* cells of ``first_250hz`` on 80 redraws), ``joint_draws_strided`` (40 redraws of
+Table 5.8's strided Middle cell at 1 kHz), ``selection_draws`` and
+``selection_draws_nonminimum`` (the whole 50 Hz block-merge cases of Tables 5.11 and 5.21,
+search and refit as the runner runs them, on the same 80 redraws: which window validation
+chooses, and the chosen cell beside the dissertation's row),
+``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
+redraws), ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
+tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 120 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 170 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -54,10 +61,14 @@ from collections.abc import Callable
 
 import numpy as np
 import torch
+import yaml
 from _blocks import percents, run_blocks
 from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
 
 from torchrr import ReconstructionPath
+from torchrr.experiments import validate
+from torchrr.experiments.config import window_lengths
+from torchrr.experiments.runner import run_case
 from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import PCR, SBTR
 
@@ -281,6 +292,11 @@ def first_1khz() -> dict[int, dict]:
     return {c.size: split_scores(c) for c in FIRST_1KHZ_CELLS}
 
 
+def first_250hz() -> dict[int, dict]:
+    """:data:`FIRST_SPRING_250HZ_CELLS` split (about 20 seconds)."""
+    return {c.size: split_scores(c) for c in FIRST_SPRING_250HZ_CELLS}
+
+
 def training_length(durations=(26.3, 263.0), seeds=(0, 5)) -> dict[tuple, dict]:
     """The 50 Hz Middle cell (L = s_w) fitted on training APRBS of each duration and seed
     alone: how the guesses improve with more training levels."""
@@ -328,6 +344,7 @@ DISSERTATION = {
     ("configs/max_overlap.yaml", "Middle"): ("Table 5.11", (2.71, 1.97, 4.94, 3.75)),
     ("configs/max_overlap.yaml", "Last"): ("Table 5.11", (9.82, 8.92, 17.05, 13.20)),
     ("configs/max_overlap.yaml", "Average"): ("Table 5.11", (2.68, 2.15, 4.91, 3.75)),
+    ("configs/max_overlap.yaml", "Sigmoidal"): ("Table 5.11", (2.71, 1.97, 4.91, 3.75)),
     ("configs/max_overlap.yaml", "ADA"): ("Table 5.11", (0.11, 0.46, 0.46, 1.41)),
     ("configs/merge_methods.yaml", "Middle"): ("Table 5.8", (12.97, 6.05, 10.43, 4.92)),
     (NONMINIMUM, "Spring disp.: First"): ("Table 5.21", (7.03, 11.20)),
@@ -341,6 +358,12 @@ NONMINIMUM_DRAW_CELLS = tuple(
     for merge, size in (("First", 182), ("Middle", 300), ("Last", 182), ("First", 300))
 )
 
+# First on the spring deflection at 250 Hz, at Table 5.22's window (T_w = 6 s) and at the
+# 3.64 s that the shipped draw chooses, every latent variable: at this rate, as at 1 kHz
+# and unlike 50 Hz, nearly its whole error is the guessed offsets and ramps.
+FIRST_SPRING_250HZ_CELLS = tuple(
+    Cell(NONMINIMUM, "Spring disp.: First", 250.0, 6.0, size, SBTR(), size) for size in (1500, 910)
+)
 
 # Table 5.8's Middle cell of configs/merge_methods.yaml --full (1 kHz, T_w 4.28 s, stride
 # 43), as a cell at a rate so that its records can be redrawn.
@@ -396,19 +419,105 @@ def joint_draws(
     # One draw serves every merge of a table: can one of ours give all its rows at once?
     for size, by_case in ratios.items():
         if len(by_case) > 1:
-            every = torch.cat(list(by_case.values()), dim=1).amax(1)
-            best = int(every.argmin())
-            print(
-                f"draws on which every {size}-sample cell ({', '.join(by_case)}) is within "
-                f"1.5 times the dissertation on validation and road: {int(every.le(1.5).sum())} "
-                f"of {draws}; the best, seeds {200 + 3 * best} on, at most "
-                f"{float(every[best]):.2f} times:"
-            )
-            for case in by_case:
-                row = found[f"{case} ({size} samples)"][best]
-                half = len(row) // 2
-                print(f"  {case}: val {percents(row[:half])}, test {percents(row[half:])}")
+            rows = {case: found[f"{case} ({size} samples)"] for case in by_case}
+            _print_one_draw_for_all(f"{size}-sample cell", rows, by_case)
     return found
+
+
+def _print_one_draw_for_all(
+    what: str, scores: dict[str, torch.Tensor], ratios: dict[str, torch.Tensor]
+) -> None:
+    """How many draws (seeds ``200 + 3 k``) give every case within 1.5 times the
+    dissertation at once, and the best such draw's rows."""
+    every = torch.cat(list(ratios.values()), dim=1).amax(1)
+    best = int(every.argmin())
+    print(
+        f"draws on which every {what} ({', '.join(ratios)}) is within 1.5 times the "
+        f"dissertation on validation and road: {int(every.le(1.5).sum())} of {len(every)}; "
+        f"the best, seeds {200 + 3 * best} on, at most {float(every[best]):.2f} times:"
+    )
+    for case, found in scores.items():
+        half = found.shape[1] // 2
+        print(f"  {case}: val {percents(found[best, :half])}, test {percents(found[best, half:])}")
+
+
+MAX_OVERLAP = "configs/max_overlap.yaml"
+BLOCK_MERGES = ("First", "Middle", "Last", "Average", "Sigmoidal")
+
+
+def selection_draws(
+    config: str = MAX_OVERLAP,
+    cases: tuple[str, ...] = BLOCK_MERGES,
+    draws: int = 80,
+    rate: float | None = None,
+) -> dict[str, dict[str, torch.Tensor]]:
+    """Whole cases of a 50 Hz study, search and refit as the runner does
+    (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all three records
+    (seeds ``200 + 3 k`` on, those of :func:`joint_draws`): which window the validation
+    chooses from draw to draw, and the chosen cell's validation and road errors beside the
+    dissertation's, whatever window was chosen.
+
+    Args:
+        config: a study whose cases are in :data:`DISSERTATION`.
+        cases: its cases.
+        draws: redraws per case.
+        rate: the rig's rate [Hz] instead of the config's (a side run's set-up).
+
+    Returns:
+        ``{case: {"window": (draws,) chosen T_w [s], "cell": (draws, 2) its window samples
+        and latent variables, "scores": (draws, 2 C) validation then test output MFFE
+        [%]}}``; the shipped draw's case (seed offset 0) is printed beside.
+    """
+    if draws < 2:
+        raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
+    with open(config) as f:
+        spec = yaml.safe_load(f)
+    if rate is not None:
+        spec["rig"]["fs"] = rate
+    runs = validate(spec)["runs"]
+    found, ratios = {}, {}
+    for case in cases:
+        table, numbers = DISSERTATION[config, case]
+        reference = torch.tensor(numbers, dtype=torch.float64)
+        windows, rows, cells = [], [], []
+        shipped, *redrawn = (
+            run_case(runs[case], signal_seed_offset=offset)
+            for offset in (0, *(200 + 3 * k for k in range(draws)))
+        )
+        for out in redrawn:
+            windows.append(out["best"]["window_length_s"])
+            cells.append([out["best"]["window_size"], out["best"]["value"]])
+            rows.append([v for name in SETS for v in _mffe(out, name)])
+        window = torch.tensor(windows, dtype=torch.float64)
+        scores = torch.tensor(rows, dtype=torch.float64)
+        found[case] = {"window": window, "cell": torch.tensor(cells), "scores": scores}
+        ratios[case] = scores / reference
+        counts = ", ".join(
+            f"{float(t):.2f} s x{int(n)}" for t, n in zip(*window.unique(return_counts=True))
+        )
+        half = scores.shape[1] // 2
+        print(
+            f"{case}, chosen T_w over {draws} draws: {counts}; the shipped draw chooses "
+            f"{shipped['best']['window_length_s']:.2f} s (val {percents(_mffe(shipped, 'val'))}, "
+            f"test {percents(_mffe(shipped, 'test'))})"
+        )
+        longest = max(window_lengths(runs[case]["grid"]["window_lengths"]))
+        for label, same in (("=", window >= longest - 1e-9), ("<", window < longest - 1e-9)):
+            if same.any():
+                print(
+                    f"  {int(same.sum())} draws choosing T_w {label} {longest:.2f} s: median val "
+                    f"{percents(scores[same, :half].median(0).values)}, test "
+                    f"{percents(scores[same, half:].median(0).values)}"
+                )
+        _print_draws(case, " / ".join(out["sensors"]), scores, table, reference, 1.25)
+    if len(cases) > 1:
+        chosen = {case: found[case]["scores"] for case in cases}
+        _print_one_draw_for_all("chosen cell", chosen, ratios)
+    return found
+
+
+def _mffe(out: dict, name: str) -> list[float]:
+    return [out["mffe"][name][s] for s in out["sensors"]]
 
 
 def _redraw(spec: dict, seed: int) -> None:
@@ -534,6 +643,7 @@ BLOCKS = {
     "stride_1khz": stride_1khz,
     "short_stride_1khz": short_stride_1khz,
     "first_1khz": first_1khz,
+    "first_250hz": first_250hz,
     "nonlinear_stride_1khz": nonlinear_stride_1khz,
     "middle_spring_1khz": middle_spring_1khz,
     "training_length": training_length,
@@ -541,6 +651,14 @@ BLOCKS = {
     "joint_draws": joint_draws,
     "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
     "joint_draws_strided": lambda: joint_draws((STRIDED_MIDDLE_1KHZ,), draws=40),
+    "joint_draws_first_250hz": lambda: joint_draws(FIRST_SPRING_250HZ_CELLS),
+    "selection_draws": selection_draws,
+    "selection_draws_nonminimum": lambda: selection_draws(
+        NONMINIMUM, tuple(f"Spring disp.: {m}" for m in ("First", "Middle", "Last"))
+    ),
+    "selection_draws_first_250hz": lambda: selection_draws(
+        NONMINIMUM, ("Spring disp.: First",), draws=40, rate=250.0
+    ),
     "solver": solver,
     "concatenated": concatenated,
     "training_padding": training_padding,

@@ -225,6 +225,31 @@ def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
     assert "every 300-sample cell (Middle, Spring disp.: Middle) is within 1.5 times" in out
 
 
+def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsys):
+    """Whole First cases of the 50 Hz max-overlap study on redrawn records: every chosen
+    window is on the grid (in samples), every record is redrawn, and each draw's chosen cell, refit
+    directly by :class:`ReconstructionPath` on the same records, scores as the runner's."""
+    from torchrr.nn import SBTR
+
+    module = example("window_offsets")
+    found = module.selection_draws(cases=("First",), draws=3)["First"]
+    assert found["scores"].shape == (3, 4)
+    grid = {round(50.0 * t) for t in torch.linspace(0.1, 6.0, 8, dtype=torch.float64).tolist()}
+    assert set(found["cell"][:, 0].tolist()) <= grid
+    assert torch.allclose(found["window"], found["cell"][:, 0].double() / 50.0)
+    shipped = torch.tensor([12.18, 10.59, 28.90, 22.09], dtype=torch.float64)
+    assert (found["scores"] - shipped).abs().amin(1).gt(0.01).all()
+    for k in range(3):
+        size, value = (int(v) for v in found["cell"][k])
+        cell = module.Cell(module.MAX_OVERLAP, "First", 50.0, 6.0, size, SBTR(), value)
+        fitted = module.fit_cell(cell, lambda spec, seed=200 + 3 * k: module._redraw(spec, seed))
+        direct = module._scores(fitted, fitted.model, "val") + module._scores(fitted, fitted.model)
+        assert torch.allclose(found["scores"][k], torch.tensor(direct, dtype=torch.float64))
+    out = capsys.readouterr().out
+    assert "First, chosen T_w over 3 draws:" in out
+    assert "the shipped draw chooses 3.48 s (val 12.18 / 10.59, test 28.90 / 22.09)" in out
+
+
 @pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
 def test_squared_fir_penalty_path_solves_the_squared_tikhonov_problem(penalty):
     """fir_penalty_power's path: ``(X'X + alpha^2 M^2) beta = X'Y`` with M of eqs. 7.12-7.14,
