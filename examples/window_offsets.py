@@ -451,11 +451,12 @@ def selection_draws(
     draws: int = 80,
     rate: float | None = None,
 ) -> dict[str, dict[str, torch.Tensor]]:
-    """Whole cases of a 50 Hz study, search and refit as the runner does
-    (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all three records
-    (seeds ``200 + 3 k`` on, those of :func:`joint_draws`): which window the validation
-    chooses from draw to draw, and the chosen cell's validation and road errors beside the
-    dissertation's, whatever window was chosen.
+    """Whole cases of a study at its config's rate (or ``rate``), search and refit as the
+    runner does
+    (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all three
+    records (seeds ``200 + 3 k`` on, those of :func:`joint_draws`): which window the
+    validation chooses from draw to draw, and the chosen cell's validation and road errors
+    beside the dissertation's, whatever window was chosen.
 
     Args:
         config: a study whose cases are in :data:`DISSERTATION`.
@@ -505,7 +506,7 @@ def selection_draws(
         for label, same in (("=", window >= longest - 1e-9), ("<", window < longest - 1e-9)):
             if same.any():
                 print(
-                    f"  {int(same.sum())} draws choosing T_w {label} {longest:.2f} s: median val "
+                    f"  draws choosing T_w {label} {longest:.2f} s: {int(same.sum())}, median val "
                     f"{percents(scores[same, :half].median(0).values)}, test "
                     f"{percents(scores[same, half:].median(0).values)}"
                 )

@@ -227,8 +227,9 @@ def test_joint_draws_road_error_follows_validation_error(at_root, capsys):
 
 def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsys):
     """Whole First cases of the 50 Hz max-overlap study on redrawn records: every chosen
-    window is on the grid (in samples), every record is redrawn, and each draw's chosen cell, refit
-    directly by :class:`ReconstructionPath` on the same records, scores as the runner's."""
+    window is on the grid (in samples), every record is redrawn, and each draw's chosen
+    cell, refit directly by :class:`ReconstructionPath` on the same records, scores as the
+    runner's."""
     from torchrr.nn import SBTR
 
     module = example("window_offsets")
