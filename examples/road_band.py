@@ -131,6 +131,21 @@ class FittedCell(NamedTuple):
     path: ReconstructionPath  # the fitted path: other grid values without refitting
 
 
+def config_at_rate(
+    config: str, rate: float | None = None, edit: Callable[[dict], None] | None = None
+) -> dict:
+    """The default config (not its ``full:`` section) validated with the rig at ``rate``
+    (a side run's set-up; ``None``: the config's own) after ``edit`` changed its raw
+    mapping in place."""
+    with open(config) as f:
+        spec = yaml.safe_load(f)
+    if rate is not None:
+        spec["rig"]["fs"] = rate
+    if edit is not None:
+        edit(spec)
+    return validate(spec)
+
+
 def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCell:
     """Refit ``cell`` on training (+ validation) as the runner does, from its config.
 
@@ -141,14 +156,10 @@ def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCe
     """
     if edit is not None and cell.rate is None:
         raise ValueError("edit applies to the default config at a rate; give the cell a rate")
-    raw = load_config(cell.config, full=cell.rate is None)
-    if cell.rate is not None:  # the default config at that rate (a side run's set-up)
-        with open(cell.config) as f:
-            spec = yaml.safe_load(f)
-        spec["rig"]["fs"] = cell.rate
-        if edit is not None:
-            edit(spec)
-        raw = validate(spec)
+    if cell.rate is None:
+        raw = load_config(cell.config, full=True)
+    else:
+        raw = config_at_rate(cell.config, cell.rate, edit)
     run = dict(raw["runs"][cell.case])
     fs = float(run["rig"]["fs"])
     systems = build_systems(run)

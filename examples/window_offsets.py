@@ -55,33 +55,33 @@ Run: ``python examples/window_offsets.py`` (about 170 minutes on 2 cores), or na
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import sys
 from collections.abc import Callable
 
 import numpy as np
 import torch
-import yaml
 from _blocks import percents, run_blocks
-from road_band import CELLS, MERGE_CELLS, Cell, fit_cell
+from road_band import CELLS, MERGE_CELLS, Cell, config_at_rate, fit_cell
 
 from torchrr import ReconstructionPath
-from torchrr.experiments import validate
 from torchrr.experiments.config import window_lengths
 from torchrr.experiments.runner import run_case
 from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import PCR, SBTR
 
+MAX_OVERLAP = "configs/max_overlap.yaml"
 SETS = ("val", "test")
 ALL_SETS = ("train", *SETS)  # the training record split too
 DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "guessed zero")
 # The 50 Hz max-overlap cells (MERGE_CELLS) and the ADA cell of the same run.
 MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
-    Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
+    Cell(MAX_OVERLAP, "ADA", 50.0, 6.0, 258, SBTR(), 258),
 )
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 NONMINIMUM = "configs/nonminimum_phase.yaml"
-MIDDLE_1KHZ = Cell("configs/max_overlap.yaml", "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
+MIDDLE_1KHZ = Cell(MAX_OVERLAP, "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
 
 
 def offset_ramp_projector(size: int, dtype: torch.dtype, degree: int = 1) -> torch.Tensor:
@@ -340,12 +340,12 @@ def training_draws(seeds=range(100, 120)) -> torch.Tensor:
 # The dissertation's validation then test output MFFE [%] of block merges: Tables 5.11 and
 # 5.8 ([z_A'', dz]) and Table 5.21 (spring deflection alone).
 DISSERTATION = {
-    ("configs/max_overlap.yaml", "First"): ("Table 5.11", (8.20, 7.03, 14.39, 12.43)),
-    ("configs/max_overlap.yaml", "Middle"): ("Table 5.11", (2.71, 1.97, 4.94, 3.75)),
-    ("configs/max_overlap.yaml", "Last"): ("Table 5.11", (9.82, 8.92, 17.05, 13.20)),
-    ("configs/max_overlap.yaml", "Average"): ("Table 5.11", (2.68, 2.15, 4.91, 3.75)),
-    ("configs/max_overlap.yaml", "Sigmoidal"): ("Table 5.11", (2.71, 1.97, 4.91, 3.75)),
-    ("configs/max_overlap.yaml", "ADA"): ("Table 5.11", (0.11, 0.46, 0.46, 1.41)),
+    (MAX_OVERLAP, "First"): ("Table 5.11", (8.20, 7.03, 14.39, 12.43)),
+    (MAX_OVERLAP, "Middle"): ("Table 5.11", (2.71, 1.97, 4.94, 3.75)),
+    (MAX_OVERLAP, "Last"): ("Table 5.11", (9.82, 8.92, 17.05, 13.20)),
+    (MAX_OVERLAP, "Average"): ("Table 5.11", (2.68, 2.15, 4.91, 3.75)),
+    (MAX_OVERLAP, "Sigmoidal"): ("Table 5.11", (2.71, 1.97, 4.91, 3.75)),
+    (MAX_OVERLAP, "ADA"): ("Table 5.11", (0.11, 0.46, 0.46, 1.41)),
     ("configs/merge_methods.yaml", "Middle"): ("Table 5.8", (12.97, 6.05, 10.43, 4.92)),
     (NONMINIMUM, "Spring disp.: First"): ("Table 5.21", (7.03, 11.20)),
     (NONMINIMUM, "Spring disp.: Middle"): ("Table 5.21", (1.96, 3.93)),
@@ -373,8 +373,7 @@ STRIDED_MIDDLE_1KHZ = Cell(
 # First and Last at Table 5.12's window (T_w = 6 s) with every latent variable: at 50 Hz
 # these give the 1 kHz cells of that window ("Maximum overlap", item 3) to within a tenth.
 WINDOW_6S_CELLS = tuple(
-    Cell("configs/max_overlap.yaml", case, 50.0, 6.0, 300, SBTR(), 300)
-    for case in ("First", "Last")
+    Cell(MAX_OVERLAP, case, 50.0, 6.0, 300, SBTR(), 300) for case in ("First", "Last")
 )
 
 
@@ -409,7 +408,7 @@ def joint_draws(
         reference = torch.tensor(numbers, dtype=torch.float64)
         rows = []
         for k in range(draws):
-            fitted = fit_cell(cell, lambda spec, seed=200 + 3 * k: _redraw(spec, seed))
+            fitted = fit_cell(cell, functools.partial(_redraw, seed=_draw_seed(k)))
             rows.append(_scores(fitted, fitted.model, "val") + _scores(fitted, fitted.model))
         label = f"{cell.case} ({cell.size} samples)"
         found[label] = torch.tensor(rows, dtype=torch.float64)
@@ -434,14 +433,13 @@ def _print_one_draw_for_all(
     print(
         f"draws on which every {what} ({', '.join(ratios)}) is within 1.5 times the "
         f"dissertation on validation and road: {int(every.le(1.5).sum())} of {len(every)}; "
-        f"the best, seeds {200 + 3 * best} on, at most {float(every[best]):.2f} times:"
+        f"the best, seeds {_draw_seed(best)} on, at most {float(every[best]):.2f} times:"
     )
     for case, found in scores.items():
         half = found.shape[1] // 2
         print(f"  {case}: val {percents(found[best, :half])}, test {percents(found[best, half:])}")
 
 
-MAX_OVERLAP = "configs/max_overlap.yaml"
 BLOCK_MERGES = ("First", "Middle", "Last", "Average", "Sigmoidal")
 
 
@@ -452,9 +450,8 @@ def selection_draws(
     rate: float | None = None,
 ) -> dict[str, dict[str, torch.Tensor]]:
     """Whole cases of a study at its config's rate (or ``rate``), search and refit as the
-    runner does
-    (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all three
-    records (seeds ``200 + 3 k`` on, those of :func:`joint_draws`): which window the
+    runner does (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all
+    three records (seeds ``200 + 3 k`` on, those of :func:`joint_draws`): which window the
     validation chooses from draw to draw, and the chosen cell's validation and road errors
     beside the dissertation's, whatever window was chosen.
 
@@ -471,11 +468,7 @@ def selection_draws(
     """
     if draws < 2:
         raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
-    with open(config) as f:
-        spec = yaml.safe_load(f)
-    if rate is not None:
-        spec["rig"]["fs"] = rate
-    runs = validate(spec)["runs"]
+    runs = config_at_rate(config, rate)["runs"]
     found, ratios = {}, {}
     for case in cases:
         table, numbers = DISSERTATION[config, case]
@@ -483,7 +476,7 @@ def selection_draws(
         windows, rows, cells = [], [], []
         shipped, *redrawn = (
             run_case(runs[case], signal_seed_offset=offset)
-            for offset in (0, *(200 + 3 * k for k in range(draws)))
+            for offset in (0, *map(_draw_seed, range(draws)))
         )
         for out in redrawn:
             windows.append(out["best"]["window_length_s"])
@@ -519,6 +512,11 @@ def selection_draws(
 
 def _mffe(out: dict, name: str) -> list[float]:
     return [out["mffe"][name][s] for s in out["sensors"]]
+
+
+def _draw_seed(k: int) -> int:
+    """The training seed of redraw ``k`` (validation and road: the next two)."""
+    return 200 + 3 * k
 
 
 def _redraw(spec: dict, seed: int) -> None:
