@@ -41,6 +41,18 @@ through the study runner with one setting changed; ``floor``, ``max_lag`` and
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
   the shipped draw and up to five others. About 25 minutes.
+- ``readings``: ``sampling_frequency --full`` on the side run's rates (the linear car at 25
+  to 186 Hz, the nonlinear car at 50 to 389 Hz, every k_R; 55 cases), f_1% read two ways:
+  from the validation MFFE of the final model, refit on training + validation (the
+  runner's ``mffe``, as ``priors_tables.py`` read it before), and from the search's own
+  validation MFFE of models fitted on the training record alone (the best L of the grid
+  file, as t_1% is read, and as Fig. 6.6's overfitting jump at half the training record
+  shows section 6.2 read its curves). About 17 minutes on two workers.
+- ``same_car``: the nonlinear b_A = 500 car is Table 2.1's default car, which Tables 5.15
+  and 6.2 measure too. Its validation Δz MFFE on the windows where those tables have it
+  (5.51 s, Table 5.16's window at 1 kHz; 6 s, Table 6.1's), with Table 6.4's settings at
+  400 Hz, the same at 1 kHz, and Table 6.1's procedure (rig at 1 kHz, model at 400 Hz).
+  About 10 minutes.
 - ``max_lag``: Table 6.4's t_phi(u, z) columns: on the 26.3 s training APRBS at 1 kHz, the
   share of lags between 6 and 13.15 s (past the settling times) at which |phi(u, z)| lies
   outside the +-1.96 / sqrt(N) band, and the last lag outside it when only lags up to 8, 10
@@ -87,6 +99,7 @@ TYRES = (5000.0, 10000.0, 20000.0, 40000.0, 80000.0)  # Table 6.1's k_R [N/m]
 DEAD_TIMES = ("auto", 0.0, 0.5, 1.0, 1.5, 2.0, 4.0)  # validation padding [s]
 LINEAR_GRID = {"start": 0.1, "stop": 15.0, "num": 30}  # Table 6.3, linear
 NONLINEAR_GRID = np.linspace(0.1, 10.0, 20)  # Table 6.3, nonlinear
+RATE_GRID_NONLINEAR = (50.0, 118.0, 186.0, 254.0, 321.0, 389.0)  # Table 6.1's first six
 # Per nonlinear b_A: the indices into NONLINEAR_GRID around its crossings here and in
 # Table 6.4, and how many other draws to run.
 NONLINEAR_WINDOWS = {
@@ -482,6 +495,105 @@ def rates() -> None:
         print(f"  {car} k_R = {k:g}: {points}; f_1% {shown} (Table 6.2: {TABLE_6_2[car, k]})")
 
 
+# Table 2.1's default car (k_R = 80e3 N/m, b_A = 500 N s/m) in the dissertation's other
+# studies: Table 5.15's stride-1 validation Δz at Table 5.16's window (1 kHz), and Table
+# 6.2's f_1% at Table 6.1's window.
+DEFAULT_CAR_WINDOWS = (round(0.1 + 22 * 5.9 / 24, 6), 6.0)  # Table 5.14's grid point, Table 6.1
+TABLE_5_15_VAL = 0.22  # nonlinear, stride 1, val Δz [%] at 5.51 s, 1 kHz
+TABLE_6_2_DEFAULT = 228.40  # nonlinear k_R = 80e3: f_1% [Hz] at T_w = 6 s
+
+
+def same_car() -> None:
+    raw = yaml.safe_load(CONFIG.read_text())
+    raw["name"] = "chapter6_same_car"
+    nonlinear_500 = {"linear": False, "params": {"damping": 500.0}}
+    raw["full"]["cases"] = [
+        {
+            "name": f"fs={fs:g}",
+            "rig": {**nonlinear_500, "fs": fs},
+            "grid": {"window_lengths": list(windows)},
+        }
+        for fs, windows in ((400.0, DEFAULT_CAR_WINDOWS), (1000.0, DEFAULT_CAR_WINDOWS[:1]))
+    ]
+    found = crossings(raw, full=True)
+    rates_raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
+    rates_raw["name"] = "chapter6_same_car_rates"
+    rates_raw["full"]["cases"] = [
+        {
+            "name": "fs_model=400",
+            "fs_model": 400.0,
+            "rig": {"linear": False, "params": {"tyre_stiffness": 80000.0}},
+            "grid": {"window_lengths": list(DEFAULT_CAR_WINDOWS)},
+        }
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        run_raw(rates_raw, Path(tmp), full=True)
+        resampled = best_per_window(Path(tmp) / "out" / f"grid_{slug('fs_model=400')}.csv")
+    print("Table 2.1's default nonlinear car: best validation Δz MFFE [%] per window")
+    rows = [
+        ("Table 6.4's settings, rig at 400 Hz", found["fs=400"][1]),
+        ("Table 6.4's settings, rig at 1 kHz", found["fs=1000"][1]),
+        ("Table 6.1's procedure, rig at 1 kHz, model at 400 Hz", resampled),
+    ]
+    for label, curve in rows:
+        points = ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items()))
+        print(f"  {label}: {points}")
+    print(
+        f"  Table 5.15 (1 kHz, stride 1): {TABLE_5_15_VAL} at 5.51 s; Table 6.2: 1 % reached at "
+        f"{TABLE_6_2_DEFAULT} Hz with 6 s windows; Table 6.4 (400 Hz): above 1 % below "
+        f"{TABLE_6_4['nonlinear', 500.0]} s"
+    )
+
+
+# The side run's model rates [Hz] per car: up to the crossings that decide Table 6.2.
+READING_RATES = {"linear": (25.0, 37.5, 50.0, 118.0, 186.0), "nonlinear": RATE_GRID_NONLINEAR}
+TABLE_6_2_F1 = {
+    ("linear", 80000.0): 67.39,
+    ("linear", 40000.0): 52.28,
+    ("linear", 20000.0): 39.65,
+    ("linear", 10000.0): 29.77,
+    ("linear", 5000.0): 27.20,
+    ("nonlinear", 80000.0): 228.40,
+    ("nonlinear", 40000.0): 192.17,
+    ("nonlinear", 20000.0): 135.42,
+    ("nonlinear", 10000.0): 130.66,
+    ("nonlinear", 5000.0): None,
+}
+
+
+def readings() -> None:
+    raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
+    raw["name"] = "chapter6_readings"
+    keep = {
+        f"{car} k_R={k:g} fs={fs:g}"
+        for car, grid in READING_RATES.items()
+        for k in TYRES
+        for fs in grid
+    }
+    raw["full"]["cases"] = [c for c in raw["full"]["cases"] if c["name"] in keep]
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+        results = run_raw(raw, Path(tmp), full=True, executor=pool)
+        search = {
+            name: min(best_per_window(Path(tmp) / "out" / f"grid_{slug(name)}.csv").values())
+            for name in results["cases"]
+        }
+    refit = {name: c["mffe"]["val"]["spring_defl"] for name, c in results["cases"].items()}
+    print("Rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%], refit on training + validation /")
+    print("fitted on training alone (the search), and f_1% [Hz] from each")
+    for car, grid in READING_RATES.items():
+        for k in reversed(TYRES):
+            names = [f"{car} k_R={k:g} fs={fs:g}" for fs in grid]
+            points = ", ".join(
+                f"{fs:g} Hz: {refit[n]:.2f} / {search[n]:.2f}" for fs, n in zip(grid, names)
+            )
+            f_refit = first_reach(grid, [refit[n] for n in names])
+            f_search = first_reach(grid, [search[n] for n in names])
+            print(
+                f"  {car} k_R = {k:g}: {points}; f_1% {show(f_refit)} / {show(f_search)} "
+                f"(Table 6.2: {show(TABLE_6_2_F1[car, k])})"
+            )
+
+
 # Per nonlinear k_R: the model rates [Hz] run on every draw of ``tyre_draws``.
 TYRE_DRAW_RATES = {5000.0: (118.0, 186.0), 10000.0: (118.0, 186.0)}
 
@@ -530,6 +642,8 @@ BLOCKS = {
     "step_record": step_record,
     "rates": rates,
     "tyre_draws": tyre_draws,
+    "same_car": same_car,
+    "readings": readings,
 }
 
 
