@@ -17,9 +17,11 @@ of the 250 Hz ``configs/max_overlap.yaml`` side run and of its 1 kHz ``--full`` 
 the merges other than ADA: the 50 Hz ``configs/max_overlap.yaml`` cells and the 1 kHz
 ``configs/merge_methods.yaml --full`` cells (Tables 5.8 and 5.11). A fourth,
 ``merges_roads``, scores the 50 Hz merge cells on roads changed otherwise: the lower band
-edge, the speed and the length.
+edge, the speed and the length. A fifth, ``merges_waviness``, scores the 50 Hz merge cells,
+the strided 1 kHz Middle and Average and the 50 Hz ADA cell on roads of another spectral
+exponent (eq. 4.1's n, 1.5 to 3).
 
-Run: ``python examples/road_band.py`` (about 16 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_band.py`` (about 17 minutes on 2 cores), or name blocks:
 ``python examples/road_band.py linear``.
 """
 
@@ -250,7 +252,33 @@ def merges_roads(
     return results
 
 
-BLOCKS = {"stride": stride, "linear": linear, "merges": merges, "merges_roads": merges_roads}
+# The road's spectral exponent w (eq. 4.1's n; ISO 8608 uses 2): the block merges of
+# Table 5.11 at 50 Hz and the strided Middle and Average of Table 5.8 at 1 kHz, with the
+# 50 Hz ADA cell as the control whose road content w does move.
+WAVINESS_ROADS = {
+    "w 1.5": {"waviness": 1.5},
+    "w 2 (as run)": {},
+    "w 2.5": {"waviness": 2.5},
+    "w 3": {"waviness": 3.0},
+}
+WAVINESS_CELLS = (
+    *(c for c in MERGE_CELLS if c.rate == 50.0 or c.case in ("Middle", "Average")),
+    Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
+)
+
+
+def merges_waviness() -> dict[tuple[str, str], dict[str, float]]:
+    """:data:`WAVINESS_CELLS` on the roads of :data:`WAVINESS_ROADS`."""
+    return merges_roads(WAVINESS_CELLS, WAVINESS_ROADS)
+
+
+BLOCKS = {
+    "stride": stride,
+    "linear": linear,
+    "merges": merges,
+    "merges_roads": merges_roads,
+    "merges_waviness": merges_waviness,
+}
 
 
 def main(names: list[str]) -> None:
