@@ -41,7 +41,8 @@ Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_first_250hz`` (
 Table 5.8's strided Middle cell at 1 kHz), ``selection_draws`` and
 ``selection_draws_nonminimum`` (the whole 50 Hz block-merge cases of Tables 5.11 and 5.21,
 search and refit as the runner runs them, on the same 80 redraws: which window validation
-chooses, and the chosen cell beside the dissertation's row),
+chooses, and the chosen cell beside the dissertation's row, with the final model's validation
+and with the search's),
 ``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
 redraws), ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
 tolerance), ``concatenated``
@@ -461,19 +462,26 @@ def selection_draws(
         draws: redraws per case.
         rate: the rig's rate [Hz] instead of the config's (a side run's set-up).
 
+    Each draw is summarised twice: with the validation MFFE of the final model, refit on
+    training + validation (the runner's ``mffe``, as the tables of docs/results.md list it),
+    and with the validation MFFE the search scored the chosen cell at, its model fitted on
+    training alone (the cost that chose it, section 4.4.2). The dissertation does not say
+    which of the two its tables list.
+
     Returns:
         ``{case: {"window": (draws,) chosen T_w [s], "cell": (draws, 2) its window samples
         and latent variables, "scores": (draws, 2 C) validation then test output MFFE
-        [%]}}``; the shipped draw's case (seed offset 0) is printed beside.
+        [%], "search": (draws, 2 C) the same with the search's validation}}``; the shipped
+        draw's case (seed offset 0) is printed beside.
     """
     if draws < 2:
         raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
     runs = config_at_rate(config, rate)["runs"]
-    found, ratios = {}, {}
+    found, ratios, search_ratios = {}, {}, {}
     for case in cases:
         table, numbers = DISSERTATION[config, case]
         reference = torch.tensor(numbers, dtype=torch.float64)
-        windows, rows, cells = [], [], []
+        windows, rows, searched, cells = [], [], [], []
         shipped, *redrawn = (
             run_case(runs[case], signal_seed_offset=offset)
             for offset in (0, *map(_draw_seed, range(draws)))
@@ -482,10 +490,18 @@ def selection_draws(
             windows.append(out["best"]["window_length_s"])
             cells.append([out["best"]["window_size"], out["best"]["value"]])
             rows.append([v for name in SETS for v in _mffe(out, name)])
+            searched.append(_search_val(out) + _mffe(out, "test"))
         window = torch.tensor(windows, dtype=torch.float64)
         scores = torch.tensor(rows, dtype=torch.float64)
-        found[case] = {"window": window, "cell": torch.tensor(cells), "scores": scores}
+        search = torch.tensor(searched, dtype=torch.float64)
+        found[case] = {
+            "window": window,
+            "cell": torch.tensor(cells),
+            "scores": scores,
+            "search": search,
+        }
         ratios[case] = scores / reference
+        search_ratios[case] = search / reference
         counts = ", ".join(
             f"{float(t):.2f} s x{int(n)}" for t, n in zip(*window.unique(return_counts=True))
         )
@@ -493,7 +509,8 @@ def selection_draws(
         print(
             f"{case}, chosen T_w over {draws} draws: {counts}; the shipped draw chooses "
             f"{shipped['best']['window_length_s']:.2f} s (val {percents(_mffe(shipped, 'val'))}, "
-            f"test {percents(_mffe(shipped, 'test'))})"
+            f"in the search {percents(_search_val(shipped))}, test "
+            f"{percents(_mffe(shipped, 'test'))})"
         )
         longest = max(window_lengths(runs[case]["grid"]["window_lengths"]))
         for label, same in (("=", window >= longest - 1e-9), ("<", window < longest - 1e-9)):
@@ -503,11 +520,21 @@ def selection_draws(
                     f"{percents(scores[same, :half].median(0).values)}, test "
                     f"{percents(scores[same, half:].median(0).values)}"
                 )
-        _print_draws(case, " / ".join(out["sensors"]), scores, table, reference, 1.25)
+        sensors = " / ".join(out["sensors"])
+        _print_draws(case, sensors, scores, table, reference, 1.25)
+        _print_draws(f"{case}, val as searched", sensors, search, table, reference, 1.25)
     if len(cases) > 1:
-        chosen = {case: found[case]["scores"] for case in cases}
-        _print_one_draw_for_all("chosen cell", chosen, ratios)
+        for label, key, against in (
+            ("chosen cell", "scores", ratios),
+            ("chosen cell, val as searched", "search", search_ratios),
+        ):
+            _print_one_draw_for_all(label, {case: found[case][key] for case in cases}, against)
     return found
+
+
+def _search_val(out: dict) -> list[float]:
+    """The validation output MFFE [%] at which the search scored the chosen cell."""
+    return [out["best"]["val_mffe"][s] for s in out["sensors"]]
 
 
 def _mffe(out: dict, name: str) -> list[float]:

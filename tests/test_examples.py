@@ -234,7 +234,8 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
 
     module = example("window_offsets")
     found = module.selection_draws(cases=("First",), draws=3)["First"]
-    assert found["scores"].shape == (3, 4)
+    assert found["scores"].shape == found["search"].shape == (3, 4)
+    assert torch.equal(found["search"][:, 2:], found["scores"][:, 2:])
     grid = {round(50.0 * t) for t in torch.linspace(0.1, 6.0, 8, dtype=torch.float64).tolist()}
     assert set(found["cell"][:, 0].tolist()) <= grid
     assert torch.allclose(found["window"], found["cell"][:, 0].double() / 50.0)
@@ -246,9 +247,16 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
         fitted = module.fit_cell(cell, lambda spec, seed=200 + 3 * k: module._redraw(spec, seed))
         direct = module._scores(fitted, fitted.model, "val") + module._scores(fitted, fitted.model)
         assert torch.allclose(found["scores"][k], torch.tensor(direct, dtype=torch.float64))
+        # The search's validation: the same cell fitted on the training record alone.
+        alone = module.fit_cell(
+            cell._replace(refit=False), lambda spec, seed=200 + 3 * k: module._redraw(spec, seed)
+        )
+        searched = torch.tensor(module._scores(alone, alone.model, "val"), dtype=torch.float64)
+        assert torch.allclose(found["search"][k, :2], searched)
     out = capsys.readouterr().out
     assert "First, chosen T_w over 3 draws:" in out
-    assert "the shipped draw chooses 3.48 s (val 12.18 / 10.59, test 28.90 / 22.09)" in out
+    assert "the shipped draw chooses 3.48 s (val 12.18 / 10.59, in the search " in out
+    assert "First, val as searched, 3 draws" in out
 
 
 @pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
