@@ -108,13 +108,24 @@ NONLINEAR_WINDOWS = {
     500.0: ((4, 5, 6, 7, 8), 5),
     125.0: ((12, 13), 4),
 }
-# Per (car, k_R): the model rates [Hz] around its crossing, and Table 6.2's f_1%.
+# Per (car, k_R): the model rates [Hz] around its crossing; Table 6.2's f_1% [Hz].
 RATES = {
     ("nonlinear", 5000.0): (118.0, 186.0, 254.0, 389.0),
     ("nonlinear", 10000.0): (118.0, 186.0),
     ("linear", 5000.0): (25.0, 37.5, 50.0),
 }
-TABLE_6_2 = {("nonlinear", 5000.0): None, ("nonlinear", 10000.0): 130.66, ("linear", 5000.0): 27.2}
+TABLE_6_2 = {
+    ("linear", 80000.0): 67.39,
+    ("linear", 40000.0): 52.28,
+    ("linear", 20000.0): 39.65,
+    ("linear", 10000.0): 29.77,
+    ("linear", 5000.0): 27.20,
+    ("nonlinear", 80000.0): 228.40,
+    ("nonlinear", 40000.0): 192.17,
+    ("nonlinear", 20000.0): 135.42,
+    ("nonlinear", 10000.0): 130.66,
+    ("nonlinear", 5000.0): None,
+}
 TABLE_6_4 = {
     ("linear", 125.0): 10.49,
     ("linear", 250.0): 3.96,
@@ -500,7 +511,6 @@ def rates() -> None:
 # 6.2's f_1% at Table 6.1's window.
 DEFAULT_CAR_WINDOWS = (round(0.1 + 22 * 5.9 / 24, 6), 6.0)  # Table 5.14's grid point, Table 6.1
 TABLE_5_15_VAL = 0.22  # nonlinear, stride 1, val Δz [%] at 5.51 s, 1 kHz
-TABLE_6_2_DEFAULT = 228.40  # nonlinear k_R = 80e3: f_1% [Hz] at T_w = 6 s
 
 
 def same_car() -> None:
@@ -538,27 +548,16 @@ def same_car() -> None:
     for label, curve in rows:
         points = ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items()))
         print(f"  {label}: {points}")
+    f_1 = TABLE_6_2["nonlinear", 80000.0]
     print(
         f"  Table 5.15 (1 kHz, stride 1): {TABLE_5_15_VAL} at 5.51 s; Table 6.2: 1 % reached at "
-        f"{TABLE_6_2_DEFAULT} Hz with 6 s windows; Table 6.4 (400 Hz): above 1 % below "
+        f"{f_1} Hz with 6 s windows; Table 6.4 (400 Hz): above 1 % below "
         f"{TABLE_6_4['nonlinear', 500.0]} s"
     )
 
 
 # The side run's model rates [Hz] per car: up to the crossings that decide Table 6.2.
 READING_RATES = {"linear": (25.0, 37.5, 50.0, 118.0, 186.0), "nonlinear": RATE_GRID_NONLINEAR}
-TABLE_6_2_F1 = {
-    ("linear", 80000.0): 67.39,
-    ("linear", 40000.0): 52.28,
-    ("linear", 20000.0): 39.65,
-    ("linear", 10000.0): 29.77,
-    ("linear", 5000.0): 27.20,
-    ("nonlinear", 80000.0): 228.40,
-    ("nonlinear", 40000.0): 192.17,
-    ("nonlinear", 20000.0): 135.42,
-    ("nonlinear", 10000.0): 130.66,
-    ("nonlinear", 5000.0): None,
-}
 
 
 def readings() -> None:
@@ -590,7 +589,7 @@ def readings() -> None:
             f_search = first_reach(grid, [search[n] for n in names])
             print(
                 f"  {car} k_R = {k:g}: {points}; f_1% {show(f_refit)} / {show(f_search)} "
-                f"(Table 6.2: {show(TABLE_6_2_F1[car, k])})"
+                f"(Table 6.2: {show(TABLE_6_2[car, k])})"
             )
 
 

@@ -64,7 +64,9 @@ def _ratio(target: float | None, method: float, *, allow_inverse: bool = False) 
 
 
 def f_one_percent(runs: Path) -> dict[tuple[str, float], float | None]:
-    """f_1% per (linear|nonlinear, k_R) from the sampling-frequency study's results."""
+    """f_1% per (linear|nonlinear, k_R) from the sampling-frequency study's results: the
+    final model's validation MFFE (refit on training + validation). t_1% below is read from
+    the search's grid files; ``chapter6_crossings.py readings`` gives f_1% both ways."""
     path = runs / "sampling_frequency" / "results.json"
     if not path.is_file():
         return {}
