@@ -44,12 +44,12 @@ through the study runner with one setting changed; ``floor``, ``max_lag`` and
 - ``readings``: ``sampling_frequency --full`` on the side run's rates (the linear car at 25
   to 186 Hz, the nonlinear car at 50 to 389 Hz, every k_R; 55 cases), f_1% read two ways:
   from the validation MFFE of the final model, refit on training + validation (the
-  runner's ``mffe``, as ``priors_tables.py`` read it before), and from the search's own
+  runner's ``mffe``, as ``priors_tables.py`` reads it), and from the search's own
   validation MFFE of models fitted on the training record alone (the best L of the grid
   file, as t_1% is read, and as Fig. 6.6's overfitting jump at half the training record
   shows section 6.2 read its curves). About 17 minutes on two workers.
 - ``same_car``: the nonlinear b_A = 500 car is Table 2.1's default car, which Tables 5.15
-  and 6.2 measure too. Its validation Δz MFFE on the windows where those tables have it
+  and 6.2 measure too. The search's best validation Δz MFFE on the windows where those have it
   (5.51 s, Table 5.16's window at 1 kHz; 6 s, Table 6.1's), with Table 6.4's settings at
   400 Hz, the same at 1 kHz, and Table 6.1's procedure (rig at 1 kHz, model at 400 Hz).
   About 10 minutes.
