@@ -66,8 +66,8 @@ through the study runner with one setting changed; ``floor``, ``max_lag`` and
   10 minutes.
 - ``tyre_draws``: ``sampling_frequency --full`` on the shipped rig for the nonlinear
   k_R = 5000 car (no f_1% in Table 6.2) and the k_R = 10000 car, at 118 and 186 Hz, for the
-  shipped training / validation APRBS draw and nine others (seeds 100-117). Under 10
-  minutes.
+  shipped training / validation APRBS draw and nine others (seeds 100-117), each read from
+  the final model's validation and from the search's (see ``readings``). Under 10 minutes.
 
 Run: ``python examples/chapter6_crossings.py [block ...]`` (all when none).
 """
@@ -560,6 +560,20 @@ def same_car() -> None:
 READING_RATES = {"linear": (25.0, 37.5, 50.0, 118.0, 186.0), "nonlinear": RATE_GRID_NONLINEAR}
 
 
+def both_readings(raw: dict) -> tuple[dict[str, float], dict[str, float]]:
+    """Run the ``full:`` section of ``raw`` on two workers; per case, the validation Δz MFFE
+    [%] of the final model (refit on training + validation) and of the search (the best L
+    of its grid file, fitted on training alone)."""
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+        results = run_raw(raw, Path(tmp), full=True, executor=pool)
+        search = {
+            name: min(best_per_window(Path(tmp) / "out" / f"grid_{slug(name)}.csv").values())
+            for name in results["cases"]
+        }
+    refit = {name: c["mffe"]["val"]["spring_defl"] for name, c in results["cases"].items()}
+    return refit, search
+
+
 def readings() -> None:
     raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
     raw["name"] = "chapter6_readings"
@@ -570,13 +584,7 @@ def readings() -> None:
         for fs in grid
     }
     raw["full"]["cases"] = [c for c in raw["full"]["cases"] if c["name"] in keep]
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
-        results = run_raw(raw, Path(tmp), full=True, executor=pool)
-        search = {
-            name: min(best_per_window(Path(tmp) / "out" / f"grid_{slug(name)}.csv").values())
-            for name in results["cases"]
-        }
-    refit = {name: c["mffe"]["val"]["spring_defl"] for name, c in results["cases"].items()}
+    refit, search = both_readings(raw)
     print("Rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%], refit on training + validation /")
     print("fitted on training alone (the search), and f_1% [Hz] from each")
     for car, grid in READING_RATES.items():
@@ -611,17 +619,16 @@ def tyre_draws(draws: int = 9) -> None:
         for d in (None, *range(draws))
         for fs in grid
     ]
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
-        results = run_raw(raw, Path(tmp), full=True, executor=pool)
-    print("Nonlinear car, rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%] per APRBS draw")
+    refit, search = both_readings(raw)
+    print("Nonlinear car, rig at 1 kHz, T_w = 6 s: validation Δz MFFE [%] per APRBS draw,")
+    print("the final model's / the search's")
     for k, grid in TYRE_DRAW_RATES.items():
         for d in (None, *range(draws)):
             label = "shipped" if d is None else d
-            values = [
-                results["cases"][f"k_R={k:g} fs={fs:g} draw={label}"]["mffe"]["val"]["spring_defl"]
-                for fs in grid
-            ]
-            points = ", ".join(f"{fs:g} Hz: {v:.2f}" for fs, v in zip(grid, values))
+            names = [f"k_R={k:g} fs={fs:g} draw={label}" for fs in grid]
+            points = ", ".join(
+                f"{fs:g} Hz: {refit[n]:.2f} / {search[n]:.2f}" for fs, n in zip(grid, names)
+            )
             print(f"  k_R = {k:g}, draw {label}: {points}")
         print(f"  Table 6.2, k_R = {k:g}: f_1% {TABLE_6_2.get(('nonlinear', k))}")
 
