@@ -120,6 +120,9 @@ MERGE_CELLS = (
     Cell("configs/merge_methods.yaml", "Average", None, 6.0, 4279, SBTR(), 302, stride=43),
 )
 
+# The ADA cell of the same 50 Hz max-overlap run.
+ADA_50HZ = Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258)
+
 
 class FittedCell(NamedTuple):
     """A :class:`Cell` refit as the runner does, with what scoring it needs."""
@@ -263,7 +266,7 @@ WAVINESS_ROADS = {
 }
 WAVINESS_CELLS = (
     *(c for c in MERGE_CELLS if c.rate == 50.0 or c.case in ("Middle", "Average")),
-    Cell("configs/max_overlap.yaml", "ADA", 50.0, 6.0, 258, SBTR(), 258),
+    ADA_50HZ,
 )
 
 

@@ -64,7 +64,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 from _blocks import percents, run_blocks
-from road_band import CELLS, MERGE_CELLS, Cell, config_at_rate, fit_cell
+from road_band import ADA_50HZ, CELLS, MERGE_CELLS, Cell, config_at_rate, fit_cell
 
 from torchrr import ReconstructionPath
 from torchrr.experiments.config import window_lengths
@@ -77,9 +77,7 @@ SETS = ("val", "test")
 ALL_SETS = ("train", *SETS)  # the training record split too
 DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "guessed zero")
 # The 50 Hz max-overlap cells (MERGE_CELLS) and the ADA cell of the same run.
-MAX_OVERLAP_CELLS = tuple(c for c in MERGE_CELLS if c.rate == 50.0) + (
-    Cell(MAX_OVERLAP, "ADA", 50.0, 6.0, 258, SBTR(), 258),
-)
+MAX_OVERLAP_CELLS = (*(c for c in MERGE_CELLS if c.rate == 50.0), ADA_50HZ)
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 NONMINIMUM = "configs/nonminimum_phase.yaml"
 MIDDLE_1KHZ = Cell(MAX_OVERLAP, "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
@@ -520,7 +518,7 @@ def selection_draws(
                     f"{percents(scores[same, :half].median(0).values)}, test "
                     f"{percents(scores[same, half:].median(0).values)}"
                 )
-        sensors = " / ".join(out["sensors"])
+        sensors = " / ".join(shipped["sensors"])
         _print_draws(case, sensors, scores, table, reference, 1.25)
         _print_draws(f"{case}, val as searched", sensors, search, table, reference, 1.25)
     if len(cases) > 1:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import sys
 from pathlib import Path
@@ -244,13 +245,12 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
     for k in range(3):
         size, value = (int(v) for v in found["cell"][k])
         cell = module.Cell(module.MAX_OVERLAP, "First", 50.0, 6.0, size, SBTR(), value)
-        fitted = module.fit_cell(cell, lambda spec, seed=200 + 3 * k: module._redraw(spec, seed))
+        redraw = functools.partial(module._redraw, seed=200 + 3 * k)
+        fitted = module.fit_cell(cell, redraw)
         direct = module._scores(fitted, fitted.model, "val") + module._scores(fitted, fitted.model)
         assert torch.allclose(found["scores"][k], torch.tensor(direct, dtype=torch.float64))
         # The search's validation: the same cell fitted on the training record alone.
-        alone = module.fit_cell(
-            cell._replace(refit=False), lambda spec, seed=200 + 3 * k: module._redraw(spec, seed)
-        )
+        alone = module.fit_cell(cell._replace(refit=False), redraw)
         searched = torch.tensor(module._scores(alone, alone.model, "val"), dtype=torch.float64)
         assert torch.allclose(found["search"][k, :2], searched)
     out = capsys.readouterr().out
