@@ -560,9 +560,13 @@ def _print_draws(
         f"val {percents(reference[:c])}, test {percents(reference[c:])}, at percentile "
         f"{percents(100 * (scores <= reference).double().mean(0), '.0f')} of ours"
     )
+    # Where the table's road-to-validation gap lies among the draws' tests which validation
+    # it lists without matching draws on their level.
+    gap, table_gap = test / val, reference[c:] / reference[:c]
     print(
-        f"  test / val, median of the draws: {percents((test / val).median(0).values)}; "
-        f"{table}: {percents(reference[c:] / reference[:c])}"
+        f"  test / val, median of the draws: {percents(gap.median(0).values)}; "
+        f"{table}: {percents(table_gap)}, at percentile "
+        f"{percents(100 * (gap <= table_gap).double().mean(0), '.0f')} of ours"
     )
     within = int((scores <= 1.5 * reference).all(1).sum())
     print(f"  {within} of {len(scores)} draws within 1.5 times {table} on validation and road")

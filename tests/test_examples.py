@@ -259,6 +259,20 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
     assert "First, val as searched, 3 draws" in out
 
 
+def test_print_draws_places_the_table_gap_among_the_draws(capsys):
+    """The table's road-to-validation gap placed among the draws': four draws whose road
+    error is 1-4 times their validation error; a gap of 2.5 lies above two of them (torch's
+    median is the lower middle value)."""
+    module = example("window_offsets")
+    scores = torch.tensor([[1.0, 1.0], [2.0, 4.0], [4.0, 12.0], [8.0, 32.0]], dtype=torch.float64)
+    reference = torch.tensor([2.0, 5.0], dtype=torch.float64)
+    module._print_draws("Case", "spring_defl", scores, "Table X", reference, 1.25)
+    gap = next(line for line in capsys.readouterr().out.splitlines() if "test / val" in line)
+    assert gap == (
+        "  test / val, median of the draws: 2.00; Table X: 2.50, at percentile 50 of ours"
+    )
+
+
 @pytest.mark.parametrize("penalty", ["triangular", "difference-triangular"])
 def test_squared_fir_penalty_path_solves_the_squared_tikhonov_problem(penalty):
     """fir_penalty_power's path: ``(X'X + alpha^2 M^2) beta = X'Y`` with M of eqs. 7.12-7.14,
