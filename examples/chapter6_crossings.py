@@ -37,7 +37,11 @@ through the study runner with one setting changed; ``floor``, ``max_lag`` and
   section) with the validation record windowed as recorded, on every other grid window
   from 2.19 to 8.44 s and on 1.66 s: whether d = 0 moves their crossings towards Table 6.4's
   as it does the linear ones. The padded curves are the side run's (docs/results.md).
-  About 25 minutes.
+  About 8 minutes.
+- ``dead_nonlinear_draws``: the same for other training and validation draws
+  (:data:`DEAD_NONLINEAR_DRAWS`): every b_A on the draw that gives the whole linear column
+  windowed as recorded (seeds 108 / 109, ``dead_draws``), b_A = 500 and 1000 on three more.
+  About 40 minutes on two workers.
 - ``nonlinear``: the nonlinear car at 400 Hz (the ``full:`` section: SBTR along eq. 5.1 by
   the structured route, rtol 1e-5), on the grid windows that decide each crossing only, for
   the shipped draw and up to five others. About 25 minutes.
@@ -435,23 +439,50 @@ def dead_draws(dampings: tuple[float, ...] = DAMPINGS) -> None:
         print(f"  b_A = {b:g}: {shown} (shipped draw first; Table 6.4: {TABLE_6_4['linear', b]})")
 
 
-def dead_nonlinear() -> None:
+DEAD_NONLINEAR_WINDOWS = (3, 4, 6, 8, 10, 12, 14, 16)  # indices into NONLINEAR_GRID
+# The linear draw that gives all five rows of Table 6.4 windowed as recorded (seeds 108 /
+# 109), then three others, for the two rows that every padded draw leaves at half of it.
+DEAD_NONLINEAR_DRAWS = {
+    125.0: (4,),
+    250.0: (4,),
+    500.0: (4, 0, 1, 2),
+    1000.0: (4, 0, 1, 2),
+    2000.0: (4,),
+}
+
+
+def dead_nonlinear_cases(draws: dict[float, tuple]) -> list[dict]:
+    """Nonlinear cases at 400 Hz with the validation record windowed as recorded (d = 0),
+    per b_A on each of its draws (``None``: the shipped one), on the windows
+    :data:`DEAD_NONLINEAR_WINDOWS`."""
+    windows = [round(float(NONLINEAR_GRID[i]), 6) for i in DEAD_NONLINEAR_WINDOWS]
+    cases = []
+    for b, numbers in draws.items():
+        for d in numbers:
+            found = dead_case(b, 0.0)
+            found["rig"].update(linear=False, fs=400.0)
+            found["grid"] = {"window_lengths": windows}
+            found["signals"].update(draw_signals(d))
+            if d is not None:
+                found["name"] += f" draw={d}"
+            cases.append(found)
+    return cases
+
+
+def dead_nonlinear(draws: dict[float, tuple] | None = None) -> None:
+    """:func:`dead_nonlinear_cases` for ``draws`` (the shipped b_A = 500 and 1000 by
+    default), run as the ``full:`` section."""
     raw = yaml.safe_load(CONFIG.read_text())
     raw["name"] = "chapter6_dead_nonlinear"
-    windows = [round(float(NONLINEAR_GRID[i]), 6) for i in (3, 4, 6, 8, 10, 12, 14, 16)]
-    cases = []
-    for b in (500.0, 1000.0):
-        found = dead_case(b, 0.0)
-        found["rig"].update(linear=False, fs=400.0)
-        found["grid"] = {"window_lengths": windows}
-        cases.append(found)
-    raw["full"]["cases"] = cases
+    raw["full"]["cases"] = dead_nonlinear_cases(draws or {500.0: (None,), 1000.0: (None,)})
     found = crossings(raw, full=True)
     print("Nonlinear car, 400 Hz, validation windowed as recorded: best validation Δz MFFE [%]")
     for name, (t, curve) in found.items():
         points = ", ".join(f"{w:.2f} s: {v:.2f}" for w, v in sorted(curve.items()))
         b = float(name.split()[0].split("=")[1])
-        print(f"  {name}: {points}; t_1% {show(t)} (Table 6.4: {TABLE_6_4['nonlinear', b]})")
+        table = TABLE_6_4["nonlinear", b]
+        ratio = "" if t is None else f", {t / table:.2f} times"
+        print(f"  {name}: {points}; t_1% {show(t)} (Table 6.4: {table}{ratio})")
 
 
 def nonlinear() -> None:
@@ -643,6 +674,7 @@ BLOCKS = {
     "draws": draws,
     "dead_draws": dead_draws,
     "dead_nonlinear": dead_nonlinear,
+    "dead_nonlinear_draws": lambda: dead_nonlinear(DEAD_NONLINEAR_DRAWS),
     "nonlinear": nonlinear,
     "max_lag": max_lag,
     "step_record": step_record,

@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 
+from torchrr.experiments.config import load_config
 from torchrr.priors import step_response_times
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -399,6 +401,27 @@ def test_chapter6_crossings_phi_band_is_crossed_up_to_the_lag_range_searched():
     for share, lasts in module.band_crossings(params, 1000.0, searched):
         assert share > 20.0  # a null correlation leaves 5 % outside
         assert all(end - 0.5 < last <= end for last, end in zip(lasts, searched))
+
+
+def test_chapter6_crossings_dead_nonlinear_cases_redraw_only_training_and_validation(
+    at_root, tmp_path
+):
+    """The unpadded nonlinear cases, as the runner reads them: each draw seeds training and
+    validation as ``draw_signals`` does, the road stays the shipped one and padded, and the
+    validation record is windowed as recorded."""
+    module = example("chapter6_crossings")
+    raw = yaml.safe_load(module.CONFIG.read_text())
+    raw["full"]["cases"] = module.dead_nonlinear_cases({500.0: (None, 4)})
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    runs = load_config(path, full=True)["runs"]
+    assert list(runs) == ["b_A=500 d=0.0", "b_A=500 d=0.0 draw=4"]
+    seeds = [{k: runs[n]["signals"][k]["seed"] for k in ("train", "val", "test")} for n in runs]
+    assert seeds == [{"train": 0, "val": 1, "test": 2}, {"train": 108, "val": 109, "test": 2}]
+    for run in runs.values():
+        assert run["signals"]["padded"] == ["test"]
+        assert run["rig"]["fs"] == 400.0 and not run["rig"]["linear"]
+        assert run["grid"]["window_lengths"][0] == pytest.approx(1.663158)
 
 
 def test_chapter6_crossings_three_second_step_record_gives_table_6_4():
