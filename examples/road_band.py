@@ -41,6 +41,7 @@ from torchrr import ReconstructionPath
 from torchrr.experiments import load_config, validate
 from torchrr.experiments.runner import build_systems, simulate_sets
 from torchrr.nn import SBTR, Ridge
+from torchrr.nn.regressors import LatentPath
 from torchrr.scoring import evaluate
 
 FS = 250.0
@@ -176,7 +177,13 @@ def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCe
     merge = run["grid"]["merges"][0]
     regressor = copy.deepcopy(cell.regressor)
     path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
-    model = path.fit(u_fit, z_fit).reconstructor(cell.value)
+    path.fit(u_fit, z_fit)
+    value = cell.value
+    if isinstance(path.path, LatentPath) and value > path.path.max_components_:
+        # A redraw's rank cutoff can keep fewer latent variables than the cell's L; the
+        # runner's refit clamps to them (torchrr.selection.refit_best), and so does this.
+        value = path.path.max_components_
+    model = path.reconstructor(value)
     name = f"{Path(cell.config).stem} {cell.case}"
     return FittedCell(name, run, systems, model, dead, sets, path)
 

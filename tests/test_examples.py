@@ -137,6 +137,19 @@ def test_road_band_leaves_the_middle_merge_where_it_is(at_root):
         assert 0.8 < cut[sensor] / wide[sensor] < 1.25
 
 
+def test_fit_cell_clamps_a_latent_count_to_the_refit_rank_and_leaves_alpha_alone(at_root):
+    """A cell's L above what the refit keeps is clamped, as the runner's refit clamps it;
+    a ridge cell's alpha, however large, is not a latent count."""
+    from torchrr.nn import SBTR, Ridge
+
+    module = example("road_band")
+    middle = module.Cell("configs/max_overlap.yaml", "Middle", 50.0, 6.0, 300, SBTR(), 10**6)
+    fitted = module.fit_cell(middle)
+    assert fitted.model.map.n_components == fitted.path.path.max_components_ <= 300
+    ridge = middle._replace(regressor=Ridge(), value=1e6)
+    assert module.fit_cell(ridge).model.map.alpha == 1e6
+
+
 @pytest.mark.filterwarnings("ignore")
 def test_window_offsets_account_for_the_whole_middle_merge_error(at_root):
     """The 50 Hz max-overlap Middle cell: each window's guessed offset and ramp, which its
