@@ -38,7 +38,10 @@ test),
 ``joint_draws_nonminimum`` (the same for the 50 Hz spring-deflection block merges of
 Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_first_250hz`` (the two 250 Hz
 *First* cells of ``first_250hz`` on 80 redraws), ``joint_draws_strided`` (40 redraws of
-Table 5.8's strided Middle cell at 1 kHz), ``selection_draws`` and
+Table 5.8's strided Middle cell at 1 kHz), ``draws_1khz`` (Table 5.11's Middle cell at
+1 kHz, the ``at_1khz`` cell at the validation's L, and at 50 Hz on the same 8 redraws;
+about 22 minutes and 7-12 GB),
+``selection_draws`` and
 ``selection_draws_nonminimum`` (the whole 50 Hz block-merge cases of Tables 5.11 and 5.21,
 search and refit as the runner runs them, on the same 80 redraws: which window validation
 chooses, and the chosen cell beside the dissertation's row, with the final model's validation
@@ -49,7 +52,7 @@ tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time).
 
-Run: ``python examples/window_offsets.py`` (about 170 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 190 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -369,6 +372,10 @@ FIRST_SPRING_250HZ_CELLS = tuple(
 STRIDED_MIDDLE_1KHZ = Cell(
     "configs/merge_methods.yaml", "Middle", 1000.0, 6.0, 4279, SBTR(), 302, stride=43
 )
+# Table 5.11's Middle cell at 1 kHz (max_overlap --full, whose only change to the default
+# config is the rate and the grid) as a cell at a rate, so that its records can be redrawn;
+# L = 4365, the validation's choice on this window.
+MIDDLE_1KHZ_AT_RATE = MIDDLE_1KHZ._replace(rate=1000.0, value=4365)
 # First and Last at Table 5.12's window (T_w = 6 s) with every latent variable: at 50 Hz
 # these give the 1 kHz cells of that window ("Maximum overlap", item 3) to within a tenth.
 WINDOW_6S_CELLS = tuple(
@@ -419,6 +426,23 @@ def joint_draws(
         if len(by_case) > 1:
             rows = {case: found[f"{case} ({size} samples)"] for case in by_case}
             _print_one_draw_for_all(f"{size}-sample cell", rows, by_case)
+    return found
+
+
+def draws_1khz(draws: int = 8) -> dict[str, torch.Tensor]:
+    """Table 5.11's Middle cell at 1 kHz (:data:`MIDDLE_1KHZ_AT_RATE`) and at 50 Hz on the
+    same redraws (:func:`joint_draws`), side by side per draw: whether the 50 Hz redraws
+    stand for the 1 kHz row."""
+    middle_50hz = next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle")
+    found = joint_draws((middle_50hz, MIDDLE_1KHZ_AT_RATE), draws=draws)
+    low = found[f"Middle ({middle_50hz.size} samples)"]
+    high = found[f"Middle ({MIDDLE_1KHZ_AT_RATE.size} samples)"]
+    print("Per draw, val then test z_A'' / dz [%]: 50 Hz | 1 kHz")
+    for k in range(draws):
+        print(f"  seeds {_draw_seed(k)} on: {percents(low[k])} | {percents(high[k])}")
+    r = [float(np.corrcoef(low[:, i].log(), high[:, i].log())[0, 1]) for i in range(low.shape[1])]
+    ratio = (high / low).median(0).values
+    print(f"  1 kHz / 50 Hz, median of the draws: {percents(ratio)}; r of the logs {percents(r)}")
     return found
 
 
@@ -679,6 +703,7 @@ BLOCKS = {
     "joint_draws": joint_draws,
     "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
     "joint_draws_strided": lambda: joint_draws((STRIDED_MIDDLE_1KHZ,), draws=40),
+    "draws_1khz": draws_1khz,
     "joint_draws_first_250hz": lambda: joint_draws(FIRST_SPRING_250HZ_CELLS),
     "selection_draws": selection_draws,
     "selection_draws_nonminimum": lambda: selection_draws(
