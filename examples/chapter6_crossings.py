@@ -441,7 +441,8 @@ def dead_draws(dampings: tuple[float, ...] = DAMPINGS) -> None:
 
 DEAD_NONLINEAR_WINDOWS = (3, 4, 6, 8, 10, 12, 14, 16)  # indices into NONLINEAR_GRID
 # The linear draw that gives all five rows of Table 6.4 windowed as recorded (seeds 108 /
-# 109), then three others, for the two rows that every padded draw leaves at half of it.
+# 109), then three others for the two rows that every padded draw leaves at half of
+# Table 6.4's t_1% or less.
 DEAD_NONLINEAR_DRAWS = {
     125.0: (4,),
     250.0: (4,),

@@ -584,8 +584,8 @@ def _print_draws(
         f"val {percents(reference[:c])}, test {percents(reference[c:])}, at percentile "
         f"{percents(100 * (scores <= reference).double().mean(0), '.0f')} of ours"
     )
-    # Where the table's road-to-validation gap lies among the draws' tests which validation
-    # it lists without matching draws on their level.
+    # A test of which validation the table lists that needs no matching of draws on their
+    # level: where its road-to-validation gap lies among the draws'.
     gap, table_gap = test / val, reference[c:] / reference[:c]
     print(
         f"  test / val, median of the draws: {percents(gap.median(0).values)}; "
