@@ -606,6 +606,13 @@ def both_readings(raw: dict) -> tuple[dict[str, float], dict[str, float]]:
     return refit, search
 
 
+def both_points(
+    grid: tuple[float, ...], names: list[str], refit: dict[str, float], search: dict[str, float]
+) -> str:
+    """``"<fs> Hz: <final model's> / <search's>"`` per rate of ``grid`` (case ``names``)."""
+    return ", ".join(f"{fs:g} Hz: {refit[n]:.2f} / {search[n]:.2f}" for fs, n in zip(grid, names))
+
+
 def readings() -> None:
     raw = yaml.safe_load(Path("configs/sampling_frequency.yaml").read_text())
     raw["name"] = "chapter6_readings"
@@ -622,9 +629,7 @@ def readings() -> None:
     for car, grid in READING_RATES.items():
         for k in reversed(TYRES):
             names = [f"{car} k_R={k:g} fs={fs:g}" for fs in grid]
-            points = ", ".join(
-                f"{fs:g} Hz: {refit[n]:.2f} / {search[n]:.2f}" for fs, n in zip(grid, names)
-            )
+            points = both_points(grid, names, refit, search)
             f_refit = first_reach(grid, [refit[n] for n in names])
             f_search = first_reach(grid, [search[n] for n in names])
             print(
@@ -658,9 +663,7 @@ def tyre_draws(draws: int = 9) -> None:
         for d in (None, *range(draws)):
             label = "shipped" if d is None else d
             names = [f"k_R={k:g} fs={fs:g} draw={label}" for fs in grid]
-            points = ", ".join(
-                f"{fs:g} Hz: {refit[n]:.2f} / {search[n]:.2f}" for fs, n in zip(grid, names)
-            )
+            points = both_points(grid, names, refit, search)
             print(f"  k_R = {k:g}, draw {label}: {points}")
         print(f"  Table 6.2, k_R = {k:g}: f_1% {TABLE_6_2.get(('nonlinear', k))}")
 
