@@ -178,14 +178,19 @@ def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCe
     regressor = copy.deepcopy(cell.regressor)
     path = ReconstructionPath(cell.size, regressor, stride=cell.stride, merge=merge)
     path.fit(u_fit, z_fit)
-    value = cell.value
-    if isinstance(path.path, LatentPath) and value > path.path.max_components_:
-        # A redraw's rank cutoff can keep fewer latent variables than the cell's L; the
-        # runner's refit clamps to them (torchrr.selection.refit_best), and so does this.
-        value = path.path.max_components_
-    model = path.reconstructor(value)
+    model = reconstructor_at(path, cell.value)
     name = f"{Path(cell.config).stem} {cell.case}"
     return FittedCell(name, run, systems, model, dead, sets, path)
+
+
+def reconstructor_at(path: ReconstructionPath, value: float) -> torch.nn.Module:
+    """``path``'s reconstructor at grid value ``value``, a latent count clamped to the
+    path's own: a redraw's rank cutoff can keep fewer latent variables than a cell's L, and
+    the runner's refit clamps to them (``torchrr.selection.refit_best``). A ridge alpha is
+    never clamped."""
+    if isinstance(path.path, LatentPath) and value > path.path.max_components_:
+        value = path.path.max_components_
+    return path.reconstructor(value)
 
 
 def cells_on_bands(

@@ -21,6 +21,9 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 ``configs/ada_stride.yaml`` side run, Table 5.15), ``at_1khz`` (Table 5.11's Middle cell
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
+``strided_latent`` (its 1 kHz strided Middle cell along its latent path, refit and fitted
+on training alone), ``solver_strided`` (that cell on a variable-step rig at Simulink's
+tolerance),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``integration_250hz`` and ``integration_1khz`` (its velocity cell at 250 Hz and 1 kHz),
 ``raw_acceleration_1khz`` (its raw-acceleration cell at 1 kHz),
@@ -40,17 +43,22 @@ Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_first_250hz`` (
 *First* cells of ``first_250hz`` on 80 redraws), ``joint_draws_strided`` (40 redraws of
 Table 5.8's strided Middle cell at 1 kHz), ``draws_1khz`` (Table 5.11's Middle cell at
 1 kHz, the ``at_1khz`` cell at the validation's L, and at 50 Hz on the same 8 redraws;
-about 22 minutes and 7-12 GB),
+about 22 minutes and 7-12 GB), ``draws_1khz_merges`` (First, Middle, Last and Average on
+that 1 kHz window at the validation's L, one fit per draw, and at 50 Hz, on the same 8
+redraws),
 ``selection_draws`` and
 ``selection_draws_nonminimum`` (the whole 50 Hz block-merge cases of Tables 5.11 and 5.21,
 search and refit as the runner runs them, on the same 80 redraws: which window validation
 chooses, and the chosen cell beside the dissertation's row, with the final model's validation
 and with the search's),
 ``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
-redraws), ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
+redraws), ``selection_draws_ada`` (the 50 Hz stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and
+5.23, 80 redraws), ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
 tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
-``training_padding`` (those cells with the training record padded by dead time).
+``training_padding`` (those cells with the training record padded by dead time) and
+``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
+50 Hz refit with the validation record windowed as recorded).
 
 Run: ``python examples/window_offsets.py`` (about 190 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
@@ -67,7 +75,15 @@ from collections.abc import Callable
 import numpy as np
 import torch
 from _blocks import percents, run_blocks
-from road_band import ADA_50HZ, CELLS, MERGE_CELLS, Cell, config_at_rate, fit_cell
+from road_band import (
+    ADA_50HZ,
+    CELLS,
+    MERGE_CELLS,
+    Cell,
+    config_at_rate,
+    fit_cell,
+    reconstructor_at,
+)
 
 from torchrr import ReconstructionPath
 from torchrr.experiments.config import window_lengths
@@ -83,6 +99,7 @@ DRIVES = ("model", "offset and ramp corrected", "offset and ramp error only", "g
 MAX_OVERLAP_CELLS = (*(c for c in MERGE_CELLS if c.rate == 50.0), ADA_50HZ)
 STRUCTURED_SBTR = SBTR(decomposition="structured", rtol=1e-5)
 NONMINIMUM = "configs/nonminimum_phase.yaml"
+ADA_STRIDE = "configs/ada_stride.yaml"
 MIDDLE_1KHZ = Cell(MAX_OVERLAP, "Middle", None, 6.0, 6000, STRUCTURED_SBTR, 1189)
 
 
@@ -124,7 +141,7 @@ def split_scores(
     P = offset_ramp_projector(spec.size, torch.float64, degree)
     out = {}
     for value in (cell.value, *values):
-        model = fitted.path.reconstructor(value)
+        model = reconstructor_at(fitted.path, value)
         for name in sets:
             data = fitted.sets[name]
             W = model.predict_windows(data["z"])
@@ -163,6 +180,18 @@ def at_1khz() -> dict:
     route (the full section's rtol = 1e-5), L = 1189 (the dissertation's) and 4365 (the
     validation's choice of ``configs/max_overlap.yaml --full`` on this window)."""
     return split_scores(MIDDLE_1KHZ, values=(4365,))
+
+
+def strided_latent() -> dict[bool, dict]:
+    """Table 5.8's strided Middle cell at 1 kHz (:data:`STRIDED_MIDDLE_1KHZ`) split along its
+    latent path, refit on training + validation as the runner does (``True``; L_max 977)
+    and fitted on training alone as the search scored it (``False``; L_max 512): what the
+    latent truncation adds to the guessed offsets and ramps."""
+    latent = {True: (50, 100, 200, 400, 600, 800, 977), False: (200, 400, 450, 512)}
+    return {
+        refit: split_scores(STRIDED_MIDDLE_1KHZ._replace(refit=refit), values=values)
+        for refit, values in latent.items()
+    }
 
 
 def strided_1khz() -> dict[str, dict]:
@@ -352,6 +381,9 @@ DISSERTATION = {
     (NONMINIMUM, "Spring disp.: First"): ("Table 5.21", (7.03, 11.20)),
     (NONMINIMUM, "Spring disp.: Middle"): ("Table 5.21", (1.96, 3.93)),
     (NONMINIMUM, "Spring disp.: Last"): ("Table 5.21", (8.53, 17.16)),
+    (NONMINIMUM, "Spring disp.: ADA"): ("Table 5.21", (0.46, 2.05)),
+    (NONMINIMUM, "Sprung disp.: ADA"): ("Table 5.23", (0.84, 0.95)),
+    (ADA_STRIDE, "linear s=1"): ("Table 5.15", (0.11, 0.46, 0.86, 2.09)),
 }
 # The 50 Hz spring-deflection block merges of configs/nonminimum_phase.yaml as chosen, and
 # First at Table 5.22's window (T_w = 6 s) with every latent variable.
@@ -437,13 +469,69 @@ def draws_1khz(draws: int = 8) -> dict[str, torch.Tensor]:
     found = joint_draws((middle_50hz, MIDDLE_1KHZ_AT_RATE), draws=draws)
     low = found[f"Middle ({middle_50hz.size} samples)"]
     high = found[f"Middle ({MIDDLE_1KHZ_AT_RATE.size} samples)"]
-    print("Per draw, val then test z_A'' / dz [%]: 50 Hz | 1 kHz")
+    _print_rates("Middle", low, high)
+    return found
+
+
+# The latent counts validation chose for Table 5.11's block merges on Table 5.12's window
+# at 1 kHz (max_overlap --full on that window alone; Sigmoidal gives Average's numbers).
+LATENT_6S_1KHZ = {"First": 1008, "Middle": 4365, "Last": 4365, "Average": 4365}
+
+
+def draws_1khz_merges(draws: int = 8) -> dict[str, torch.Tensor]:
+    """Table 5.11's First, Middle, Last and Average on Table 5.12's window (T_w = 6 s) at
+    1 kHz (:data:`LATENT_6S_1KHZ`) and at 50 Hz, on the same redraws as :func:`draws_1khz`:
+    whether the 50 Hz redraws of every block merge stand for its 1 kHz row. At 1 kHz the
+    four merges share one fit per draw (``ReconstructionPath.fit_like``).
+
+    Returns:
+        ``{"<case> (<size> samples)": (draws, 2 C)}`` at 50 Hz, as :func:`joint_draws`, and
+        ``{"<case> at 1000 Hz (<size> samples)": ...}``.
+    """
+    if draws < 2:
+        raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
+    at_50hz = {c.case: c for c in (*MAX_OVERLAP_CELLS, *WINDOW_6S_CELLS) if c.size == 300}
+    found = joint_draws(tuple(at_50hz[case] for case in LATENT_6S_1KHZ), draws=draws)
+    runs = config_at_rate(MAX_OVERLAP, MIDDLE_1KHZ_AT_RATE.rate)["runs"]
+    rows = {case: [] for case in LATENT_6S_1KHZ}
     for k in range(draws):
+        fitted = fit_cell(MIDDLE_1KHZ_AT_RATE, functools.partial(_redraw, seed=_draw_seed(k)))
+        for case, latent in LATENT_6S_1KHZ.items():
+            spec = fitted.model.spec
+            path = ReconstructionPath(
+                spec.size,
+                copy.deepcopy(fitted.path.regressor),
+                stride=spec.stride,
+                merge=runs[case]["grid"]["merges"][0],
+            ).fit_like(fitted.path)
+            model = reconstructor_at(path, latent)
+            rows[case].append(_scores(fitted, model, "val") + _scores(fitted, model))
+            del path, model
+        print(f"  1 kHz, seeds {_draw_seed(k)} on: done", flush=True)
+        sensors = " / ".join(fitted.systems.sensors)
+        del fitted
+    high, ratios = {}, {}
+    for case, scores in rows.items():
+        table, numbers = DISSERTATION[MAX_OVERLAP, case]
+        reference = torch.tensor(numbers, dtype=torch.float64)
+        label = f"{case} at {MIDDLE_1KHZ_AT_RATE.rate:g} Hz ({MIDDLE_1KHZ_AT_RATE.size} samples)"
+        found[label] = high[case] = torch.tensor(scores, dtype=torch.float64)
+        _print_draws(label, sensors, high[case], table, reference, near=1.25)
+        _print_rates(case, found[f"{case} ({at_50hz[case].size} samples)"], high[case])
+        ratios[case] = high[case] / reference
+    _print_one_draw_for_all(f"{MIDDLE_1KHZ_AT_RATE.size}-sample cell", high, ratios)
+    return found
+
+
+def _print_rates(case: str, low: torch.Tensor, high: torch.Tensor) -> None:
+    """One case's redraws at 50 Hz (``low``) and 1 kHz (``high``), ``(draws, 2 C)``, side
+    by side per draw, with the median ratio and the correlation of the logs."""
+    print(f"{case} per draw, val then test z_A'' / dz [%]: 50 Hz | 1 kHz")
+    for k in range(len(low)):
         print(f"  seeds {_draw_seed(k)} on: {percents(low[k])} | {percents(high[k])}")
     r = [float(np.corrcoef(low[:, i].log(), high[:, i].log())[0, 1]) for i in range(low.shape[1])]
     ratio = (high / low).median(0).values
     print(f"  1 kHz / 50 Hz, median of the draws: {percents(ratio)}; r of the logs {percents(r)}")
-    return found
 
 
 def _print_one_draw_for_all(
@@ -666,6 +754,29 @@ def _pad_every_record(spec: dict) -> None:
     spec["signals"]["padded"] = ["train", "val", "test"]
 
 
+def validation_padding(cells: tuple[Cell, ...] | None = None) -> dict[str, dict]:
+    """Block-merge cells (by default Table 5.8's strided Middle at 1 kHz and Table 5.11's
+    Middle at 50 Hz) refit with the validation record windowed as recorded instead of
+    padded by dead time, beside the shipped padding: whether the dead-time windows that
+    the refit takes from the validation record shape the guesses; test ``[z_A'', dz]`` [%]
+    per cell."""
+    if cells is None:
+        cells = (STRIDED_MIDDLE_1KHZ, next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle"))
+    found = {}
+    for cell in cells:
+        scores = {}
+        for label, edit in (("padded", None), ("validation as recorded", _pad_test_only)):
+            fitted = fit_cell(cell, edit)
+            scores[label] = _scores(fitted, fitted.model)
+        found[cell.case] = scores
+        _print_scores(fitted.name, scores)
+    return found
+
+
+def _pad_test_only(spec: dict) -> None:
+    spec["signals"]["padded"] = ["test"]
+
+
 def _scores(fitted, model, name: str = "test") -> list[float]:
     """Output MFFE [%] per sensor of ``model``'s drive for record ``name`` (the road by
     default), played on the lab rig."""
@@ -704,6 +815,7 @@ BLOCKS = {
     "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
     "joint_draws_strided": lambda: joint_draws((STRIDED_MIDDLE_1KHZ,), draws=40),
     "draws_1khz": draws_1khz,
+    "draws_1khz_merges": draws_1khz_merges,
     "joint_draws_first_250hz": lambda: joint_draws(FIRST_SPRING_250HZ_CELLS),
     "selection_draws": selection_draws,
     "selection_draws_nonminimum": lambda: selection_draws(
@@ -712,6 +824,17 @@ BLOCKS = {
     "selection_draws_first_250hz": lambda: selection_draws(
         NONMINIMUM, ("Spring disp.: First",), draws=40, rate=250.0
     ),
+    "strided_latent": strided_latent,
+    "validation_padding": validation_padding,
+    "solver_strided": lambda: {
+        rig: split_scores(STRIDED_MIDDLE_1KHZ, edit=edit)
+        for rig, edit in (("exact", None), ("variable-step", _variable_step))
+    },
+    "selection_draws_ada": lambda: {
+        **selection_draws(MAX_OVERLAP, ("ADA",)),
+        **selection_draws(ADA_STRIDE, ("linear s=1",)),
+        **selection_draws(NONMINIMUM, ("Spring disp.: ADA", "Sprung disp.: ADA")),
+    },
     "solver": solver,
     "concatenated": concatenated,
     "training_padding": training_padding,

@@ -484,3 +484,20 @@ def test_fir_penalty_layout_stacks_the_penalty_over_every_column(decomposition):
         assert not np.allclose(stacked.coef_.numpy(), shipped.coef_.numpy(), rtol=1e-3)
     ridge = module.stacked(FIRRidge)(alpha, decomposition=decomposition).fit(X, Y)
     np.testing.assert_allclose(ridge.coef_.numpy(), solve(torch.eye(o * s)), rtol=1e-8)
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_draws_1khz_merges_share_one_fit_as_separate_fits_would_give(at_root, monkeypatch):
+    """The block merges that share one fit per draw (``fit_like``) score exactly as each
+    merge's cell refit on its own: run at 50 Hz, where both are the same cells."""
+    module = example("window_offsets")
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    monkeypatch.setattr(module, "MIDDLE_1KHZ_AT_RATE", middle)
+    monkeypatch.setattr(module, "LATENT_6S_1KHZ", dict.fromkeys(module.LATENT_6S_1KHZ, 300))
+    found = module.draws_1khz_merges(draws=2)
+    for case in module.LATENT_6S_1KHZ:
+        shared, separate = found[f"{case} at 50 Hz (300 samples)"], found[f"{case} (300 samples)"]
+        assert shared.shape == (2, 4)
+        torch.testing.assert_close(shared, separate, rtol=1e-8, atol=1e-8)
+    # The merges differ from one another: a shared fit did not give one merge four times.
+    assert not torch.allclose(found["First (300 samples)"], found["Middle (300 samples)"])
