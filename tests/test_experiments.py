@@ -90,9 +90,22 @@ def test_tiny_study_end_to_end(tmp_path: Path) -> None:
     assert hyper["cases"]["ADA"]["timings"][0]["case_total"] > 0
     md = (out / "results.md").read_text()
     assert "| ADA |" in md and "test spring_defl" in md and "test sprung_vel" in md
+    # The hyper-parameter table lists the search's validation per sensor, which is that of
+    # the chosen grid row; the MFFE table's val is the final model's.
+    best = doc["cases"]["ADA"]["best"][0]
+    searched = " / ".join(fmt(v) for v in best["val_mffe"].values())
     with open(out / "grid_ada.csv", newline="") as f:
         grid = list(csv.DictReader(f))
     assert {int(r["window_size"]) for r in grid} == {8, 16}
+    chosen = [
+        r
+        for r in grid
+        if int(r["window_size"]) == best["window_size"] and float(r["value"]) == best["value"]
+    ]
+    assert [fmt(float(chosen[0][f"val_{s}"])) for s in best["val_mffe"]] == searched.split(" / ")
+    hyper_section = md.split("## Chosen hyper-parameters")[1].split("## ")[0]
+    hyper_rows = [line for line in hyper_section.splitlines() if line.startswith("| ADA | ")]
+    assert len(hyper_rows) == 1 and f"| {searched} |" in hyper_rows[0]
 
 
 def test_run_study_subset_and_quick(tmp_path: Path) -> None:

@@ -77,6 +77,7 @@ def _best_row(b: Mapping[str, Any]) -> list[str]:
         f"{'L' if b['regularisation'] == 'n_components' else b['regularisation']} = {value}",
         str(b["max_components"]),
         fmt(b["cost"]),
+        " / ".join(fmt(v) for v in b["val_mffe"].values()) if "val_mffe" in b else "-",
     ]
 
 
@@ -84,9 +85,9 @@ def hyper_table(doc: Mapping[str, Any]) -> str:
     """Markdown table of the chosen hyper-parameters (cf. Tables 5.6, 5.9, 5.12)."""
     head = (
         "| case | regressor | merge | T_w [s] | s_w | stride | overlap γ | regularisation | "
-        "L_max | val cost [%] | time [s] |"
+        "L_max | val cost [%] | val per sensor [%] | time [s] |"
     )
-    rule = "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|"
+    rule = "|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|"
     rows = []
     for name, case in doc["cases"].items():
         for r, (b, t) in enumerate(zip(case["best"], case["timings"])):
@@ -140,7 +141,16 @@ def markdown(doc: Mapping[str, Any], config: Mapping[str, Any]) -> str:
                 + ", ".join(f"{k} {v:.2f}" for k, v in row.items())
             )
         lines.append("")
-    lines += ["## Chosen hyper-parameters", "", hyper_table(doc), ""]
+    lines += [
+        "## Chosen hyper-parameters",
+        "",
+        hyper_table(doc),
+        "",
+        "The val cost and the val per sensor are the search's: the chosen cell fitted on the "
+        "training record alone and scored on validation (section 4.4.2). The MFFE table's "
+        "val is the final model's, refit as `refit` below says (section 4.4.3).",
+        "",
+    ]
     lines += ["## Settings", ""]
     if doc["reduced"]:
         label = "Scale (--full)" if doc.get("full") else "Reduced from the dissertation"
