@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import math
 import sys
 from pathlib import Path
 
@@ -501,3 +502,26 @@ def test_draws_1khz_merges_share_one_fit_as_separate_fits_would_give(at_root, mo
         torch.testing.assert_close(shared, separate, rtol=1e-8, atol=1e-8)
     # The merges differ from one another: a shared fit did not give one merge four times.
     assert not torch.allclose(found["First (300 samples)"], found["Middle (300 samples)"])
+
+
+def test_validation_readings_divide_both_validations_by_the_dissertations(at_root):
+    """The two readings of a table's validation column: the final model's and the search's
+    validation of the runner's own run, each over the dissertation's value."""
+    module = example("validation_readings")
+    from torchrr.experiments.runner import run_case
+
+    config = "configs/merge_methods.yaml"
+    found = module.ratios(config, ("Middle",))["Middle"]
+    out = run_case(load_config(config)["runs"]["Middle"])
+    theirs = module.VALIDATION[config]["Middle"]
+    final = [out["mffe"]["val"][s] / v for s, v in theirs.items()]
+    search = [out["best"]["val_mffe"][s] / v for s, v in theirs.items()]
+    torch.testing.assert_close(found, torch.tensor([final, search], dtype=torch.float64))
+    # The search scores a fit on training alone, the final model is fitted on validation too.
+    assert (found[1] > found[0]).all()
+    lo, hi, gm, within = module.summary({"Middle": found})[module.READINGS[0]]
+    assert lo == pytest.approx(min(final)) and hi == pytest.approx(max(final))
+    assert gm == pytest.approx(math.sqrt(final[0] * final[1]))
+    assert within == sum(1 / 1.5 <= r <= 1.5 for r in final)
+    with pytest.raises(ValueError, match="no dissertation validation"):
+        module.ratios(config, ("Nonexistent",))
