@@ -41,11 +41,10 @@ test),
 ``joint_draws_nonminimum`` (the same for the 50 Hz spring-deflection block merges of
 Table 5.21, and First at Table 5.22's 6 s window), ``joint_draws_first_250hz`` (the two 250 Hz
 *First* cells of ``first_250hz`` on 80 redraws), ``joint_draws_strided`` (40 redraws of
-Table 5.8's strided Middle cell at 1 kHz), ``draws_1khz`` (Table 5.11's Middle cell at
-1 kHz, the ``at_1khz`` cell at the validation's L, and at 50 Hz on the same 8 redraws;
-about 22 minutes and 7-12 GB), ``draws_1khz_merges`` (First, Middle, Last and Average on
-that 1 kHz window at the validation's L, one fit per draw, and at 50 Hz, on the same 8
-redraws),
+Table 5.8's strided Middle cell at 1 kHz), ``draws_1khz_merges`` (Table 5.11's First,
+Middle, Last and Average at 1 kHz on Table 5.12's window, the ``at_1khz`` cell at the
+validation's L, one fit per draw, and at 50 Hz, on the first 8 redraws; about 31 minutes
+and 5 GB),
 ``selection_draws`` and
 ``selection_draws_nonminimum`` (the whole 50 Hz block-merge cases of Tables 5.11 and 5.21,
 search and refit as the runner runs them, on the same 80 redraws: which window validation
@@ -60,7 +59,7 @@ tolerance), ``concatenated``
 ``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
 50 Hz refit with the validation record windowed as recorded).
 
-Run: ``python examples/window_offsets.py`` (about 190 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 230 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -461,18 +460,6 @@ def joint_draws(
     return found
 
 
-def draws_1khz(draws: int = 8) -> dict[str, torch.Tensor]:
-    """Table 5.11's Middle cell at 1 kHz (:data:`MIDDLE_1KHZ_AT_RATE`) and at 50 Hz on the
-    same redraws (:func:`joint_draws`), side by side per draw: whether the 50 Hz redraws
-    stand for the 1 kHz row."""
-    middle_50hz = next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle")
-    found = joint_draws((middle_50hz, MIDDLE_1KHZ_AT_RATE), draws=draws)
-    low = found[f"Middle ({middle_50hz.size} samples)"]
-    high = found[f"Middle ({MIDDLE_1KHZ_AT_RATE.size} samples)"]
-    _print_rates("Middle", low, high)
-    return found
-
-
 # The latent counts validation chose for Table 5.11's block merges on Table 5.12's window
 # at 1 kHz (max_overlap --full on that window alone; Sigmoidal gives Average's numbers).
 LATENT_6S_1KHZ = {"First": 1008, "Middle": 4365, "Last": 4365, "Average": 4365}
@@ -480,9 +467,10 @@ LATENT_6S_1KHZ = {"First": 1008, "Middle": 4365, "Last": 4365, "Average": 4365}
 
 def draws_1khz_merges(draws: int = 8) -> dict[str, torch.Tensor]:
     """Table 5.11's First, Middle, Last and Average on Table 5.12's window (T_w = 6 s) at
-    1 kHz (:data:`LATENT_6S_1KHZ`) and at 50 Hz, on the same redraws as :func:`draws_1khz`:
-    whether the 50 Hz redraws of every block merge stand for its 1 kHz row. At 1 kHz the
-    four merges share one fit per draw (``ReconstructionPath.fit_like``).
+    1 kHz (:data:`LATENT_6S_1KHZ`, :data:`MIDDLE_1KHZ_AT_RATE`'s fit) and at 50 Hz, side
+    by side per draw (:func:`joint_draws`' first 8 redraws): whether the 50 Hz redraws of
+    every block merge stand for its 1 kHz row. At 1 kHz the four merges share one fit per
+    draw (``ReconstructionPath.fit_like``); about 31 minutes and 5 GB.
 
     Returns:
         ``{"<case> (<size> samples)": (draws, 2 C)}`` at 50 Hz, as :func:`joint_draws`, and
@@ -814,7 +802,6 @@ BLOCKS = {
     "joint_draws": joint_draws,
     "joint_draws_nonminimum": lambda: joint_draws(NONMINIMUM_DRAW_CELLS),
     "joint_draws_strided": lambda: joint_draws((STRIDED_MIDDLE_1KHZ,), draws=40),
-    "draws_1khz": draws_1khz,
     "draws_1khz_merges": draws_1khz_merges,
     "joint_draws_first_250hz": lambda: joint_draws(FIRST_SPRING_250HZ_CELLS),
     "selection_draws": selection_draws,
