@@ -22,8 +22,9 @@ First, Middle, Last, Average and ADA), ``stride`` (the 250 Hz strided ADA cells 
 at 1 kHz, from ``configs/max_overlap.yaml --full``; about 7 minutes and 6 GB alone),
 ``strided_1khz`` (the four cells of ``configs/merge_methods.yaml --full``, Table 5.8),
 ``strided_latent`` (its 1 kHz strided Middle cell along its latent path, refit and fitted
-on training alone), ``solver_strided`` (that cell on a variable-step rig at Simulink's
-tolerance),
+on training alone), ``strided_latent_draws`` (that cell at every L on the 40 redraws of
+``joint_draws_strided``), ``solver_strided`` (that cell on a variable-step rig at
+Simulink's tolerance),
 ``integration`` (the noise-free ADA cells of ``configs/integration.yaml``, Table 5.18),
 ``integration_250hz`` and ``integration_1khz`` (its velocity cell at 250 Hz and 1 kHz),
 ``raw_acceleration_1khz`` (its raw-acceleration cell at 1 kHz),
@@ -52,7 +53,9 @@ chooses, and the chosen cell beside the dissertation's row, with the final model
 and with the search's),
 ``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
 redraws), ``selection_draws_ada`` (the 50 Hz stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and
-5.23, 80 redraws), ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
+5.23, 80 redraws), ``reading_draws_1khz`` (the ADA cells of Tables 5.21 and 5.23 at
+1 kHz on 8 redraws, each refit as the final model and fitted on training alone),
+``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
 tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
 ``training_padding`` (those cells with the training record padded by dead time) and
@@ -191,6 +194,45 @@ def strided_latent() -> dict[bool, dict]:
         refit: split_scores(STRIDED_MIDDLE_1KHZ._replace(refit=refit), values=values)
         for refit, values in latent.items()
     }
+
+
+def strided_latent_draws(
+    draws: int = 40, latent: tuple[int, ...] = (100, 200, 302, 400, 500, 600, 700, 800, 977)
+) -> torch.Tensor:
+    """Table 5.8's strided Middle cell at 1 kHz on the redraws of ``joint_draws_strided``,
+    scored on the road at every latent count of ``latent`` (clamped to each refit's own):
+    whether any draw at any L, an oracle choice of L on the road itself, gives Table 5.8's
+    road errors.
+
+    Returns:
+        ``(draws, len(latent), C)``: test output MFFE [%].
+    """
+    table, numbers = DISSERTATION["configs/merge_methods.yaml", "Middle"]
+    road = torch.tensor(numbers[2:], dtype=torch.float64)
+    found = []
+    for k in range(draws):
+        fitted = fit_cell(STRIDED_MIDDLE_1KHZ, functools.partial(_redraw, seed=_draw_seed(k)))
+        found.append([_scores(fitted, reconstructor_at(fitted.path, v)) for v in latent])
+        del fitted
+    found = torch.tensor(found, dtype=torch.float64)
+    worst = (found / road).amax(-1)  # (draws, L): the larger of the two outputs' ratios
+    best = worst.argmin(1)
+    k = int(worst.amin(1).argmin())
+    print(
+        f"{table}'s strided Middle at 1 kHz, {draws} draws, test at L = {latent}: the least "
+        f"road error over L and draws {percents(found.amin((0, 1)))} % against "
+        f"{percents(road)}; the best draw and L (seeds {_draw_seed(k)} on, L = "
+        f"{latent[int(best[k])]}): {percents(found[k, best[k]])} % "
+        f"({float(worst[k, best[k]]):.2f} times {table} at most)"
+    )
+    chosen = latent.index(STRIDED_MIDDLE_1KHZ.value)
+    median = found.median(0).values
+    print(
+        "  median over the draws per L: "
+        + "; ".join(f"{v} {percents(m)}" for v, m in zip(latent, median))
+    )
+    print(f"  at the chosen L = {STRIDED_MIDDLE_1KHZ.value}, median {percents(median[chosen])}")
+    return found
 
 
 def strided_1khz() -> dict[str, dict]:
@@ -391,6 +433,13 @@ NONMINIMUM_DRAW_CELLS = tuple(
     for merge, size in (("First", 182), ("Middle", 300), ("Last", 182), ("First", 300))
 )
 
+# The ADA cells of Tables 5.21 and 5.23 at 1 kHz (nonminimum_phase --full, which changes only
+# the rate and the grid of the default config): the windows and latent counts it chose.
+ADA_NONMINIMUM_1KHZ_CELLS = (
+    Cell(NONMINIMUM, "Spring disp.: ADA", 1000.0, 6.0, 5508, STRUCTURED_SBTR, 1592),
+    Cell(NONMINIMUM, "Sprung disp.: ADA", 1000.0, 6.0, 6000, STRUCTURED_SBTR, 605),
+)
+
 # First on the spring deflection at 250 Hz, at Table 5.22's window (T_w = 6 s) and at the
 # 3.64 s that the shipped draw chooses, every latent variable: at this rate, as at 1 kHz
 # and unlike 50 Hz, nearly its whole error is the guessed offsets and ramps.
@@ -508,6 +557,55 @@ def draws_1khz_merges(draws: int = 8) -> dict[str, torch.Tensor]:
         _print_rates(case, found[f"{case} ({at_50hz[case].size} samples)"], high[case])
         ratios[case] = high[case] / reference
     _print_one_draw_for_all(f"{MIDDLE_1KHZ_AT_RATE.size}-sample cell", high, ratios)
+    return found
+
+
+def reading_draws(
+    cells: tuple[Cell, ...] = ADA_NONMINIMUM_1KHZ_CELLS, draws: int = 8
+) -> dict[str, dict[str, torch.Tensor]]:
+    """Fixed cells on ``draws`` redraws of all three records (seeds ``200 + 3 k`` on), each
+    fitted twice: refit on training + validation as the runner's final model is, and on
+    training alone as the search scored the cell. Where the dissertation's validation and
+    its road-to-validation gap lie among the draws under each reading (note (g) of
+    docs/results.md), at the cells' own rate.
+
+    Returns:
+        ``{case: {"final": (draws, 2 C), "search": (draws, 2 C)}}``: validation then test
+        output MFFE [%]; the test is the final model's in both.
+    """
+    if draws < 2:
+        raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
+    found = {}
+    for cell in cells:
+        table, numbers = DISSERTATION[cell.config, cell.case]
+        reference = torch.tensor(numbers, dtype=torch.float64)
+        final_rows, search_rows = [], []
+        for k in range(draws):
+            edit = functools.partial(_redraw, seed=_draw_seed(k))
+            final = fit_cell(cell, edit)
+            test = _scores(final, final.model)
+            final_rows.append(_scores(final, final.model, "val") + test)
+            del final
+            search = fit_cell(cell._replace(refit=False), edit)
+            search_rows.append(_scores(search, search.model, "val") + test)
+            sensors = " / ".join(search.systems.sensors)
+            del search
+            print(f"  {cell.case}, seeds {_draw_seed(k)} on: done", flush=True)
+        rows = {
+            "final": torch.tensor(final_rows, dtype=torch.float64),
+            "search": torch.tensor(search_rows, dtype=torch.float64),
+        }
+        label = f"{cell.case} at {cell.rate:g} Hz ({cell.size} samples)"
+        _print_draws(label, sensors, rows["final"], table, reference, near=1.25)
+        _print_draws(
+            f"{label}, val fitted on training alone",
+            sensors,
+            rows["search"],
+            table,
+            reference,
+            near=1.25,
+        )
+        found[cell.case] = rows
     return found
 
 
@@ -812,11 +910,13 @@ BLOCKS = {
         NONMINIMUM, ("Spring disp.: First",), draws=40, rate=250.0
     ),
     "strided_latent": strided_latent,
+    "strided_latent_draws": strided_latent_draws,
     "validation_padding": validation_padding,
     "solver_strided": lambda: {
         rig: split_scores(STRIDED_MIDDLE_1KHZ, edit=edit)
         for rig, edit in (("exact", None), ("variable-step", _variable_step))
     },
+    "reading_draws_1khz": reading_draws,
     "selection_draws_ada": lambda: {
         **selection_draws(MAX_OVERLAP, ("ADA",)),
         **selection_draws(ADA_STRIDE, ("linear s=1",)),

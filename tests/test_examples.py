@@ -525,3 +525,20 @@ def test_validation_readings_divide_both_validations_by_the_dissertations(at_roo
     assert within == sum(1 / 1.5 <= r <= 1.5 for r in final)
     with pytest.raises(ValueError, match="no dissertation validation"):
         module.ratios(config, ("Nonexistent",))
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_reading_draws_score_one_road_and_two_validations(at_root):
+    """Each redraw fits its cell twice: the final model (refit on training + validation, as
+    joint_draws refits it) and the search's fit on training alone. Both rows carry the
+    final model's road error; their validations differ."""
+    module = example("window_offsets")
+    cell = module.ADA_NONMINIMUM_1KHZ_CELLS[1]._replace(
+        rate=50.0, size=300, value=300, regressor=module.SBTR()
+    )
+    rows = module.reading_draws((cell,), draws=2)[cell.case]
+    assert rows["final"].shape == rows["search"].shape == (2, 2)
+    torch.testing.assert_close(rows["final"][:, 1:], rows["search"][:, 1:])
+    assert not torch.allclose(rows["final"][:, :1], rows["search"][:, :1])
+    joint = module.joint_draws((cell,), draws=2)[f"{cell.case} ({cell.size} samples)"]
+    torch.testing.assert_close(rows["final"], joint)
