@@ -825,10 +825,17 @@ def training_padding(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[st
     """The 50 Hz block-merge cells with the training record padded by dead time as the
     validation and test records are (``padded: [train, val, test]``), beside the shipped
     record windowed as recorded; test ``[z_A'', dz]`` [%] per cell."""
+    return _edited_scores(cells, (("as recorded", None), ("padded", _pad_every_record)))
+
+
+def _edited_scores(
+    cells: tuple[Cell, ...], edits: tuple[tuple[str, Callable[[dict], None] | None], ...]
+) -> dict[str, dict[str, list[float]]]:
+    """Test ``[z_A'', dz]`` [%] of each cell refit under each labelled config edit."""
     found = {}
     for cell in cells:
         scores = {}
-        for label, edit in (("as recorded", None), ("padded", _pad_every_record)):
+        for label, edit in edits:
             fitted = fit_cell(cell, edit)
             scores[label] = _scores(fitted, fitted.model)
         found[cell.case] = scores
@@ -848,15 +855,7 @@ def validation_padding(cells: tuple[Cell, ...] | None = None) -> dict[str, dict]
     per cell."""
     if cells is None:
         cells = (STRIDED_MIDDLE_1KHZ, next(c for c in MAX_OVERLAP_CELLS if c.case == "Middle"))
-    found = {}
-    for cell in cells:
-        scores = {}
-        for label, edit in (("padded", None), ("validation as recorded", _pad_test_only)):
-            fitted = fit_cell(cell, edit)
-            scores[label] = _scores(fitted, fitted.model)
-        found[cell.case] = scores
-        _print_scores(fitted.name, scores)
-    return found
+    return _edited_scores(cells, (("padded", None), ("validation as recorded", _pad_test_only)))
 
 
 def _pad_test_only(spec: dict) -> None:
