@@ -55,6 +55,7 @@ and with the search's),
 redraws), ``selection_draws_ada`` (the 50 Hz stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and
 5.23, 80 redraws), ``reading_draws_1khz`` (the ADA cells of Tables 5.21 and 5.23 at
 1 kHz on 8 redraws, each refit as the final model and fitted on training alone),
+``reading_draws_ada_1khz`` (the same for Table 5.11's ADA cell at 1 kHz, 4 redraws),
 ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
 tolerance), ``concatenated``
 (those cells refit on training and validation joined into one record) and
@@ -439,6 +440,9 @@ ADA_NONMINIMUM_1KHZ_CELLS = (
     Cell(NONMINIMUM, "Spring disp.: ADA", 1000.0, 6.0, 5508, STRUCTURED_SBTR, 1592),
     Cell(NONMINIMUM, "Sprung disp.: ADA", 1000.0, 6.0, 6000, STRUCTURED_SBTR, 605),
 )
+
+# Table 5.11's ADA cell at 1 kHz (max_overlap --full: T_w = 5.51 s, L = 1656).
+ADA_1KHZ = Cell(MAX_OVERLAP, "ADA", 1000.0, 6.0, 5508, STRUCTURED_SBTR, 1656)
 
 # First on the spring deflection at 250 Hz, at Table 5.22's window (T_w = 6 s) and at the
 # 3.64 s that the shipped draw chooses, every latent variable: at this rate, as at 1 kHz
@@ -916,6 +920,7 @@ BLOCKS = {
         for rig, edit in (("exact", None), ("variable-step", _variable_step))
     },
     "reading_draws_1khz": reading_draws,
+    "reading_draws_ada_1khz": lambda: reading_draws((ADA_1KHZ,), draws=4),
     "selection_draws_ada": lambda: {
         **selection_draws(MAX_OVERLAP, ("ADA",)),
         **selection_draws(ADA_STRIDE, ("linear s=1",)),
