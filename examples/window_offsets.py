@@ -226,13 +226,14 @@ def strided_latent_draws(
         f"{latent[int(best[k])]}): {percents(found[k, best[k]])} % "
         f"({float(worst[k, best[k]]):.2f} times {table} at most)"
     )
-    chosen = latent.index(STRIDED_MIDDLE_1KHZ.value)
     median = found.median(0).values
     print(
         "  median over the draws per L: "
         + "; ".join(f"{v} {percents(m)}" for v, m in zip(latent, median))
     )
-    print(f"  at the chosen L = {STRIDED_MIDDLE_1KHZ.value}, median {percents(median[chosen])}")
+    if STRIDED_MIDDLE_1KHZ.value in latent:
+        chosen = median[latent.index(STRIDED_MIDDLE_1KHZ.value)]
+        print(f"  at the chosen L = {STRIDED_MIDDLE_1KHZ.value}, median {percents(chosen)}")
     return found
 
 
@@ -537,8 +538,8 @@ def draws_1khz_merges(draws: int = 8) -> dict[str, torch.Tensor]:
     rows = {case: [] for case in LATENT_6S_1KHZ}
     for k in range(draws):
         fitted = fit_cell(MIDDLE_1KHZ_AT_RATE, functools.partial(_redraw, seed=_draw_seed(k)))
+        spec = fitted.model.spec
         for case, latent in LATENT_6S_1KHZ.items():
-            spec = fitted.model.spec
             path = ReconstructionPath(
                 spec.size,
                 copy.deepcopy(fitted.path.regressor),
