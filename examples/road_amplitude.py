@@ -11,14 +11,16 @@ on; the cubic spring acts far less there.
 A third block repeats the 1 kHz cell on the linear car (fitted on the training record
 alone), on which the amplitude cannot matter. Then the nonlinear FIR cells of the FIR study,
 three cells of the 250 Hz stride study (``configs/ada_stride_nonlinear.yaml``, strides of 4,
-16 and 64 ms), and the chapter-7 cells
+16 and 64 ms) and the nonlinear stride cells at 1 kHz (``stride_1khz``: two side runs' cells at
+8 and 16 ms, and the cells ``ada_stride_nonlinear --full`` chose at 16, 32 and 64 ms), the
+chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
 real-world system, the drive played on the lab rig), and the cells of the illustrative case
 at 350 Hz (noise, mismatch and the real-world validation together): ADA-RR's on 12 window
 lengths, and all four cases' on the full 50-window grid.
 
-Run: ``python examples/road_amplitude.py`` (about 15 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 25 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
@@ -27,6 +29,8 @@ from __future__ import annotations
 import sys
 
 from _blocks import run_blocks
+from road_band import Cell, fit_cell
+from window_offsets import NONLINEAR_STRIDE_FULL_CELLS
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -35,6 +39,8 @@ from torchrr.nn import PCR, SBTR, FIRDifferenceTriangular, FIRRidge, FIRTriangul
 from torchrr.scoring import evaluate
 
 SCALES = (1.0, 2.0, 4.0, 7.0)
+STRIDE_NONLINEAR = "configs/ada_stride_nonlinear.yaml"
+STRUCTURED = SBTR(decomposition="structured", rtol=1e-5)
 
 
 def scored(
@@ -53,6 +59,11 @@ def scored(
     model = path.reconstructor(value)
     fit = "train+val" if refit else "train"
     print(f"{case} (linear car: {run['rig']['linear']}), stride {stride}, {fit} fit")
+    _scales(run, systems, model, train, test)
+
+
+def _scales(run, systems, model, train, test) -> None:
+    """Print the test output MFFE of ``model`` on the run's road scaled by each of SCALES."""
     deflection = float(train["z"][0, 1].abs().max())
     print(f"  training APRBS: max |spring_defl| {deflection:.3f} m")
     for k in SCALES:
@@ -94,6 +105,25 @@ def stride() -> None:
     scored(config, "nonlinear s=4 ms", dead, 1167, SBTR(), 1167)
     scored(config, "nonlinear s=16 ms", dead, 1167, SBTR(), 928, stride=4)
     scored(config, "nonlinear s=64 ms", dead, 500, SBTR(), 295, stride=16)
+
+
+def stride_1khz() -> None:
+    # The nonlinear stride cells at 1 kHz of docs/results.md ("ADA stride", nonlinear car):
+    # 16 ms from the side run of this config's default signals with the rig at 1 kHz (T_w =
+    # 4.67 s alone, structured SBTR), 8 ms from its --full section on that window (SVD), then
+    # the cells that the --full section chose at 16, 32 and 64 ms (the whole grid).
+    cells = (
+        Cell(
+            STRIDE_NONLINEAR, "nonlinear s=16 ms", 1000.0, 4.67, 4670, STRUCTURED, 1860, stride=16
+        ),
+        Cell(STRIDE_NONLINEAR, "nonlinear s=8 ms", None, 4.67, 4670, SBTR(), 1594, stride=8),
+        *NONLINEAR_STRIDE_FULL_CELLS,
+    )
+    for cell in cells:
+        fitted = fit_cell(cell)
+        fs = float(fitted.run["rig"]["fs"])
+        print(f"{fitted.name} ({fs:g} Hz, stride {cell.stride}, L {cell.value:g}), train+val fit")
+        _scales(fitted.run, fitted.systems, fitted.model, fitted.sets["train"], fitted.sets["test"])
 
 
 def noise() -> None:
@@ -146,6 +176,7 @@ BLOCKS = {
     "chapter5_and_7_fir": chapter5_and_7_fir,
     "fir": fir,
     "stride": stride,
+    "stride_1khz": stride_1khz,
     "noise": noise,
     "mismatch": mismatch,
     "illustrative": illustrative,

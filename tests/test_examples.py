@@ -542,3 +542,26 @@ def test_reading_draws_score_one_road_and_two_validations(at_root):
     assert not torch.allclose(rows["final"][:, :1], rows["search"][:, :1])
     joint = module.joint_draws((cell,), draws=2)[f"{cell.case} ({cell.size} samples)"]
     torch.testing.assert_close(rows["final"], joint)
+
+
+def test_nonlinear_stride_full_cells_are_cells_of_the_full_study(at_root):
+    """The cells of ``window_offsets.nonlinear_stride_full`` (and of ``road_amplitude``'s
+    ``stride_1khz``) are windows, strides and latent counts that ``ada_stride_nonlinear
+    --full`` can choose: a window of its grid at its rate, its case's stride, L <= L_max."""
+    from torchrr.experiments.config import window_lengths
+    from torchrr.experiments.runner import window_samples
+
+    module = example("window_offsets")
+    config = load_config("configs/ada_stride_nonlinear.yaml", full=True)
+    assert len(module.NONLINEAR_STRIDE_FULL_CELLS) == 3
+    for cell in module.NONLINEAR_STRIDE_FULL_CELLS:
+        run = config["runs"][cell.case]
+        fs = float(run["rig"]["fs"])
+        lengths = window_lengths(run["grid"]["window_lengths"])
+        assert cell.rate is None and fs == 1000.0
+        assert run["grid"]["strides"] == [cell.stride]
+        assert cell.size in window_samples(lengths, fs)
+        assert cell.longest == pytest.approx(max(lengths))
+        record = round(float(run["signals"]["train"]["duration"]) * fs)  # unpadded
+        assert run["signals"]["padded"] == ["val", "test"]
+        assert 0 < cell.value <= (record - cell.size) // cell.stride + 1  # training windows
