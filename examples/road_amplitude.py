@@ -111,18 +111,21 @@ def stride_1khz() -> None:
     # The nonlinear stride cells at 1 kHz of docs/results.md ("ADA stride", nonlinear car):
     # 16 ms from the side run of this config's default signals with the rig at 1 kHz (T_w =
     # 4.67 s alone, structured SBTR), 8 ms from its --full section on that window (SVD), then
-    # the cells that the --full section chose at 16, 32 and 64 ms (the whole grid).
+    # the cells that the --full section chose at 16, 32 and 64 ms (the whole grid), refit and
+    # fitted on the training record alone.
     cells = (
         Cell(
             STRIDE_NONLINEAR, "nonlinear s=16 ms", 1000.0, 4.67, 4670, STRUCTURED, 1860, stride=16
         ),
         Cell(STRIDE_NONLINEAR, "nonlinear s=8 ms", None, 4.67, 4670, SBTR(), 1594, stride=8),
         *NONLINEAR_STRIDE_FULL_CELLS,
+        *(cell._replace(refit=False) for cell in NONLINEAR_STRIDE_FULL_CELLS),  # the search's
     )
     for cell in cells:
         fitted = fit_cell(cell)
         fs = float(fitted.run["rig"]["fs"])
-        print(f"{fitted.name} ({fs:g} Hz, stride {cell.stride}, L {cell.value:g}), train+val fit")
+        fit = "train+val" if cell.refit else "train"
+        print(f"{fitted.name} ({fs:g} Hz, stride {cell.stride}, L {cell.value:g}), {fit} fit")
         _scales(fitted.run, fitted.systems, fitted.model, fitted.sets["train"], fitted.sets["test"])
 
 

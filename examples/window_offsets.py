@@ -158,9 +158,10 @@ def split_scores(
                 out[value, name, label] = mffe(data["z"], z_hat, mask=data["mask"])[0].tolist()
             del W, U, error_part, drives
         part = "offset and ramp" if degree else "offset only"
+        fit = "train+val" if cell.refit else "train"
         print(
             f"{fitted.name} ({spec.merge}, {spec.size} samples, stride {spec.stride}, {value}; "
-            f"{part}):"
+            f"{part}; {fit} fit):"
         )
         for name in sets:
             scores = [out[value, name, d] for d in DRIVES]
@@ -357,9 +358,14 @@ NONLINEAR_STRIDE_FULL_CELLS = tuple(
 )
 
 
-def nonlinear_stride_full() -> dict[str, dict]:
-    """:data:`NONLINEAR_STRIDE_FULL_CELLS` on all three records (about 5 minutes)."""
-    return {c.case: split_scores(c, sets=ALL_SETS) for c in NONLINEAR_STRIDE_FULL_CELLS}
+def nonlinear_stride_full() -> dict[tuple[str, bool], dict]:
+    """:data:`NONLINEAR_STRIDE_FULL_CELLS` on all three records, refit as the runner does and
+    fitted on the training record alone, the search's fit (about 8 minutes)."""
+    return {
+        (c.case, refit): split_scores(c._replace(refit=refit), sets=ALL_SETS)
+        for c in NONLINEAR_STRIDE_FULL_CELLS
+        for refit in (True, False)
+    }
 
 
 def middle_spring_1khz() -> dict:
