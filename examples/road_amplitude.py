@@ -29,7 +29,7 @@ from __future__ import annotations
 import sys
 
 from _blocks import run_blocks
-from road_band import Cell, fit_cell
+from road_band import STRUCTURED_SBTR, Cell, fit_cell
 from window_offsets import NONLINEAR_STRIDE_FULL_CELLS
 
 from torchrr import ReconstructionPath
@@ -40,7 +40,6 @@ from torchrr.scoring import evaluate
 
 SCALES = (1.0, 2.0, 4.0, 7.0)
 STRIDE_NONLINEAR = "configs/ada_stride_nonlinear.yaml"
-STRUCTURED = SBTR(decomposition="structured", rtol=1e-5)
 
 
 def scored(
@@ -115,7 +114,14 @@ def stride_1khz() -> None:
     # fitted on the training record alone.
     cells = (
         Cell(
-            STRIDE_NONLINEAR, "nonlinear s=16 ms", 1000.0, 4.67, 4670, STRUCTURED, 1860, stride=16
+            STRIDE_NONLINEAR,
+            "nonlinear s=16 ms",
+            1000.0,
+            4.67,
+            4670,
+            STRUCTURED_SBTR,
+            1860,
+            stride=16,
         ),
         Cell(STRIDE_NONLINEAR, "nonlinear s=8 ms", None, 4.67, 4670, SBTR(), 1594, stride=8),
         *NONLINEAR_STRIDE_FULL_CELLS,
