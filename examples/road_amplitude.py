@@ -12,7 +12,7 @@ A third block repeats the 1 kHz cell on the linear car (fitted on the training r
 alone), on which the amplitude cannot matter. Then the nonlinear FIR cells of the FIR study,
 three cells of the 250 Hz stride study (``configs/ada_stride_nonlinear.yaml``, strides of 4,
 16 and 64 ms) and the nonlinear stride cells at 1 kHz (``stride_1khz``: two side runs' cells at
-8 and 16 ms, and the cells ``ada_stride_nonlinear --full`` chose at 16, 32 and 64 ms), the
+8 and 16 ms, and the cells ``ada_stride_nonlinear --full`` chose at 8 to 64 ms), the
 chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
@@ -20,7 +20,7 @@ real-world system, the drive played on the lab rig), and the cells of the illust
 at 350 Hz (noise, mismatch and the real-world validation together): ADA-RR's on 12 window
 lengths, and all four cases' on the full 50-window grid.
 
-Run: ``python examples/road_amplitude.py`` (about 25 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 30 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
@@ -110,7 +110,7 @@ def stride_1khz() -> None:
     # The nonlinear stride cells at 1 kHz of docs/results.md ("ADA stride", nonlinear car):
     # 16 ms from the side run of this config's default signals with the rig at 1 kHz (T_w =
     # 4.67 s alone, structured SBTR), 8 ms from its --full section on that window (SVD), then
-    # the cells that the --full section chose at 16, 32 and 64 ms (the whole grid), refit and
+    # the cells that the --full section chose at 8 to 64 ms (the whole grid), refit and
     # fitted on the training record alone.
     cells = (
         Cell(

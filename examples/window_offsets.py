@@ -33,7 +33,7 @@ Simulink's tolerance),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
 ``first_250hz`` (those cells at 250 Hz, at Table 5.22's window and the shipped draw's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
-``nonlinear_stride_full`` (the cells of ``ada_stride_nonlinear --full`` at 16, 32, 64 ms),
+``nonlinear_stride_full`` (the cells of ``ada_stride_nonlinear --full`` at 8 to 64 ms),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
 ``training_draws`` (that cell refit on 20 other training draws), ``joint_draws`` (the
@@ -347,10 +347,11 @@ def nonlinear_stride_1khz() -> dict[str, dict]:
     return {c.case: split_scores(c, sets=ALL_SETS) for c in NONLINEAR_STRIDE_1KHZ_CELLS}
 
 
-# The cells that configs/ada_stride_nonlinear.yaml --full chose at strides of 16, 32 and 64 ms.
+# The cells that configs/ada_stride_nonlinear.yaml --full chose at strides of 8 to 64 ms.
 NONLINEAR_STRIDE_FULL_CELLS = tuple(
     Cell("configs/ada_stride_nonlinear.yaml", case, None, longest, size, SBTR(), value, stride=step)
     for case, longest, size, value, step in (
+        ("nonlinear s=8 ms", 6.0, 5017, 1637, 8),
         ("nonlinear s=16 ms", 6.0, 3788, 1155, 16),
         ("nonlinear s=32 ms", 6.0, 2067, 447, 32),
         ("nonlinear s=64 ms", 6.0, 1575, 305, 64),
@@ -360,7 +361,7 @@ NONLINEAR_STRIDE_FULL_CELLS = tuple(
 
 def nonlinear_stride_full() -> dict[tuple[str, bool], dict]:
     """:data:`NONLINEAR_STRIDE_FULL_CELLS` on all three records, refit as the runner does and
-    fitted on the training record alone, the search's fit (about 8 minutes)."""
+    fitted on the training record alone, the search's fit (about 9 minutes)."""
     return {
         (c.case, refit): split_scores(c._replace(refit=refit), sets=ALL_SETS)
         for c in NONLINEAR_STRIDE_FULL_CELLS

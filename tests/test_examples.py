@@ -553,7 +553,7 @@ def test_nonlinear_stride_full_cells_are_cells_of_the_full_study(at_root):
 
     module = example("window_offsets")
     config = load_config("configs/ada_stride_nonlinear.yaml", full=True)
-    assert len(module.NONLINEAR_STRIDE_FULL_CELLS) == 3
+    assert len(module.NONLINEAR_STRIDE_FULL_CELLS) == 4
     for cell in module.NONLINEAR_STRIDE_FULL_CELLS:
         run = config["runs"][cell.case]
         fs = float(run["rig"]["fs"])
