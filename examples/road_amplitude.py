@@ -30,7 +30,7 @@ import sys
 
 from _blocks import run_blocks
 from road_band import STRUCTURED_SBTR, Cell, fit_cell
-from window_offsets import NONLINEAR_STRIDE_FULL_CELLS
+from window_offsets import NONLINEAR_STRIDE_1KHZ_CELLS, NONLINEAR_STRIDE_FULL_CELLS
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -39,7 +39,6 @@ from torchrr.nn import PCR, SBTR, FIRDifferenceTriangular, FIRRidge, FIRTriangul
 from torchrr.scoring import evaluate
 
 SCALES = (1.0, 2.0, 4.0, 7.0)
-STRIDE_NONLINEAR = "configs/ada_stride_nonlinear.yaml"
 
 
 def scored(
@@ -114,7 +113,7 @@ def stride_1khz() -> None:
     # fitted on the training record alone.
     cells = (
         Cell(
-            STRIDE_NONLINEAR,
+            "configs/ada_stride_nonlinear.yaml",
             "nonlinear s=16 ms",
             1000.0,
             4.67,
@@ -123,7 +122,7 @@ def stride_1khz() -> None:
             1860,
             stride=16,
         ),
-        Cell(STRIDE_NONLINEAR, "nonlinear s=8 ms", None, 4.67, 4670, SBTR(), 1594, stride=8),
+        *(cell for cell in NONLINEAR_STRIDE_1KHZ_CELLS if cell.case == "nonlinear s=8 ms"),
         *NONLINEAR_STRIDE_FULL_CELLS,
         *(cell._replace(refit=False) for cell in NONLINEAR_STRIDE_FULL_CELLS),  # the search's
     )
