@@ -34,6 +34,7 @@ Simulink's tolerance),
 ``first_250hz`` (those cells at 250 Hz, at Table 5.22's window and the shipped draw's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
 ``nonlinear_stride_full`` (the cells of ``ada_stride_nonlinear --full`` at 8 to 64 ms),
+``nonlinear_stride_4ms_full`` (its 4 ms cell, refit as the runner does),
 ``middle_spring_1khz`` (the spring-deflection *Middle* cell at 1 kHz, Table 5.21),
 ``training_length`` (the 50 Hz Middle cell fitted on 26.3 s and on 263 s of training APRBS),
 ``training_draws`` (that cell refit on 20 other training draws), ``joint_draws`` (the
@@ -357,6 +358,17 @@ NONLINEAR_STRIDE_FULL_CELLS = tuple(
         ("nonlinear s=64 ms", 6.0, 1575, 305, 64),
     )
 )
+
+
+# The cell that ada_stride_nonlinear --full chose at 4 ms (the whole grid, SVD).
+NONLINEAR_STRIDE_4MS_FULL_CELL = Cell(
+    "configs/ada_stride_nonlinear.yaml", "nonlinear s=4 ms", None, 6.0, 5017, SBTR(), 3088, stride=4
+)
+
+
+def nonlinear_stride_4ms_full() -> dict:
+    """:data:`NONLINEAR_STRIDE_4MS_FULL_CELL` on all three records, refit as the runner does."""
+    return split_scores(NONLINEAR_STRIDE_4MS_FULL_CELL, sets=ALL_SETS)
 
 
 def nonlinear_stride_full() -> dict[tuple[str, bool], dict]:
@@ -923,6 +935,7 @@ BLOCKS = {
     "first_250hz": first_250hz,
     "nonlinear_stride_1khz": nonlinear_stride_1khz,
     "nonlinear_stride_full": nonlinear_stride_full,
+    "nonlinear_stride_4ms_full": nonlinear_stride_4ms_full,
     "middle_spring_1khz": middle_spring_1khz,
     "training_length": training_length,
     "training_draws": training_draws,

@@ -545,16 +545,18 @@ def test_reading_draws_score_one_road_and_two_validations(at_root):
 
 
 def test_nonlinear_stride_full_cells_are_cells_of_the_full_study(at_root):
-    """The cells of ``window_offsets.nonlinear_stride_full`` (and of ``road_amplitude``'s
-    ``stride_1khz``) are windows, strides and latent counts that ``ada_stride_nonlinear
-    --full`` can choose: a window of its grid at its rate, its case's stride, L <= L_max."""
+    """The cells of ``window_offsets.nonlinear_stride_full`` and ``nonlinear_stride_4ms_full``
+    (and of ``road_amplitude``'s ``stride_1khz``) are windows, strides and latent counts
+    that ``ada_stride_nonlinear --full`` can choose: a window of its grid at its rate, its
+    case's stride, L <= L_max."""
     from torchrr.experiments.config import window_lengths
     from torchrr.experiments.runner import window_samples
 
     module = example("window_offsets")
     config = load_config("configs/ada_stride_nonlinear.yaml", full=True)
-    assert len(module.NONLINEAR_STRIDE_FULL_CELLS) == 4
-    for cell in module.NONLINEAR_STRIDE_FULL_CELLS:
+    cells = (*module.NONLINEAR_STRIDE_FULL_CELLS, module.NONLINEAR_STRIDE_4MS_FULL_CELL)
+    assert [cell.stride for cell in cells] == [8, 16, 32, 64, 4]
+    for cell in cells:
         run = config["runs"][cell.case]
         fs = float(run["rig"]["fs"])
         lengths = window_lengths(run["grid"]["window_lengths"])

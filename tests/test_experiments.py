@@ -206,6 +206,20 @@ def test_full_sections_give_the_dissertation_rates_and_fixes() -> None:
     assert stiffness == {1.28 * 10.0**n for n in range(4, 9)} and len(table_7_1) == 20
 
 
+def test_full_stride_1_cases_are_the_max_overlap_studies() -> None:
+    # docs/results.md reports the stride studies' 1 ms rows from these two runs
+    root = Path(__file__).resolve().parents[1] / "configs"
+    pairs = [
+        ("ada_stride", "linear s=1", "max_overlap", "ADA"),
+        ("ada_stride_nonlinear", "nonlinear s=1 ms", "max_overlap_nonlinear", "nonlinear stride 1"),
+    ]
+    for stride_study, stride_case, overlap_study, overlap_case in pairs:
+        stride = load_config(root / f"{stride_study}.yaml", full=True)["runs"][stride_case]
+        overlap = load_config(root / f"{overlap_study}.yaml", full=True)["runs"][overlap_case]
+        assert stride == overlap, stride_study
+        assert stride["grid"]["strides"] == [1] and stride["rig"]["fs"] == 1000.0
+
+
 @pytest.mark.parametrize(
     ("patch", "match"),
     [
