@@ -30,6 +30,8 @@ Simulink's tolerance),
 ``raw_acceleration_1khz`` (its raw-acceleration cell at 1 kHz),
 ``stride_1khz`` (strided ADA at 32 and 64 ms, Table 5.16's cells and ours, at 1 kHz),
 ``short_stride_1khz`` (linear strided ADA at 2, 4 and 8 ms, 1 kHz, Table 5.15),
+``short_stride_1khz_search`` (its 2 and 4 ms cells fitted on training alone, the search's
+fit),
 ``first_1khz`` (the spring-deflection *First* cells at 1 kHz, ours and Table 5.22's),
 ``first_250hz`` (those cells at 250 Hz, at Table 5.22's window and the shipped draw's),
 ``nonlinear_stride_1khz`` (nonlinear strided ADA at 4 and 8 ms, 1 kHz, Table 5.15),
@@ -394,6 +396,16 @@ def stride_1khz() -> dict[tuple[int, int], dict]:
 def short_stride_1khz() -> dict[int, dict]:
     """:data:`SHORT_STRIDE_1KHZ_CELLS` on all three records (about 15 minutes and 7 GB)."""
     return {c.stride: split_scores(c, sets=ALL_SETS) for c in SHORT_STRIDE_1KHZ_CELLS}
+
+
+def short_stride_1khz_search() -> dict[int, dict]:
+    """The 2 and 4 ms cells of :data:`SHORT_STRIDE_1KHZ_CELLS` fitted on the training record
+    alone, the search's fit, on all three records (about 8 minutes)."""
+    return {
+        c.stride: split_scores(c._replace(refit=False), sets=ALL_SETS)
+        for c in SHORT_STRIDE_1KHZ_CELLS
+        if c.stride in (2, 4)
+    }
 
 
 def first_1khz() -> dict[int, dict]:
@@ -931,6 +943,7 @@ BLOCKS = {
     "raw_acceleration_1khz": raw_acceleration_1khz,
     "stride_1khz": stride_1khz,
     "short_stride_1khz": short_stride_1khz,
+    "short_stride_1khz_search": short_stride_1khz_search,
     "first_1khz": first_1khz,
     "first_250hz": first_250hz,
     "nonlinear_stride_1khz": nonlinear_stride_1khz,
