@@ -369,7 +369,8 @@ NONLINEAR_STRIDE_4MS_FULL_CELL = Cell(
 
 
 def nonlinear_stride_4ms_full() -> dict:
-    """:data:`NONLINEAR_STRIDE_4MS_FULL_CELL` on all three records, refit as the runner does."""
+    """:data:`NONLINEAR_STRIDE_4MS_FULL_CELL` on all three records, refit as the runner does
+    (about 9 minutes and 7 GB)."""
     return split_scores(NONLINEAR_STRIDE_4MS_FULL_CELL, sets=ALL_SETS)
 
 

@@ -545,10 +545,10 @@ def test_reading_draws_score_one_road_and_two_validations(at_root):
 
 
 def test_nonlinear_stride_full_cells_are_cells_of_the_full_study(at_root):
-    """The cells of ``window_offsets.nonlinear_stride_full`` and ``nonlinear_stride_4ms_full``
-    (and of ``road_amplitude``'s ``stride_1khz``) are windows, strides and latent counts
-    that ``ada_stride_nonlinear --full`` can choose: a window of its grid at its rate, its
-    case's stride, L <= L_max."""
+    """The cells of ``window_offsets.nonlinear_stride_full`` (and of ``road_amplitude``'s
+    ``stride_1khz``) and of ``nonlinear_stride_4ms_full`` are windows, strides and latent
+    counts that ``ada_stride_nonlinear --full`` can choose: a window of its grid at its rate,
+    its case's stride, L <= L_max."""
     from torchrr.experiments.config import window_lengths
     from torchrr.experiments.runner import window_samples
 
