@@ -67,7 +67,7 @@ tolerance), ``concatenated``
 ``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
 50 Hz refit with the validation record windowed as recorded).
 
-Run: ``python examples/window_offsets.py`` (about 240 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 260 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
