@@ -56,9 +56,12 @@ search and refit as the runner runs them, on the same 80 redraws: which window v
 chooses, and the chosen cell beside the dissertation's row, with the final model's validation
 and with the search's),
 ``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
-redraws), ``selection_draws_ada`` (the 50 Hz stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and
-5.23, 80 redraws), ``reading_draws_1khz`` (the ADA cells of Tables 5.21 and 5.23 at
-1 kHz on 8 redraws, each refit as the final model and fitted on training alone),
+redraws), ``selection_draws_stride_1khz`` (the linear 32 and 64 ms ADA cases of
+``configs/ada_stride.yaml --full``, Table 5.15 at 1 kHz on Table 5.14's 25 windows, 8
+redraws on two workers; about 73 minutes and 6 GB), ``selection_draws_ada`` (the 50 Hz
+stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and 5.23, 80 redraws),
+``reading_draws_1khz`` (the ADA cells of Tables 5.21 and 5.23 at 1 kHz on 8 redraws, each
+refit as the final model and fitted on training alone),
 ``reading_draws_ada_1khz`` (the same for Table 5.11's ADA cell at 1 kHz, 4 redraws),
 ``solver`` (the 50 Hz block-merge cells on a variable-step rig at Simulink's
 tolerance), ``concatenated``
@@ -67,17 +70,19 @@ tolerance), ``concatenated``
 ``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
 50 Hz refit with the validation record windowed as recorded).
 
-Run: ``python examples/window_offsets.py`` (about 260 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 335 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import functools
 import math
 import sys
 from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
 import torch
@@ -93,7 +98,7 @@ from road_band import (
 )
 
 from torchrr import ReconstructionPath
-from torchrr.experiments.config import window_lengths
+from torchrr.experiments.config import load_config, window_lengths
 from torchrr.experiments.runner import run_case
 from torchrr.functional import merge, mffe, unfold
 from torchrr.nn import PCR, SBTR
@@ -476,6 +481,8 @@ DISSERTATION = {
     (NONMINIMUM, "Spring disp.: ADA"): ("Table 5.21", (0.46, 2.05)),
     (NONMINIMUM, "Sprung disp.: ADA"): ("Table 5.23", (0.84, 0.95)),
     (ADA_STRIDE, "linear s=1"): ("Table 5.15", (0.11, 0.46, 0.86, 2.09)),
+    (ADA_STRIDE, "linear s=32"): ("Table 5.15", (2.13, 0.84, 1.96, 1.42)),
+    (ADA_STRIDE, "linear s=64"): ("Table 5.15", (4.90, 2.00, 7.27, 2.55)),
 }
 # The 50 Hz spring-deflection block merges of configs/nonminimum_phase.yaml as chosen, and
 # First at Table 5.22's window (T_w = 6 s) with every latent variable.
@@ -699,6 +706,8 @@ def selection_draws(
     cases: tuple[str, ...] = BLOCK_MERGES,
     draws: int = 80,
     rate: float | None = None,
+    full: bool = False,
+    workers: int | None = None,
 ) -> dict[str, dict[str, torch.Tensor]]:
     """Whole cases of a study at its config's rate (or ``rate``), search and refit as the
     runner does (:func:`~torchrr.experiments.runner.run_case`), on ``draws`` redraws of all
@@ -711,6 +720,10 @@ def selection_draws(
         cases: its cases.
         draws: redraws per case.
         rate: the rig's rate [Hz] instead of the config's (a side run's set-up).
+        full: the config's ``full:`` section (the dissertation's rate and grid) instead of
+            its default; not with ``rate``.
+        workers: processes that score each search's window configurations, as the
+            runner's ``--workers`` does (the results are the serial run's); ``None``: here.
 
     Each draw is summarised twice: with the validation MFFE of the final model, refit on
     training + validation (the runner's ``mffe``, as the tables of docs/results.md list it),
@@ -726,14 +739,24 @@ def selection_draws(
     """
     if draws < 2:
         raise ValueError(f"draws must be at least 2 (a fit of test on validation), got {draws}")
-    runs = config_at_rate(config, rate)["runs"]
+    if full and rate is not None:
+        raise ValueError("full takes the full section's rate; give full or rate, not both")
+    runs = (load_config(config, full=True) if full else config_at_rate(config, rate))["runs"]
+    with contextlib.ExitStack() as stack:
+        pool = None if workers is None else stack.enter_context(ProcessPoolExecutor(workers))
+        return _selection_draws(config, runs, cases, draws, pool)
+
+
+def _selection_draws(
+    config: str, runs: dict, cases: tuple[str, ...], draws: int, pool: Executor | None
+) -> dict[str, dict[str, torch.Tensor]]:
     found, ratios, search_ratios = {}, {}, {}
     for case in cases:
         table, numbers = DISSERTATION[config, case]
         reference = torch.tensor(numbers, dtype=torch.float64)
         windows, rows, searched, cells = [], [], [], []
         shipped, *redrawn = (
-            run_case(runs[case], signal_seed_offset=offset)
+            run_case(runs[case], signal_seed_offset=offset, executor=pool)
             for offset in (0, *map(_draw_seed, range(draws)))
         )
         for out in redrawn:
@@ -974,6 +997,9 @@ BLOCKS = {
     },
     "reading_draws_1khz": reading_draws,
     "reading_draws_ada_1khz": lambda: reading_draws((ADA_1KHZ,), draws=4),
+    "selection_draws_stride_1khz": lambda: selection_draws(
+        ADA_STRIDE, ("linear s=32", "linear s=64"), draws=8, full=True, workers=2
+    ),
     "selection_draws_ada": lambda: {
         **selection_draws(MAX_OVERLAP, ("ADA",)),
         **selection_draws(ADA_STRIDE, ("linear s=1",)),

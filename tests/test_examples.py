@@ -275,6 +275,33 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
     assert "First, val as searched, 3 draws" in out
 
 
+def test_selection_draws_full_runs_the_full_section_on_the_pool(at_root, monkeypatch):
+    """``full=True`` searches the config's ``full:`` cases (Table 5.14's 25 windows at
+    1 kHz), on a process pool when ``workers`` is given, and refuses a rate beside it."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    module = example("window_offsets")
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def first_run(run, signal_seed_offset, executor):
+        seen.append((run, signal_seed_offset, executor))
+        raise Stop
+
+    monkeypatch.setattr(module, "run_case", first_run)
+    with pytest.raises(Stop):
+        module.selection_draws(module.ADA_STRIDE, ("linear s=32",), draws=2, full=True, workers=1)
+    ((run, offset, pool),) = seen
+    full = load_config(module.ADA_STRIDE, full=True)["runs"]["linear s=32"]
+    assert run == full and offset == 0 and isinstance(pool, ProcessPoolExecutor)
+    assert run["rig"]["fs"] == 1000.0 and run["grid"]["strides"] == [32]
+    assert run["grid"]["window_lengths"] == {"start": 0.1, "stop": 6.0, "num": 25}
+    with pytest.raises(ValueError, match="not both"):
+        module.selection_draws(module.ADA_STRIDE, ("linear s=32",), full=True, rate=250.0)
+
+
 def test_print_draws_places_the_table_gap_among_the_draws(capsys):
     """The table's road-to-validation gap placed among the draws': four draws whose road
     error is 1-4 times their validation error; a gap of 2.5 lies above two of them (torch's
