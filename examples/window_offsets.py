@@ -793,6 +793,13 @@ def _selection_draws(
                     f"{percents(scores[same, :half].median(0).values)}, test "
                     f"{percents(scores[same, half:].median(0).values)}"
                 )
+        # Each draw's cell, so that a later split (e.g. ``split_scores``) can refit it.
+        for k, ((size, value), row, searched_row) in enumerate(zip(cells, rows, searched)):
+            print(
+                f"  seeds {_draw_seed(k)} on: T_w {windows[k]:.2f} s ({size} samples), "
+                f"latent {value:g}; val {percents(row[:half])} (in the search "
+                f"{percents(searched_row[:half])}), test {percents(row[half:])}"
+            )
         sensors = " / ".join(shipped["sensors"])
         _print_draws(case, sensors, scores, table, reference, 1.25)
         _print_draws(f"{case}, val as searched", sensors, search, table, reference, 1.25)

@@ -273,6 +273,10 @@ def test_selection_draws_refit_the_chosen_cell_as_the_runner_does(at_root, capsy
     assert "First, chosen T_w over 3 draws:" in out
     assert "the shipped draw chooses 3.48 s (val 12.18 / 10.59, in the search " in out
     assert "First, val as searched, 3 draws" in out
+    for k in range(3):
+        size, value = (int(v) for v in found["cell"][k])
+        assert f"  seeds {200 + 3 * k} on: T_w {size / 50.0:.2f} s ({size} samples), " in out
+        assert f"latent {value}; val {module.percents(found['scores'][k, :2].tolist())} (in" in out
 
 
 def test_selection_draws_full_runs_the_full_section_on_the_pool(at_root, monkeypatch):
