@@ -742,8 +742,7 @@ def selection_draws(
     if full and rate is not None:
         raise ValueError("full takes the full section's rate; give full or rate, not both")
     runs = (load_config(config, full=True) if full else config_at_rate(config, rate))["runs"]
-    with contextlib.ExitStack() as stack:
-        pool = None if workers is None else stack.enter_context(ProcessPoolExecutor(workers))
+    with contextlib.nullcontext() if workers is None else ProcessPoolExecutor(workers) as pool:
         return _selection_draws(config, runs, cases, draws, pool)
 
 
@@ -794,9 +793,11 @@ def _selection_draws(
                     f"{percents(scores[same, half:].median(0).values)}"
                 )
         # Each draw's cell, so that a later split (e.g. ``split_scores``) can refit it.
-        for k, ((size, value), row, searched_row) in enumerate(zip(cells, rows, searched)):
+        for k, (t_w, (size, value), row, searched_row) in enumerate(
+            zip(windows, cells, rows, searched)
+        ):
             print(
-                f"  seeds {_draw_seed(k)} on: T_w {windows[k]:.2f} s ({size} samples), "
+                f"  seeds {_draw_seed(k)} on: T_w {t_w:.2f} s ({size} samples), "
                 f"latent {value:g}; val {percents(row[:half])} (in the search "
                 f"{percents(searched_row[:half])}), test {percents(row[half:])}"
             )
