@@ -152,13 +152,17 @@ def config_at_rate(
     return validate(spec)
 
 
-def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCell:
+def fit_cell(
+    cell: Cell, edit: Callable[[dict], None] | None = None, signal_seed_offset: int = 0
+) -> FittedCell:
     """Refit ``cell`` on training (+ validation) as the runner does, from its config.
 
     Args:
         cell: the cell.
         edit: changes the config's raw mapping in place before it is validated (a side run
             with one setting changed); for cells with a ``rate`` only.
+        signal_seed_offset: added to every record's drive seed, as ``run_case``'s own
+            argument: a redraw of all three records that its search chose the cell on.
     """
     if edit is not None and cell.rate is None:
         raise ValueError("edit applies to the default config at a rate; give the cell a rate")
@@ -170,7 +174,7 @@ def fit_cell(cell: Cell, edit: Callable[[dict], None] | None = None) -> FittedCe
     fs = float(run["rig"]["fs"])
     systems = build_systems(run)
     dead = cell.longest + 2.0 / fs  # "auto": the grid's longest window plus two samples
-    sets = simulate_sets(run, systems, dead, 0, 0)
+    sets = simulate_sets(run, systems, dead, 0, signal_seed_offset)
     train, val = sets["train"], sets["val"]
     u_fit = [train["u"], val["u"]] if cell.refit else [train["u"]]
     z_fit = [train["z"], val["z"]] if cell.refit else [train["z"]]

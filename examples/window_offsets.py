@@ -58,7 +58,9 @@ and with the search's),
 ``selection_draws_first_250hz`` (the spring-deflection *First* case at 250 Hz, 40
 redraws), ``selection_draws_stride_1khz`` (the linear 32 and 64 ms ADA cases of
 ``configs/ada_stride.yaml --full``, Table 5.15 at 1 kHz on Table 5.14's 25 windows, 8
-redraws on two workers; about 73 minutes and 6 GB), ``selection_draws_ada`` (the 50 Hz
+redraws on two workers; about 73 minutes and 6 GB), ``selection_split_stride_1khz``
+(those searches again, each redraw's chosen cell then refit and split),
+``selection_draws_ada`` (the 50 Hz
 stride-1 ADA cases of Tables 5.11, 5.15, 5.21 and 5.23, 80 redraws),
 ``reading_draws_1khz`` (the ADA cells of Tables 5.21 and 5.23 at 1 kHz on 8 redraws, each
 refit as the final model and fitted on training alone),
@@ -70,7 +72,7 @@ tolerance), ``concatenated``
 ``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
 50 Hz refit with the validation record windowed as recorded).
 
-Run: ``python examples/window_offsets.py`` (about 335 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 435 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -131,6 +133,7 @@ def split_scores(
     edit: Callable[[dict], None] | None = None,
     sets: tuple[str, ...] = SETS,
     degree: int = 1,
+    signal_seed_offset: int = 0,
 ) -> dict[tuple, list[float]]:
     """Output MFFE ``[z_A'', dz]`` [%] of the drives of the module docstring, per set.
 
@@ -141,12 +144,13 @@ def split_scores(
         sets: the records to split (``"train"`` too: the training record itself).
         degree: 1 splits off each window's offset and ramp, 0 its offset alone (then
             :data:`DRIVES`' "offset and ramp" reads "offset").
+        signal_seed_offset: the records' redraw (see ``road_band.fit_cell``).
 
     Returns:
         ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
         :data:`DRIVES`, for ``cell.value`` and each of ``values``.
     """
-    fitted = fit_cell(cell, edit)
+    fitted = fit_cell(cell, edit, signal_seed_offset)
     spec = fitted.model.spec
     if fitted.model.drive_channels != 1:
         raise ValueError("the split is written for the single-drive quarter car")
@@ -813,6 +817,67 @@ def _selection_draws(
     return found
 
 
+def selection_split_stride_1khz(
+    cases: tuple[str, ...] = ("linear s=32", "linear s=64"), draws: int = 8
+) -> dict[str, dict[str, torch.Tensor]]:
+    """The linear strided ADA cases of ``ada_stride --full`` searched on ``draws`` redraws
+    (``selection_draws_stride_1khz``), then each draw's chosen cell refit as the runner does
+    and split (:func:`split_scores`): how much of every redraw's road error, not only the
+    shipped draw's, is each window's guessed offset and ramp. About 100 minutes and 6 GB.
+
+    Returns:
+        ``{case: {"model": (draws, 2 C), "corrected": (draws, 2 C)}}``: validation then test
+        output MFFE [%] of the model's drive and of the drive with only the guesses
+        corrected, per draw.
+    """
+    found = {}
+    for case in cases:
+        chosen = selection_draws(ADA_STRIDE, (case,), draws=draws, full=True, workers=2)[case]
+        stride = int(case.split("=")[1])
+        model, corrected = [], []
+        for k, row in enumerate(chosen["cell"]):
+            size, value = (int(v) for v in row)
+            cell = Cell(ADA_STRIDE, case, None, 6.0, size, STRUCTURED_SBTR, value, stride=stride)
+            split = split_scores(cell, signal_seed_offset=_draw_seed(k))
+            model.append([v for name in SETS for v in split[value, name, DRIVES[0]]])
+            corrected.append([v for name in SETS for v in split[value, name, DRIVES[1]]])
+        found[case] = {
+            "model": torch.tensor(model, dtype=torch.float64),
+            "corrected": torch.tensor(corrected, dtype=torch.float64),
+        }
+        _print_split_draws(case, chosen["scores"], **found[case])
+    return found
+
+
+def _print_split_draws(
+    case: str, searched: torch.Tensor, model: torch.Tensor, corrected: torch.Tensor
+) -> None:
+    """The redraws' split beside the dissertation's row: the refit repeats the search's
+    final model, and the corrected drive's road error at the draws' median and at the
+    dissertation's validation level."""
+    table, numbers = DISSERTATION[ADA_STRIDE, case]
+    reference = torch.tensor(numbers, dtype=torch.float64)
+    c = reference.numel() // 2
+    print(
+        f"{case}, {len(model)} redraws split: refit against the search's final model, largest "
+        f"difference {float((model - searched).abs().max()):.2g} points"
+    )
+    for label, rows in (("model", model), ("offset and ramp corrected", corrected)):
+        median = rows.median(0).values
+        print(
+            f"  {label}: median val {percents(median[:c])}, test {percents(median[c:])} "
+            f"({percents(median[c:] / reference[c:])} times {table}'s test), test "
+            f"{percents(rows[:, c:].min(0).values)} to {percents(rows[:, c:].max(0).values)}"
+        )
+    level = (model[:, :c] <= 1.25 * reference[:c]).all(1)
+    if level.any():
+        median = corrected[level, c:].median(0).values
+        print(
+            f"  {int(level.sum())} draws with val within 1.25 times {table}'s: corrected test "
+            f"median {percents(median)} ({percents(median / reference[c:])} times)"
+        )
+
+
 def _search_val(out: dict) -> list[float]:
     """The validation output MFFE [%] at which the search scored the chosen cell."""
     return [out["best"]["val_mffe"][s] for s in out["sensors"]]
@@ -1008,6 +1073,7 @@ BLOCKS = {
     "selection_draws_stride_1khz": lambda: selection_draws(
         ADA_STRIDE, ("linear s=32", "linear s=64"), draws=8, full=True, workers=2
     ),
+    "selection_split_stride_1khz": selection_split_stride_1khz,
     "selection_draws_ada": lambda: {
         **selection_draws(MAX_OVERLAP, ("ADA",)),
         **selection_draws(ADA_STRIDE, ("linear s=1",)),

@@ -306,6 +306,49 @@ def test_selection_draws_full_runs_the_full_section_on_the_pool(at_root, monkeyp
         module.selection_draws(module.ADA_STRIDE, ("linear s=32",), full=True, rate=250.0)
 
 
+def test_fit_cell_signal_seed_offset_is_the_runners_redraw(at_root):
+    """``fit_cell``'s ``signal_seed_offset`` redraws all three records as ``run_case``'s
+    does, the same records as the config edit that sets each seed (``_redraw``)."""
+    from torchrr.nn import SBTR
+
+    module = example("window_offsets")
+    cell = module.Cell(module.MAX_OVERLAP, "First", 50.0, 6.0, 60, SBTR(), 60)
+    offset = module.fit_cell(cell, signal_seed_offset=203)
+    edited = module.fit_cell(cell, functools.partial(module._redraw, seed=203))
+    shipped = module.fit_cell(cell)
+    for name in ("train", "val", "test"):
+        for key in ("u", "z"):
+            assert torch.equal(offset.sets[name][key], edited.sets[name][key])
+        assert not torch.equal(offset.sets[name]["u"], shipped.sets[name]["u"])
+
+
+def test_print_split_draws_summarises_the_corrected_redraws(capsys):
+    """The redraws' split against Table 5.15's linear 32 ms row (val 2.13 / 0.84, test
+    1.96 / 1.42): the refit's largest difference from the search, the medians (torch's:
+    the lower middle value) and the draws whose model validates within 1.25 times it."""
+    module = example("window_offsets")
+    model = torch.tensor(
+        [[2.0, 0.9, 4.0, 3.0], [5.0, 2.0, 8.0, 6.0], [1.0, 0.5, 2.0, 2.0]], dtype=torch.float64
+    )
+    searched = model.clone()
+    searched[1, 3] += 0.01
+    corrected = torch.tensor(
+        [[1.0, 0.4, 1.96, 1.42], [2.0, 1.0, 3.92, 2.84], [0.5, 0.2, 0.98, 0.71]],
+        dtype=torch.float64,
+    )
+    module._print_split_draws("linear s=32", searched, model, corrected)
+    assert capsys.readouterr().out.splitlines() == [
+        "linear s=32, 3 redraws split: refit against the search's final model, largest "
+        "difference 0.01 points",
+        "  model: median val 2.00 / 0.90, test 4.00 / 3.00 (2.04 / 2.11 times Table 5.15's "
+        "test), test 2.00 / 2.00 to 8.00 / 6.00",
+        "  offset and ramp corrected: median val 1.00 / 0.40, test 1.96 / 1.42 (1.00 / 1.00 "
+        "times Table 5.15's test), test 0.98 / 0.71 to 3.92 / 2.84",
+        "  2 draws with val within 1.25 times Table 5.15's: corrected test median 0.98 / 0.71 "
+        "(0.50 / 0.50 times)",
+    ]
+
+
 def test_print_draws_places_the_table_gap_among_the_draws(capsys):
     """The table's road-to-validation gap placed among the draws': four draws whose road
     error is 1-4 times their validation error; a gap of 2.5 lies above two of them (torch's
