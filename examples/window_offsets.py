@@ -72,7 +72,7 @@ tolerance), ``concatenated``
 ``validation_padding`` (Table 5.8's strided Middle at 1 kHz and Table 5.11's Middle at
 50 Hz refit with the validation record windowed as recorded).
 
-Run: ``python examples/window_offsets.py`` (about 435 minutes on 2 cores), or name a block:
+Run: ``python examples/window_offsets.py`` (about 410 minutes on 2 cores), or name a block:
 ``python examples/window_offsets.py merges``.
 """
 
@@ -823,7 +823,7 @@ def selection_split_stride_1khz(
     """The linear strided ADA cases of ``ada_stride --full`` searched on ``draws`` redraws
     (``selection_draws_stride_1khz``), then each draw's chosen cell refit as the runner does
     and split (:func:`split_scores`): how much of every redraw's road error, not only the
-    shipped draw's, is each window's guessed offset and ramp. About 100 minutes and 6 GB.
+    shipped draw's, is each window's guessed offset and ramp. About 75 minutes and 11 GB.
 
     Returns:
         ``{case: {"model": (draws, 2 C), "corrected": (draws, 2 C)}}``: validation then test
