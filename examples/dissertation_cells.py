@@ -11,7 +11,10 @@ picked; if not, it is not the selection.
 Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
 road deflects the spring by a sixth of the training drive).
 
-Run: ``python examples/dissertation_cells.py`` (about 9 minutes on 2 cores), or name blocks:
+The ``fir_draws`` block asks the complementary question for the open FIR rows: their chosen
+cells refit on 8 redraws of all three records, is the gap the draw?
+
+Run: ``python examples/dissertation_cells.py`` (about 17 minutes on 2 cores), or name blocks:
 ``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
 5.16's linear cells at 32 and 64 ms (1 kHz); ``max_overlap`` scores the First and Last cells
 that the full grid of Table 5.10 chose at 1 kHz (Table 5.12's own need more latent variables
@@ -24,7 +27,7 @@ import math
 import sys
 
 import torch
-from _blocks import run_blocks
+from _blocks import print_draws, run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -58,15 +61,18 @@ def recordings(
     longest: float,
     padded: list[str] | None = None,
     scales: tuple[float, ...] = (1.0,),
+    signal_seed_offset: int = 0,
 ) -> tuple[dict, object, dict, dict[float, tuple[torch.Tensor, torch.Tensor]]]:
     """One case of a ``--full`` config recorded as the runner records it (dead time: the
-    longest window plus two samples; ``padded`` overrides ``signals.padded``), and its test
-    road scaled by each of ``scales``: ``(run, systems, sets, {k: (u, z)})``."""
+    longest window plus two samples; ``padded`` overrides ``signals.padded``; drive seeds
+    shifted by ``signal_seed_offset``, as ``run_case``'s), and its test road scaled by each of
+    ``scales``: ``(run, systems, sets, {k: (u, z)})``."""
     run = dict(load_config(config, full=True)["runs"][case])
     if padded is not None:
         run["signals"] = dict(run["signals"], padded=padded)
     systems = build_systems(run)
-    sets = simulate_sets(run, systems, longest + 2.0 / float(run["rig"]["fs"]), 0, 0)
+    dead = longest + 2.0 / float(run["rig"]["fs"])
+    sets = simulate_sets(run, systems, dead, 0, signal_seed_offset)
     test = sets["test"]
     roads = {}
     for k in scales:
@@ -91,6 +97,7 @@ def compare(
     refit: bool = True,
     scales: tuple[float, ...] = (1.0,),
     stride: int = 1,
+    signal_seed_offset: int = 0,
 ) -> dict[str, dict[str, list[float]]]:
     """Score each ``(label, T_w [s], regressor, value)`` cell of one case of a ``--full`` config.
 
@@ -104,6 +111,7 @@ def compare(
             training set alone (``refit: train``).
         scales: test road scales k.
         stride: the window stride in samples (ADA merges strided windows).
+        signal_seed_offset: redraws all three records (see :func:`recordings`).
 
     Each cell is merged as its case's grid merges (its first merge).
 
@@ -111,7 +119,9 @@ def compare(
         ``{label: {"val": [z_A'', dz], "test k=..": [z_A'', dz]}}`` in percent; the
         validation score is out of sample only with ``refit=False``.
     """
-    run, systems, sets, roads = recordings(config, case, longest, padded, scales)
+    run, systems, sets, roads = recordings(
+        config, case, longest, padded, scales, signal_seed_offset
+    )
     fs, merge = float(run["rig"]["fs"]), run["grid"]["merges"][0]
     train, val, test = sets["train"], sets["val"], sets["test"]
     u_fit = [train["u"], val["u"]] if refit else [train["u"]]
@@ -147,6 +157,56 @@ def fir() -> None:
     compare(config, "nonlinear FIR-T", cells, longest=FIR_DEAD, scales=nonlinear)
     cells = [("ours", on_grid(5.20), difference, 25.9), *theirs(on_grid(7.63), difference, 4.79e-2)]
     compare(config, "nonlinear FIR-DT", cells, longest=FIR_DEAD, scales=nonlinear)
+
+
+# The open FIR rows of Table 7.12 at the cells our validation chose (the linear ones with the
+# padded training record, as in fir()): (T_w [s], regressor, alpha, padded, road scales,
+# Table 7.12's validation then test [z_A'', dz] [%]).
+PADDED, DT = ["train", "val", "test"], FIRDifferenceTriangular
+FIR_OPEN_CELLS = {
+    "linear FIR-RR": (10.78, FIRRidge, 11.3, PADDED, (1.0,), (1.63, 0.35, 0.91, 1.13)),
+    "linear FIR-DT": (12.0, DT, 11.3, PADDED, (1.0,), (1.48, 1.81, 3.08, 3.16)),
+    "nonlinear FIR-T": (4.47, FIRTriangular, 0.0757, None, (1.0, 4.0), (2.34, 1.60, 17.56, 13.44)),
+    "nonlinear FIR-DT": (5.20, DT, 25.9, None, (1.0, 4.0), (4.71, 3.60, 5.41, 4.89)),
+}
+
+
+def fir_draws(
+    cases: tuple[str, ...] = tuple(FIR_OPEN_CELLS), draws: int = 8
+) -> dict[str, dict[float, torch.Tensor]]:
+    """Each open FIR row's chosen cell (:data:`FIR_OPEN_CELLS`) refit as the runner does on
+    ``draws`` redraws of all three records (signal seeds ``200 + 3 k`` on, those of
+    ``window_offsets.py``'s redraws), the nonlinear ones scored on the road at k = 1 and 4
+    (note (a) of docs/results.md): is the row's gap the draw? About 8 minutes.
+
+    Returns:
+        ``{case: {k: (draws, 4)}}``: validation then test ``[z_A'', dz]`` [%] per draw.
+    """
+    config, found = "configs/fir_comparison.yaml", {}
+    for case in cases:
+        window, regressor, alpha, padded, scales, numbers = FIR_OPEN_CELLS[case]
+        rows = {k: [] for k in scales}
+        for j in range(draws):
+            seed = 200 + 3 * j
+            fresh = regressor(decomposition="structured")
+            cell = [(f"seeds {seed} on", on_grid(window), fresh, alpha)]
+            (scores,) = compare(
+                config,
+                case,
+                cell,
+                longest=FIR_DEAD,
+                padded=padded,
+                scales=scales,
+                signal_seed_offset=seed,
+            ).values()
+            for k in scales:
+                rows[k].append(scores["val"] + scores[f"test k={k:g}"])
+        reference = torch.tensor(numbers, dtype=torch.float64)
+        found[case] = {k: torch.tensor(r, dtype=torch.float64) for k, r in rows.items()}
+        for k, scores in found[case].items():
+            label = case if len(scales) == 1 else f"{case}, road at k = {k:g}"
+            print_draws(label, "sprung_acc / spring_defl", scores, "Table 7.12", reference, 1.25)
+    return found
 
 
 def mismatch() -> None:
@@ -216,6 +276,7 @@ def max_overlap() -> None:
 
 BLOCKS = {
     "fir": fir,
+    "fir_draws": fir_draws,
     "mismatch": mismatch,
     "illustrative": illustrative,
     "stride": stride,

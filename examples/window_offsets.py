@@ -81,14 +81,13 @@ from __future__ import annotations
 import contextlib
 import copy
 import functools
-import math
 import sys
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
 import torch
-from _blocks import percents, run_blocks
+from _blocks import percents, print_draws, run_blocks
 from road_band import (
     ADA_50HZ,
     CELLS,
@@ -564,7 +563,7 @@ def joint_draws(
         label = f"{cell.case} ({cell.size} samples)"
         found[label] = torch.tensor(rows, dtype=torch.float64)
         sensors = " / ".join(fitted.systems.sensors)
-        _print_draws(label, sensors, found[label], table, reference, near)
+        print_draws(label, sensors, found[label], table, reference, near)
         ratios.setdefault(cell.size, {})[cell.case] = found[label] / reference
     # One draw serves every merge of a table: can one of ours give all its rows at once?
     for size, by_case in ratios.items():
@@ -618,7 +617,7 @@ def draws_1khz_merges(draws: int = 8) -> dict[str, torch.Tensor]:
         reference = torch.tensor(numbers, dtype=torch.float64)
         label = f"{case} at {MIDDLE_1KHZ_AT_RATE.rate:g} Hz ({MIDDLE_1KHZ_AT_RATE.size} samples)"
         found[label] = high[case] = torch.tensor(scores, dtype=torch.float64)
-        _print_draws(label, sensors, high[case], table, reference, near=1.25)
+        print_draws(label, sensors, high[case], table, reference, near=1.25)
         _print_rates(case, found[f"{case} ({at_50hz[case].size} samples)"], high[case])
         ratios[case] = high[case] / reference
     _print_one_draw_for_all(f"{MIDDLE_1KHZ_AT_RATE.size}-sample cell", high, ratios)
@@ -661,8 +660,8 @@ def reading_draws(
             "search": torch.tensor(search_rows, dtype=torch.float64),
         }
         label = f"{cell.case} at {cell.rate:g} Hz ({cell.size} samples)"
-        _print_draws(label, sensors, rows["final"], table, reference, near=1.25)
-        _print_draws(
+        print_draws(label, sensors, rows["final"], table, reference, near=1.25)
+        print_draws(
             f"{label}, val fitted on training alone",
             sensors,
             rows["search"],
@@ -806,8 +805,8 @@ def _selection_draws(
                 f"{percents(searched_row[:half])}), test {percents(row[half:])}"
             )
         sensors = " / ".join(shipped["sensors"])
-        _print_draws(case, sensors, scores, table, reference, 1.25)
-        _print_draws(f"{case}, val as searched", sensors, search, table, reference, 1.25)
+        print_draws(case, sensors, scores, table, reference, 1.25)
+        print_draws(f"{case}, val as searched", sensors, search, table, reference, 1.25)
     if len(cases) > 1:
         for label, key, against in (
             ("chosen cell", "scores", ratios),
@@ -895,46 +894,6 @@ def _draw_seed(k: int) -> int:
 def _redraw(spec: dict, seed: int) -> None:
     for offset, name in enumerate(("train", "val", "test")):
         spec["signals"][name]["seed"] = seed + offset
-
-
-def _print_draws(
-    label: str, sensors: str, scores: torch.Tensor, table: str, reference: torch.Tensor, near: float
-) -> None:
-    c = scores.shape[1] // 2
-    val, test = scores[:, :c], scores[:, c:]
-    print(
-        f"{label}, {len(scores)} draws, {sensors} [%]: median val "
-        f"{percents(val.median(0).values)}, test {percents(test.median(0).values)}; {table} "
-        f"val {percents(reference[:c])}, test {percents(reference[c:])}, at percentile "
-        f"{percents(100 * (scores <= reference).double().mean(0), '.0f')} of ours"
-    )
-    # A test of which validation the table lists that needs no matching of draws on their
-    # level: where its road-to-validation gap lies among the draws'.
-    gap, table_gap = test / val, reference[c:] / reference[:c]
-    print(
-        f"  test / val, median of the draws: {percents(gap.median(0).values)}; "
-        f"{table}: {percents(table_gap)}, at percentile "
-        f"{percents(100 * (gap <= table_gap).double().mean(0), '.0f')} of ours"
-    )
-    within = int((scores <= 1.5 * reference).all(1).sum())
-    print(f"  {within} of {len(scores)} draws within 1.5 times {table} on validation and road")
-    chosen = (val <= near * reference[:c]).all(1)
-    if chosen.any():
-        median = test[chosen].median(0).values
-        print(
-            f"  {int(chosen.sum())} draws with val within {near:g} times {table}'s: test "
-            f"{percents(test[chosen].min(0).values)} to {percents(test[chosen].max(0).values)}, "
-            f"median {percents(median)} ({percents(median / reference[c:])} times {table})"
-        )
-    logs = scores.log().numpy()
-    for i, sensor in enumerate(sensors.split(" / ")):
-        slope, icept = np.polyfit(logs[:, i], logs[:, c + i], 1)
-        at = math.exp(icept + slope * math.log(float(reference[i])))
-        r = np.corrcoef(logs[:, i], logs[:, c + i])[0, 1]
-        print(
-            f"  {sensor}: log test = {slope:.2f} log val + c (r = {r:.2f}); at {table}'s "
-            f"val {at:.2f} % ({at / float(reference[c + i]):.2f} times its test)"
-        )
 
 
 def solver(cells: tuple[Cell, ...] = MAX_OVERLAP_CELLS[:4]) -> dict[str, dict]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import importlib.util
 import math
@@ -322,6 +323,25 @@ def test_fit_cell_signal_seed_offset_is_the_runners_redraw(at_root):
         assert not torch.equal(offset.sets[name]["u"], shipped.sets[name]["u"])
 
 
+def test_dissertation_cells_recordings_redraw_every_record_by_the_seed_offset(at_root):
+    """``recordings``' ``signal_seed_offset`` gives the records of the config with every
+    signal seed shifted by it (``fir_draws``' redraws), and 0 the shipped records."""
+    from torchrr.experiments.runner import build_systems, simulate_sets
+
+    module = example("dissertation_cells")
+    config, case = "configs/fir_comparison.yaml", "nonlinear FIR-DT"
+    _, _, shipped, _ = module.recordings(config, case, 2.0)
+    run, systems, redrawn, _ = module.recordings(config, case, 2.0, signal_seed_offset=203)
+    shifted = copy.deepcopy(run)
+    for name in ("train", "val", "test"):
+        shifted["signals"][name]["seed"] += 203
+    edited = simulate_sets(shifted, build_systems(shifted), 2.0 + 2.0 / run["rig"]["fs"], 0, 0)
+    for name in ("train", "val", "test"):
+        assert torch.equal(redrawn[name]["u"], edited[name]["u"])
+        assert torch.equal(redrawn[name]["z"], edited[name]["z"])
+        assert not torch.equal(redrawn[name]["u"], shipped[name]["u"])
+
+
 def test_print_split_draws_summarises_the_corrected_redraws(capsys):
     """The redraws' split against Table 5.15's linear 32 ms row (val 2.13 / 0.84, test
     1.96 / 1.42): the refit's largest difference from the search, the medians (torch's:
@@ -356,7 +376,7 @@ def test_print_draws_places_the_table_gap_among_the_draws(capsys):
     module = example("window_offsets")
     scores = torch.tensor([[1.0, 1.0], [2.0, 4.0], [4.0, 12.0], [8.0, 32.0]], dtype=torch.float64)
     reference = torch.tensor([2.0, 5.0], dtype=torch.float64)
-    module._print_draws("Case", "spring_defl", scores, "Table X", reference, 1.25)
+    module.print_draws("Case", "spring_defl", scores, "Table X", reference, 1.25)
     gap = next(line for line in capsys.readouterr().out.splitlines() if "test / val" in line)
     assert gap == (
         "  test / val, median of the draws: 2.00; Table X: 2.50, at percentile 50 of ours"
