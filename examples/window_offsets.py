@@ -849,17 +849,17 @@ def selection_split_stride_1khz(
 
 
 def _print_split_draws(
-    case: str, searched: torch.Tensor, model: torch.Tensor, corrected: torch.Tensor
+    case: str, final: torch.Tensor, model: torch.Tensor, corrected: torch.Tensor
 ) -> None:
-    """The redraws' split beside the dissertation's row: the refit repeats the search's
-    final model, and the corrected drive's road error at the draws' median and at the
-    dissertation's validation level."""
+    """The redraws' split beside the dissertation's row: how far the split's refit is from
+    the runner's final model (``final``, the same rows), and the corrected drive's road
+    error at the draws' median and at the dissertation's validation level."""
     table, numbers = DISSERTATION[ADA_STRIDE, case]
     reference = torch.tensor(numbers, dtype=torch.float64)
     c = reference.numel() // 2
     print(
-        f"{case}, {len(model)} redraws split: refit against the search's final model, largest "
-        f"difference {float((model - searched).abs().max()):.2g} points"
+        f"{case}, {len(model)} redraws split: refit against the runner's final model, largest "
+        f"difference {float((model - final).abs().max()):.2g} points"
     )
     for label, rows in (("model", model), ("offset and ramp corrected", corrected)):
         median = rows.median(0).values

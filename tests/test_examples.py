@@ -344,21 +344,21 @@ def test_dissertation_cells_recordings_redraw_every_record_by_the_seed_offset(at
 
 def test_print_split_draws_summarises_the_corrected_redraws(capsys):
     """The redraws' split against Table 5.15's linear 32 ms row (val 2.13 / 0.84, test
-    1.96 / 1.42): the refit's largest difference from the search, the medians (torch's:
+    1.96 / 1.42): the refit's largest difference from the runner's, the medians (torch's:
     the lower middle value) and the draws whose model validates within 1.25 times it."""
     module = example("window_offsets")
     model = torch.tensor(
         [[2.0, 0.9, 4.0, 3.0], [5.0, 2.0, 8.0, 6.0], [1.0, 0.5, 2.0, 2.0]], dtype=torch.float64
     )
-    searched = model.clone()
-    searched[1, 3] += 0.01
+    final = model.clone()
+    final[1, 3] += 0.01
     corrected = torch.tensor(
         [[1.0, 0.4, 1.96, 1.42], [2.0, 1.0, 3.92, 2.84], [0.5, 0.2, 0.98, 0.71]],
         dtype=torch.float64,
     )
-    module._print_split_draws("linear s=32", searched, model, corrected)
+    module._print_split_draws("linear s=32", final, model, corrected)
     assert capsys.readouterr().out.splitlines() == [
-        "linear s=32, 3 redraws split: refit against the search's final model, largest "
+        "linear s=32, 3 redraws split: refit against the runner's final model, largest "
         "difference 0.01 points",
         "  model: median val 2.00 / 0.90, test 4.00 / 3.00 (2.04 / 2.11 times Table 5.15's "
         "test), test 2.00 / 2.00 to 8.00 / 6.00",
