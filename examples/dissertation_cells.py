@@ -11,10 +11,10 @@ picked; if not, it is not the selection.
 Nonlinear rows are also scored on the road scaled by k = 4 (note (a) of docs/results.md: our
 road deflects the spring by a sixth of the training drive).
 
-The ``fir_draws`` block asks the complementary question for the open FIR rows: their chosen
-cells refit on 8 redraws of all three records, is the gap the draw?
+The ``fir_draws`` block asks the complementary question for the open FIR rows of Tables 7.12
+and 7.15: their chosen cells refit on 8 redraws of all three records, is the gap the draw?
 
-Run: ``python examples/dissertation_cells.py`` (about 17 minutes on 2 cores), or name blocks:
+Run: ``python examples/dissertation_cells.py`` (about 19 minutes on 2 cores), or name blocks:
 ``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
 5.16's linear cells at 32 and 64 ms (1 kHz); ``max_overlap`` scores the First and Last cells
 that the full grid of Table 5.10 chose at 1 kHz (Table 5.12's own need more latent variables
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import NamedTuple
 
 import torch
 from _blocks import print_draws, run_blocks
@@ -159,15 +160,54 @@ def fir() -> None:
     compare(config, "nonlinear FIR-DT", cells, longest=FIR_DEAD, scales=nonlinear)
 
 
-# The open FIR rows of Table 7.12 at the cells our validation chose (the linear ones with the
-# padded training record, as in fir()): (T_w [s], regressor, alpha, padded, road scales,
-# Table 7.12's validation then test [z_A'', dz] [%]).
-PADDED, DT = ["train", "val", "test"], FIRDifferenceTriangular
+class OpenFIRCell(NamedTuple):
+    """An open FIR row at the cell our validation chose, beside the dissertation's row."""
+
+    config: str
+    window: float  # T_w [s]
+    regressor: type[torch.nn.Module]
+    alpha: float
+    table: str
+    reference: tuple[float, ...]  # its validation then test [z_A'', dz] [%]
+    padded: list[str] | None = None  # None: the config's
+    scales: tuple[float, ...] = (1.0,)  # road amplitudes k
+    refit: bool = True  # on train + val, else on the (lab) training set alone
+
+
+# Table 7.12's open FIR rows (the linear ones with the padded training record, as in fir())
+# and Table 7.15's FIR-DT on the full grid's cell.
+FIR, PADDED, NONLINEAR = "configs/fir_comparison.yaml", ["train", "val", "test"], (1.0, 4.0)
 FIR_OPEN_CELLS = {
-    "linear FIR-RR": (10.78, FIRRidge, 11.3, PADDED, (1.0,), (1.63, 0.35, 0.91, 1.13)),
-    "linear FIR-DT": (12.0, DT, 11.3, PADDED, (1.0,), (1.48, 1.81, 3.08, 3.16)),
-    "nonlinear FIR-T": (4.47, FIRTriangular, 0.0757, None, (1.0, 4.0), (2.34, 1.60, 17.56, 13.44)),
-    "nonlinear FIR-DT": (5.20, DT, 25.9, None, (1.0, 4.0), (4.71, 3.60, 5.41, 4.89)),
+    "linear FIR-RR": OpenFIRCell(
+        FIR, 10.78, FIRRidge, 11.3, "Table 7.12", (1.63, 0.35, 0.91, 1.13), PADDED
+    ),
+    "linear FIR-DT": OpenFIRCell(
+        FIR, 12.0, FIRDifferenceTriangular, 11.3, "Table 7.12", (1.48, 1.81, 3.08, 3.16), PADDED
+    ),
+    "nonlinear FIR-T": OpenFIRCell(
+        FIR, 4.47, FIRTriangular, 0.0757, "Table 7.12", (2.34, 1.60, 17.56, 13.44), None, NONLINEAR
+    ),
+    "nonlinear FIR-DT": OpenFIRCell(
+        FIR,
+        5.20,
+        FIRDifferenceTriangular,
+        25.9,
+        "Table 7.12",
+        (4.71, 3.60, 5.41, 4.89),
+        None,
+        NONLINEAR,
+    ),
+    "FIR-DT": OpenFIRCell(
+        "configs/illustrative_case.yaml",
+        1.80,
+        FIRDifferenceTriangular,
+        25.9,
+        "Table 7.15",
+        (14.91, 11.58, 15.53, 14.41),
+        None,
+        NONLINEAR,
+        refit=False,
+    ),
 }
 
 
@@ -177,35 +217,35 @@ def fir_draws(
     """Each open FIR row's chosen cell (:data:`FIR_OPEN_CELLS`) refit as the runner does on
     ``draws`` redraws of all three records (signal seeds ``200 + 3 k`` on, those of
     ``window_offsets.py``'s redraws), the nonlinear ones scored on the road at k = 1 and 4
-    (note (a) of docs/results.md): is the row's gap the draw? About 8 minutes.
+    (note (a) of docs/results.md): is the row's gap the draw? About 10 minutes.
 
     Returns:
         ``{case: {k: (draws, 4)}}``: validation then test ``[z_A'', dz]`` [%] per draw.
     """
-    config, found = "configs/fir_comparison.yaml", {}
+    found = {}
     for case in cases:
-        window, regressor, alpha, padded, scales, numbers = FIR_OPEN_CELLS[case]
-        rows = {k: [] for k in scales}
+        cell = FIR_OPEN_CELLS[case]
+        rows = {k: [] for k in cell.scales}
         for j in range(draws):
             seed = 200 + 3 * j
-            fresh = regressor(decomposition="structured")
-            cell = [(f"seeds {seed} on", on_grid(window), fresh, alpha)]
+            fresh = cell.regressor(decomposition="structured")
             (scores,) = compare(
-                config,
+                cell.config,
                 case,
-                cell,
+                [(f"seeds {seed} on", on_grid(cell.window), fresh, cell.alpha)],
                 longest=FIR_DEAD,
-                padded=padded,
-                scales=scales,
+                padded=cell.padded,
+                refit=cell.refit,
+                scales=cell.scales,
                 signal_seed_offset=seed,
             ).values()
-            for k in scales:
+            for k in cell.scales:
                 rows[k].append(scores["val"] + scores[f"test k={k:g}"])
-        reference = torch.tensor(numbers, dtype=torch.float64)
+        reference = torch.tensor(cell.reference, dtype=torch.float64)
         found[case] = {k: torch.tensor(r, dtype=torch.float64) for k, r in rows.items()}
         for k, scores in found[case].items():
-            label = case if len(scales) == 1 else f"{case}, road at k = {k:g}"
-            print_draws(label, "sprung_acc / spring_defl", scores, "Table 7.12", reference, 1.25)
+            label = case if len(cell.scales) == 1 else f"{case}, road at k = {k:g}"
+            print_draws(label, "sprung_acc / spring_defl", scores, cell.table, reference, 1.25)
     return found
 
 
