@@ -14,7 +14,9 @@ road deflects the spring by a sixth of the training drive).
 The ``fir_draws`` block asks the complementary question for the open FIR rows of Tables 7.12
 and 7.15: their chosen cells refit on 8 redraws of all three records, is the gap the draw?
 
-Run: ``python examples/dissertation_cells.py`` (about 19 minutes on 2 cores), or name blocks:
+``fir_route`` fits linear FIR-DT's two cells by both decompositions.
+
+Run: ``python examples/dissertation_cells.py`` (about 23 minutes on 2 cores), or name blocks:
 ``python examples/dissertation_cells.py fir mismatch``. The ``stride`` block compares Table
 5.16's linear cells at 32 and 64 ms (1 kHz); ``max_overlap`` scores the First and Last cells
 that the full grid of Table 5.10 chose at 1 kHz (Table 5.12's own need more latent variables
@@ -249,6 +251,19 @@ def fir_draws(
     return found
 
 
+def fir_route() -> None:
+    # Linear FIR-DT (padded) at our cell and at Table 7.13's, decomposed by the structured
+    # route (eigh of the standard form's Gram) and by the SVD of the standard-form windows:
+    # is its validation error the decomposition's accuracy at the smallest alpha?
+    padded = ["train", "val", "test"]
+    cells = [
+        (f"{label}, {route}", on_grid(window), FIRDifferenceTriangular(decomposition=route), alpha)
+        for label, window, alpha in (("ours", 12.0, 11.3), ("diss.", 8.11, math.sqrt(1.04e-9)))
+        for route in ("structured", "svd")
+    ]
+    compare(FIR, "linear FIR-DT", cells, longest=FIR_DEAD, padded=padded)
+
+
 def mismatch() -> None:
     # Table 7.10's nonlinear m = 20 Real. RR constant beside ours (configs/mismatch.yaml
     # --full, T_w = 5.5 s), refit on the lab training set alone as the runner does.
@@ -317,6 +332,7 @@ def max_overlap() -> None:
 BLOCKS = {
     "fir": fir,
     "fir_draws": fir_draws,
+    "fir_route": fir_route,
     "mismatch": mismatch,
     "illustrative": illustrative,
     "stride": stride,
