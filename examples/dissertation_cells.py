@@ -143,25 +143,6 @@ def compare(
     return results
 
 
-def fir() -> None:
-    # Table 7.13's cells beside ours (configs/fir_comparison.yaml --full). The linear cases
-    # with the padded training record of docs/results.md's side run, where only FIR-RR's
-    # z_A'' and FIR-DT stay open.
-    config, nonlinear = "configs/fir_comparison.yaml", (1.0, 4.0)
-    ridge = FIRRidge(decomposition="structured")
-    triangular = FIRTriangular(decomposition="structured")
-    difference = FIRDifferenceTriangular(decomposition="structured")
-    padded = ["train", "val", "test"]
-    cells = [("ours", on_grid(10.78), ridge, 11.3), *theirs(on_grid(12.0), ridge, 11.80)]
-    compare(config, "linear FIR-RR", cells, longest=FIR_DEAD, padded=padded)
-    cells = [("ours", on_grid(12.0), difference, 11.3), *theirs(on_grid(8.11), difference, 1.04e-9)]
-    compare(config, "linear FIR-DT", cells, longest=FIR_DEAD, padded=padded)
-    cells = [("ours", on_grid(4.47), triangular, 0.0757), *theirs(on_grid(4.47), triangular, 0.480)]
-    compare(config, "nonlinear FIR-T", cells, longest=FIR_DEAD, scales=nonlinear)
-    cells = [("ours", on_grid(5.20), difference, 25.9), *theirs(on_grid(7.63), difference, 4.79e-2)]
-    compare(config, "nonlinear FIR-DT", cells, longest=FIR_DEAD, scales=nonlinear)
-
-
 class OpenFIRCell(NamedTuple):
     """An open FIR row at the cell our validation chose, beside the dissertation's row."""
 
@@ -213,6 +194,29 @@ FIR_OPEN_CELLS = {
 }
 
 
+# Table 7.13's cells (T_w [s], alpha as printed) of the open FIR rows.
+TABLE_7_13 = {
+    "linear FIR-RR": (12.0, 11.80),
+    "linear FIR-DT": (8.11, 1.04e-9),
+    "nonlinear FIR-T": (4.47, 0.480),
+    "nonlinear FIR-DT": (7.63, 4.79e-2),
+}
+
+
+def fir() -> None:
+    # Table 7.13's cells beside ours (configs/fir_comparison.yaml --full). The linear cases
+    # with the padded training record of docs/results.md's side run, where only FIR-RR's
+    # z_A'' and FIR-DT stay open.
+    for case, (window, alpha) in TABLE_7_13.items():
+        ours = FIR_OPEN_CELLS[case]
+        regressor = ours.regressor(decomposition="structured")
+        cells = [
+            ("ours", on_grid(ours.window), regressor, ours.alpha),
+            *theirs(on_grid(window), regressor, alpha),
+        ]
+        compare(ours.config, case, cells, longest=FIR_DEAD, padded=ours.padded, scales=ours.scales)
+
+
 def fir_draws(
     cases: tuple[str, ...] = tuple(FIR_OPEN_CELLS), draws: int = 8
 ) -> dict[str, dict[float, torch.Tensor]]:
@@ -255,13 +259,15 @@ def fir_route() -> None:
     # Linear FIR-DT (padded) at our cell and at Table 7.13's, decomposed by the structured
     # route (eigh of the standard form's Gram) and by the SVD of the standard-form windows:
     # is its validation error the decomposition's accuracy at the smallest alpha?
-    padded = ["train", "val", "test"]
+    case = "linear FIR-DT"
+    ours, (window, alpha) = FIR_OPEN_CELLS[case], TABLE_7_13[case]
+    pairs = (("ours", ours.window, ours.alpha), ("diss.", window, math.sqrt(alpha)))
     cells = [
-        (f"{label}, {route}", on_grid(window), FIRDifferenceTriangular(decomposition=route), alpha)
-        for label, window, alpha in (("ours", 12.0, 11.3), ("diss.", 8.11, math.sqrt(1.04e-9)))
+        (f"{label}, {route}", on_grid(at), FIRDifferenceTriangular(decomposition=route), value)
+        for label, at, value in pairs
         for route in ("structured", "svd")
     ]
-    compare(FIR, "linear FIR-DT", cells, longest=FIR_DEAD, padded=padded)
+    compare(ours.config, case, cells, longest=FIR_DEAD, padded=ours.padded)
 
 
 def mismatch() -> None:
