@@ -12,8 +12,9 @@ A third block repeats the 1 kHz cell on the linear car (fitted on the training r
 alone), on which the amplitude cannot matter. Then the nonlinear FIR cells of the FIR study,
 three cells of the 250 Hz stride study (``configs/ada_stride_nonlinear.yaml``, strides of 4,
 16 and 64 ms) and the nonlinear stride cells at 1 kHz (``stride_1khz``: two side runs' cells at
-8 and 16 ms, and the cells ``ada_stride_nonlinear --full`` chose at 8 to 64 ms), the
-chapter-7 cells
+8 and 16 ms, and the cells ``ada_stride_nonlinear --full`` chose at 8 to 64 ms;
+``stride_2ms_1khz``: its 2 ms case's cell from a side run on three windows, also split by its
+guessed offsets and ramps as ``window_offsets.py`` splits), the chapter-7 cells
 of ``configs/noise.yaml --full`` (350 Hz, the test targets recorded with the same noise, eta %
 of the scaled signal) and ``configs/mismatch.yaml --full`` (350 Hz, test targets from the
 real-world system, the drive played on the lab rig), and the cells of the illustrative case
@@ -30,7 +31,13 @@ import sys
 
 from _blocks import run_blocks
 from road_band import STRUCTURED_SBTR, Cell, fit_cell
-from window_offsets import NONLINEAR_STRIDE_1KHZ_CELLS, NONLINEAR_STRIDE_FULL_CELLS
+from window_offsets import (
+    ALL_SETS,
+    NONLINEAR_STRIDE_1KHZ_CELLS,
+    NONLINEAR_STRIDE_2MS_SIDE_CELL,
+    NONLINEAR_STRIDE_FULL_CELLS,
+    split_scores,
+)
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
@@ -134,6 +141,19 @@ def stride_1khz() -> None:
         _scales(fitted.run, fitted.systems, fitted.model, fitted.sets["train"], fitted.sets["test"])
 
 
+def stride_2ms_1khz() -> dict:
+    """The 2 ms cell of the ``ada_stride_nonlinear --full`` side run
+    (:data:`window_offsets.NONLINEAR_STRIDE_2MS_SIDE_CELL`), fitted once, split by its
+    guessed offsets and ramps on all three records (``window_offsets.split_scores``) and
+    scored on the road scaled by k (about 20 minutes and 10 GB)."""
+    cell = NONLINEAR_STRIDE_2MS_SIDE_CELL
+    fitted = fit_cell(cell)
+    found = split_scores(cell, sets=ALL_SETS, fitted=fitted)
+    print(f"{fitted.name} (stride {cell.stride}, L {cell.value:g}), train+val fit")
+    _scales(fitted.run, fitted.systems, fitted.model, fitted.sets["train"], fitted.sets["test"])
+    return found
+
+
 def noise() -> None:
     # configs/noise.yaml --full, eta = 2 %, repeat 0 (Table 7.4): T_w = 5.5 s at 350 Hz.
     config, dead = "configs/noise.yaml", 5.5 + 2 / 350.0
@@ -185,6 +205,7 @@ BLOCKS = {
     "fir": fir,
     "stride": stride,
     "stride_1khz": stride_1khz,
+    "stride_2ms_1khz": stride_2ms_1khz,
     "noise": noise,
     "mismatch": mismatch,
     "illustrative": illustrative,

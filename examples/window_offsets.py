@@ -93,6 +93,7 @@ from road_band import (
     CELLS,
     MERGE_CELLS,
     Cell,
+    FittedCell,
     config_at_rate,
     fit_cell,
     reconstructor_at,
@@ -133,6 +134,7 @@ def split_scores(
     sets: tuple[str, ...] = SETS,
     degree: int = 1,
     signal_seed_offset: int = 0,
+    fitted: FittedCell | None = None,
 ) -> dict[tuple, list[float]]:
     """Output MFFE ``[z_A'', dz]`` [%] of the drives of the module docstring, per set.
 
@@ -144,12 +146,27 @@ def split_scores(
         degree: 1 splits off each window's offset and ramp, 0 its offset alone (then
             :data:`DRIVES`' "offset and ramp" reads "offset").
         signal_seed_offset: the records' redraw (see ``road_band.fit_cell``).
+        fitted: ``fit_cell(cell)``, already computed, so that a large cell that another
+            experiment scores too is fitted once; then ``edit`` and ``signal_seed_offset``
+            must be left out (the path decides the split; ``fitted.model`` is not used).
 
     Returns:
         ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
         :data:`DRIVES`, for ``cell.value`` and each of ``values``.
+
+    Raises:
+        ValueError: for ``fitted`` with ``edit`` or ``signal_seed_offset``, or a ``fitted``
+            of another window or stride than ``cell``'s.
     """
-    fitted = fit_cell(cell, edit, signal_seed_offset)
+    if fitted is None:
+        fitted = fit_cell(cell, edit, signal_seed_offset)
+    elif edit is not None or signal_seed_offset:
+        raise ValueError("fitted is fit_cell(cell) itself: give edit and the redraw to it")
+    elif (fitted.path.window_size, fitted.path.stride) != (cell.size, cell.stride):
+        raise ValueError(
+            f"fitted has {fitted.path.window_size} samples at stride {fitted.path.stride}, "
+            f"the cell {cell.size} at stride {cell.stride}"
+        )
     spec = fitted.model.spec
     if fitted.model.drive_channels != 1:
         raise ValueError("the split is written for the single-drive quarter car")
@@ -373,6 +390,20 @@ NONLINEAR_STRIDE_FULL_CELLS = tuple(
 # The cell that ada_stride_nonlinear --full chose at 4 ms (the whole grid, SVD).
 NONLINEAR_STRIDE_4MS_FULL_CELL = Cell(
     "configs/ada_stride_nonlinear.yaml", "nonlinear s=4 ms", None, 6.0, 5017, SBTR(), 3088, stride=4
+)
+
+
+# The cell that ada_stride_nonlinear --full's 2 ms case chose on the grid's windows of 5.02,
+# 5.26 and 5.51 s (a side run; the dead time follows its longest window, 5.51 s).
+NONLINEAR_STRIDE_2MS_SIDE_CELL = Cell(
+    "configs/ada_stride_nonlinear.yaml",
+    "nonlinear s=2 ms",
+    None,
+    window_lengths({"start": 0.1, "stop": 6.0, "num": 25})[22],
+    5017,
+    SBTR(),
+    2702,
+    stride=2,
 )
 
 

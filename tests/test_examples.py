@@ -187,6 +187,46 @@ def test_window_offsets_carry_the_whole_integrated_velocity_error(at_root):
 
 
 @pytest.mark.filterwarnings("ignore")
+def test_split_scores_of_a_fitted_cell_are_those_of_its_own_fit(at_root):
+    """A cell fitted beforehand (``road_amplitude.stride_2ms_1khz`` fits its large cell once
+    for the split and the road amplitude) splits as ``split_scores`` splits its own fit;
+    a fit of another window, or one given beside an edit or a redraw, is refused."""
+    module = example("window_offsets")
+    middle = next(c for c in module.MAX_OVERLAP_CELLS if c.case == "Middle")
+    fitted = module.fit_cell(middle)
+    own = module.split_scores(middle, sets=("test",))
+    given = module.split_scores(middle, sets=("test",), fitted=fitted)
+    assert given.keys() == own.keys() and len(own) == len(module.DRIVES)
+    for key, scores in own.items():
+        assert given[key] == pytest.approx(scores, rel=1e-12)
+    with pytest.raises(ValueError, match="give edit and the redraw"):
+        module.split_scores(middle, fitted=fitted, signal_seed_offset=1)
+    with pytest.raises(ValueError, match="samples at stride"):
+        module.split_scores(middle._replace(size=middle.size - 1), fitted=fitted)
+
+
+def test_nonlinear_stride_2ms_side_cell_is_a_cell_of_the_full_case(at_root):
+    """The 2 ms cell of ``road_amplitude.stride_2ms_1khz`` is one that ``ada_stride_nonlinear
+    --full``'s 2 ms case can choose on the side run's three windows (the grid's 21st to 23rd,
+    the last Table 5.16's 5.51 s): its stride, a window of that grid, the dead time of the
+    side run's longest window, and L <= the side run's L_max, the window's samples."""
+    from torchrr.experiments.config import window_lengths
+    from torchrr.experiments.runner import window_samples
+
+    cell = example("window_offsets").NONLINEAR_STRIDE_2MS_SIDE_CELL
+    run = load_config("configs/ada_stride_nonlinear.yaml", full=True)["runs"][cell.case]
+    side = window_lengths(run["grid"]["window_lengths"])[20:23]
+    assert cell.rate is None and float(run["rig"]["fs"]) == 1000.0
+    assert run["grid"]["strides"] == [cell.stride] == [2]
+    assert run["grid"]["decomposition"] == "svd"
+    assert cell.size == window_samples(side, 1000.0)[0] == 5017
+    assert cell.longest == pytest.approx(max(side))
+    assert window_samples([cell.longest], 1000.0) == [5508]
+    record = round(float(run["signals"]["train"]["duration"]) * 1000.0)  # unpadded
+    assert 0 < cell.value <= min(cell.size, (record - cell.size) // cell.stride + 1)
+
+
+@pytest.mark.filterwarnings("ignore")
 def test_integration_cutoff_drops_the_displacement_content(at_root):
     """The 250 Hz noise-free ADA displacement cell of Table 5.18, fitted by the SVD: at the
     latent count the rtol = 1e-5 cutoff leaves (592), the unsprung displacement misses by
