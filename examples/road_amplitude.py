@@ -21,7 +21,7 @@ real-world system, the drive played on the lab rig), and the cells of the illust
 at 350 Hz (noise, mismatch and the real-world validation together): ADA-RR's on 12 window
 lengths, and all four cases' on the full 50-window grid.
 
-Run: ``python examples/road_amplitude.py`` (about 30 minutes on 2 cores), or name blocks:
+Run: ``python examples/road_amplitude.py`` (about 45 minutes on 2 cores), or name blocks:
 ``python examples/road_amplitude.py noise mismatch``.
 """
 
@@ -145,7 +145,7 @@ def stride_2ms_1khz() -> dict:
     """The 2 ms cell of the ``ada_stride_nonlinear --full`` side run
     (:data:`window_offsets.NONLINEAR_STRIDE_2MS_SIDE_CELL`), fitted once, split by its
     guessed offsets and ramps on all three records (``window_offsets.split_scores``) and
-    scored on the road scaled by k (about 20 minutes and 10 GB)."""
+    scored on the road scaled by k (about 13 minutes and 10 GB)."""
     cell = NONLINEAR_STRIDE_2MS_SIDE_CELL
     fitted = fit_cell(cell)
     found = split_scores(cell, sets=ALL_SETS, fitted=fitted)

@@ -148,7 +148,7 @@ def split_scores(
         signal_seed_offset: the records' redraw (see ``road_band.fit_cell``).
         fitted: ``fit_cell(cell)``, already computed, so that a large cell that another
             experiment scores too is fitted once; then ``edit`` and ``signal_seed_offset``
-            must be left out (the path decides the split; ``fitted.model`` is not used).
+            must be left out.
 
     Returns:
         ``{(value, set, drive): [sprung_acc, spring_defl]}`` with ``drive`` one of
