@@ -19,7 +19,7 @@ recording of the same drive (a fresh draw of the same noise, as ``noise_draw.py`
 
 The 1 kHz side run's cell is refit the same way (``refit_1khz``).
 
-Run: ``python examples/noise_floor.py`` (about 20 minutes on 2 cores, all but a minute of it
+Run: ``python examples/noise_floor.py`` (about 17 minutes on 2 cores, all but a minute of it
 ``refit_1khz``), or name a block: ``python examples/noise_floor.py floors refit_50hz``.
 """
 
