@@ -33,7 +33,7 @@ from _blocks import percents, run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
-from torchrr.experiments.config import window_lengths
+from torchrr.experiments.config import dead_time
 from torchrr.experiments.runner import build_systems, simulate_sets
 from torchrr.functional import mffe
 from torchrr.nn import SBTR
@@ -63,9 +63,7 @@ def recordings(full: bool) -> tuple[dict, object, dict[str, dict]]:
     if run["transform"] is not None:
         raise ValueError("the rescaling is written for untransformed sensors")
     systems = build_systems(run)
-    fs = float(run["rig"]["fs"])
-    dead = max(window_lengths(run["grid"]["window_lengths"])) + 2.0 / fs  # "auto"
-    sets = simulate_sets(run, systems, dead, 0, 0)
+    sets = simulate_sets(run, systems, dead_time(run), 0, 0)
     eta = float(run["noise"]["percent"]) / 100.0
     generator = torch.Generator().manual_seed(OTHER_DRAW)
     for s in sets.values():

@@ -222,3 +222,17 @@ def test_full_section_gives_the_dissertation_scale() -> None:
         validate(study(full={"rig": {"fs": -1.0}}))  # checked whether or not applied
     with pytest.raises(SystemExit):
         main([str(Path("configs/fir_comparison.yaml")), "--quick", "--full"])
+
+
+def test_dead_time_is_the_given_rest_or_the_longest_window_plus_two_model_samples():
+    """``auto`` pads the longest window of the grid and two samples at the model rate (the
+    runner's and the validation's single rule); a number is taken as it is."""
+    run = {
+        "rig": {"fs": 1000.0},
+        "fs_model": None,
+        "grid": {"window_lengths": {"start": 0.5, "stop": 2.0, "num": 4}},
+        "signals": {"dead_time": "auto"},
+    }
+    assert cfg.dead_time(run) == pytest.approx(2.0 + 2.0 / 1000.0)
+    assert cfg.dead_time({**run, "fs_model": 250.0}) == pytest.approx(2.0 + 2.0 / 250.0)
+    assert cfg.dead_time({**run, "signals": {"dead_time": 1.5}}) == 1.5

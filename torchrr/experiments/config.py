@@ -718,12 +718,22 @@ def drive_call(spec: Mapping[str, Any], where: str) -> tuple[Any, float, dict[st
     return fn, float(duration), spec
 
 
+def dead_time(run: Mapping[str, Any]) -> float:
+    """The rest [s] padded around a run's drives (section 4.1.4): ``signals.dead_time``, or
+    for ``auto`` the grid's longest window plus two model samples, so that the first, middle
+    and last merges cover every scored sample."""
+    dead = run["signals"]["dead_time"]
+    if dead != "auto":
+        return float(dead)
+    fs_model = float(run["fs_model"] or run["rig"]["fs"])
+    return max(window_lengths(run["grid"]["window_lengths"])) + 2.0 / fs_model
+
+
 def _check_signals(run: Mapping[str, Any], where: str) -> None:
     """Every drive: kind and duration given, keywords the generator's, a bounded size."""
     fs = float(run["rig"]["fs"])
-    lengths = window_lengths(run["grid"]["window_lengths"], f"{where}: grid.window_lengths")
-    dead = run["signals"]["dead_time"]
-    dead = max(lengths) + 2.0 / float(run["fs_model"] or fs) if dead == "auto" else float(dead)
+    window_lengths(run["grid"]["window_lengths"], f"{where}: grid.window_lengths")
+    dead = dead_time(run)
     for name in SETS:
         spec = run["signals"][name]
         missing = [k for k in ("kind", "duration") if k not in spec]

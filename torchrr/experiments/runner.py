@@ -371,9 +371,7 @@ def run_case(
     fs_model = float(run["fs_model"] or fs)
     grid = run["grid"]
     lengths = cfg.window_lengths(grid["window_lengths"])
-    dead = run["signals"]["dead_time"]
-    # "auto": as long as the longest window, so first/middle/last cover the scored samples.
-    dead = max(lengths) + 2.0 / fs_model if dead == "auto" else float(dead)
+    dead = cfg.dead_time(run)
     signal_offset = seed_offset if signal_seed_offset is None else int(signal_seed_offset)
     sets = simulate_sets(run, systems, dead, seed_offset, signal_offset)
     timings: dict[str, float] = {"data": time.perf_counter() - t0}
