@@ -1,4 +1,4 @@
-"""Which deviation eq. 5.25 scales: the noise floor of Table 5.18's noisy raw accelerations.
+"""Which deviation eq. 5.25 scales: the noise floor of Table 5.18's noisy ADA rows.
 
 Eq. 5.25 adds Gaussian noise of eta % of each channel's standard deviation. ``add_noise``
 takes that deviation over the whole recorded record, and our records carry the dead time of
@@ -8,24 +8,32 @@ against a noisy recording sits near that recording's noise floor, the MFFE of th
 against the clean recording (section 7.2, ``noise_draw.py``), so the floor sets the level of
 the noisy rows.
 
-For the case ``Raw Acceleration: ADA, Noisy`` of ``configs/integration.yaml`` this script
-takes the runner's own noise draw on every record and rescales it, channel by channel, to
-eta % of the deviation over the scored samples alone; the draw is the same, only its scale
-differs. It prints both floors at 50 Hz and at the ``full:`` section's 1 kHz, and refits the
-50 Hz study's chosen cell (4.82 s, L = 241, on training + validation as the runner does) on
-records noised each way. Each reconstruction is scored against the noisy recording it was
-reconstructed from (the study's rows), against the clean one, and against an independent
-recording of the same drive (a fresh draw of the same noise, as ``noise_draw.py`` does).
+For the noisy ADA cases of ``configs/integration.yaml`` (raw accelerations, and the
+velocities and displacements integrated from them) this script takes the runner's own noise
+draw on every record's accelerations and rescales it, channel by channel, to eta % of the
+deviation over the scored samples alone; the draw is the same, only its scale differs, and
+the integration chain then runs on it as in the runner (section 5.6.1: the noise enters
+before any integration). It prints both floors at 50 Hz and at the ``full:`` section's
+1 kHz, where a random walk integrated from the same relative noise is smaller, and refits a
+study's chosen cell (on training + validation as the runner does) on records noised each
+way. Each reconstruction is scored against the noisy recording it was reconstructed from
+(the study's rows), against the clean one, and against an independent recording of the same
+drive (a fresh draw of the same noise, as ``noise_draw.py`` does).
 
-The 1 kHz side run's cell is refit the same way (``refit_1khz``).
+Blocks: ``floors`` (seconds); ``floor_draws``, the velocities' 1 kHz floor over 40 noise
+draws (about a minute); ``refit_50hz`` and ``refit_1khz``, the raw accelerations'
+50 Hz cell (4.82 s, L = 241) and the 1 kHz side run's (5.51 s, L = 5508; about 16
+minutes); ``velocity_50hz`` and ``velocity_1khz``, the velocities' 50 Hz cell (6 s,
+L = 300) and their 1 kHz side run's (6 s, L = 1385 of 6000; about 21 minutes, 13 GB).
 
-Run: ``python examples/noise_floor.py`` (about 17 minutes on 2 cores, all but a minute of it
-``refit_1khz``), or name a block: ``python examples/noise_floor.py floors refit_50hz``.
+Run: ``python examples/noise_floor.py`` (about 40 minutes on 2 cores), or name a block:
+``python examples/noise_floor.py floors refit_50hz``.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import sys
 
 import torch
@@ -33,75 +41,135 @@ from _blocks import percents, run_blocks
 
 from torchrr import ReconstructionPath
 from torchrr.experiments import load_config
-from torchrr.experiments.config import dead_time
-from torchrr.experiments.runner import build_systems, simulate_sets
+from torchrr.experiments.config import SETS, dead_time
+from torchrr.experiments.runner import build_systems, record_set, simulate_sets
 from torchrr.functional import mffe
 from torchrr.nn import SBTR
 from torchrr.scoring import evaluate
 
 CONFIG = "configs/integration.yaml"
-CASE = "Raw Acceleration: ADA, Noisy"
+CASES = {
+    "raw": "Raw Acceleration: ADA, Noisy",
+    "velocity": "Velocity: ADA, Noisy",
+    "displacement": "Displacement: ADA, Noisy",
+}
 SCALES = ("record", "scored")  # the deviation eq. 5.25 scales: whole record, scored samples
 OTHER_DRAW = 500  # seed of the independent recordings' noise
-# The chosen cells, window samples and latent variables: the 50 Hz study's, and the 1 kHz
-# side run's (the full section's case on its grid's three longest windows, 5.51-6 s).
-CELLS = {False: (241, SBTR(), 241), True: (5508, SBTR(decomposition="structured", rtol=1e-5), 5508)}
-# Table 5.18's noisy raw-acceleration ADA row: train, val, test; sprung / unsprung [%].
-TABLE_5_18 = {"train": (3.09, 3.36), "val": (2.55, 2.69), "test": (2.83, 2.92)}
+_STRUCTURED = SBTR(decomposition="structured", rtol=1e-5)
+# The chosen cells, (case, full): window samples, regressor, latent variables. At 50 Hz the
+# study's; at 1 kHz the side runs' (the full section's case on its grid's three longest
+# windows, 5.51-6 s).
+CELLS = {
+    ("raw", False): (241, SBTR(), 241),
+    ("raw", True): (5508, _STRUCTURED, 5508),
+    ("velocity", False): (300, SBTR(), 300),
+    ("velocity", True): (6000, _STRUCTURED, 1385),
+}
+# Table 5.18's noisy ADA rows: train, val, test; sprung / unsprung [%].
+TABLE_5_18 = {
+    "raw": {"train": (3.09, 3.36), "val": (2.55, 2.69), "test": (2.83, 2.92)},
+    "velocity": {"train": (13.63, 5.62), "val": (4.93, 1.16), "test": (5.04, 5.04)},
+    "displacement": {"train": (94.49, 212.24), "val": (3.19, 8.73), "test": (136.49, 36.85)},
+}
 
 
-def recordings(full: bool) -> tuple[dict, object, dict[str, dict]]:
-    """The case's records as the runner simulates them, each with its noise both ways.
+def recordings(full: bool, case: str = "raw") -> tuple[dict, object, dict[str, dict]]:
+    """One case's records as the runner simulates them, each with its noise both ways.
+
+    Args:
+        full: the ``full:`` section (1 kHz) instead of the default (50 Hz).
+        case: a key of :data:`CASES`.
 
     Returns:
         ``(run, systems, sets)``, each set holding ``"u"``, ``"mask"``, ``"z_clean"``,
-        ``"z_record"`` / ``"z_scored"`` (the runner's noisy recording, and its noise
-        rescaled to eta % of the scored samples' deviation) and ``"other_record"`` /
-        ``"other_scored"`` (an independent recording at each scale).
+        ``"z_record"`` / ``"z_scored"`` (the runner's noisy recording, and the same with its
+        noise rescaled to eta % of the scored samples' deviation) and ``"other_record"`` /
+        ``"other_scored"`` (an independent recording at each scale), all after the case's
+        sensor chain.
     """
-    run = dict(load_config(CONFIG, full=full)["runs"][CASE])
-    if run["transform"] is not None:
-        raise ValueError("the rescaling is written for untransformed sensors")
+    run = dict(load_config(CONFIG, full=full)["runs"][CASES[case]])
     systems = build_systems(run)
     sets = simulate_sets(run, systems, dead_time(run), 0, 0)
+    # The runner's noise on the physical sensors, by its own seed rule: the chain left out.
+    sensors_only = dataclasses.replace(systems, chain=lambda z: z)
     eta = float(run["noise"]["percent"]) / 100.0
     generator = torch.Generator().manual_seed(OTHER_DRAW)
-    for s in sets.values():
-        clean, mask = s["z_clean"], s["mask"]
-        noise = s["z"] - clean
-        whole = clean.std(-1, correction=0, keepdim=True)  # add_noise's deviation
-        scored = clean[..., mask].std(-1, correction=0, keepdim=True)
-        s["z_record"], s["z_scored"] = s["z"], clean + noise * (scored / whole)
-        other = torch.randn(clean.shape, generator=generator, dtype=clean.dtype)
-        s["other_record"], s["other_scored"] = (
-            clean + eta * whole * other,
-            clean + eta * scored * other,
-        )
+    for name in SETS:
+        s = sets[name]
+        raw_noisy, raw = record_set(run, sensors_only, name, s["u"])
+        noise = raw_noisy - raw
+        whole = raw.std(-1, correction=0, keepdim=True)  # add_noise's deviation
+        scored = raw[..., s["mask"]].std(-1, correction=0, keepdim=True)
+        other = torch.randn(raw.shape, generator=generator, dtype=raw.dtype)
+        s["z_record"], s["z_scored"] = s["z"], systems.chain(raw + noise * (scored / whole))
+        s["other_record"] = systems.chain(raw + eta * whole * other)
+        s["other_scored"] = systems.chain(raw + eta * scored * other)
     return run, systems, sets
 
 
-def floors() -> dict[tuple[float, str, str], list[float]]:
-    """Noise floor [%] per rate, set and scale (both sensors)."""
+def floors(cases: tuple[str, ...] = tuple(CASES)) -> dict[tuple[str, float, str, str], list]:
+    """Noise floor [%] per case, rate, set and scale (both sensors)."""
     found = {}
-    for full in (False, True):
-        run, _, sets = recordings(full)
-        fs = float(run["rig"]["fs"])
-        for name, s in sets.items():
-            for scale in SCALES:
-                gap = mffe(s["z_clean"], s[f"z_{scale}"], s["mask"])[0].tolist()
-                found[fs, name, scale] = gap
-            row = " | ".join(f"{scale} {percents(found[fs, name, scale])}" for scale in SCALES)
-            print(f"{fs:g} Hz {name} noise floor [%] by deviation: {row}", flush=True)
+    for case in cases:
+        for full in (False, True):
+            run, _, sets = recordings(full, case)
+            fs = float(run["rig"]["fs"])
+            for name, s in sets.items():
+                for scale in SCALES:
+                    gap = mffe(s["z_clean"], s[f"z_{scale}"], s["mask"])[0].tolist()
+                    found[case, fs, name, scale] = gap
+                row = " | ".join(
+                    f"{scale} {percents(found[case, fs, name, scale])}" for scale in SCALES
+                )
+                print(
+                    f"{case}, {fs:g} Hz, {name}: noise floor [%] by deviation: {row} "
+                    f"(Table 5.18's row: {percents(TABLE_5_18[case][name])})",
+                    flush=True,
+                )
     return found
 
 
-def refit(full: bool = False) -> dict[tuple[str, str, str], list[float]]:
+def floor_draws(case: str = "velocity", full: bool = True, draws: int = 40) -> dict:
+    """The shipped noise floor (whole-record deviation) over ``draws`` noise draws: the
+    runner's repeat seeds 0, 1, ..., the first the study's own. An integrated noise is a
+    random walk, so one draw's floor says little about another's.
+
+    Returns:
+        ``{set: tensor (draws, sensors)}`` of floors [%].
+    """
+    run = dict(load_config(CONFIG, full=full)["runs"][CASES[case]])
+    systems = build_systems(run)
+    sets = simulate_sets(run, systems, dead_time(run), 0, 0)
+    fs = float(run["rig"]["fs"])
+    found = {}
+    for name, s in sets.items():
+        rows = []
+        for offset in range(draws):
+            z, z_clean = record_set(run, systems, name, s["u"], offset)
+            rows.append(mffe(z_clean, z, s["mask"])[0])
+        found[name] = torch.stack(rows)
+        low, mid, high = torch.quantile(
+            found[name], torch.tensor([0.05, 0.5, 0.95], dtype=found[name].dtype), dim=0
+        )
+        table = torch.tensor(TABLE_5_18[case][name])
+        below = (found[name] < table).sum(0).tolist()
+        print(
+            f"{case}, {fs:g} Hz, {name}: noise floor [%] over {draws} draws: median "
+            f"{percents(mid)}, 5-95 % {percents(low)} to {percents(high)}, shipped draw "
+            f"{percents(found[name][0])}; draws below Table 5.18's {percents(table)}: "
+            f"{' / '.join(map(str, below))}",
+            flush=True,
+        )
+    return found
+
+
+def refit(full: bool = False, case: str = "raw") -> dict[tuple[str, str, str], list[float]]:
     """The chosen cell (:data:`CELLS`) refit on records noised each way: output MFFE [%] per
     scale, set and reference (``"noisy"``: the recording it is reconstructed from,
     ``"clean"``, ``"other"``: an independent recording)."""
-    run, systems, sets = recordings(full)
+    run, systems, sets = recordings(full, case)
     fs = float(run["rig"]["fs"])
-    size, regressor, latent = CELLS[full]
+    size, regressor, latent = CELLS[case, full]
     found = {}
     for scale in SCALES:
         z = {name: s[f"z_{scale}"] for name, s in sets.items()}
@@ -115,17 +183,24 @@ def refit(full: bool = False) -> dict[tuple[str, str, str], list[float]]:
                 score = mffe(s[key], res["z_hat"], s["mask"])[0].tolist()
                 found[scale, name, reference] = score
             print(
-                f"{fs:g} Hz, noise by the {scale} deviation, {name} [%]: against the noisy "
-                f"recording {percents(found[scale, name, 'noisy'])}, the clean "
+                f"{case}, {fs:g} Hz, noise by the {scale} deviation, {name} [%]: against the "
+                f"noisy recording {percents(found[scale, name, 'noisy'])}, the clean "
                 f"{percents(found[scale, name, 'clean'])}, an independent one "
                 f"{percents(found[scale, name, 'other'])} (Table 5.18: "
-                f"{percents(TABLE_5_18[name])})",
+                f"{percents(TABLE_5_18[case][name])})",
                 flush=True,
             )
     return found
 
 
-BLOCKS = {"floors": floors, "refit_50hz": refit, "refit_1khz": lambda: refit(full=True)}
+BLOCKS = {
+    "floors": floors,
+    "floor_draws": floor_draws,
+    "refit_50hz": refit,
+    "refit_1khz": lambda: refit(full=True),
+    "velocity_50hz": lambda: refit(case="velocity"),
+    "velocity_1khz": lambda: refit(full=True, case="velocity"),
+}
 
 
 def main(names: list[str]) -> None:

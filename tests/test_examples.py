@@ -704,34 +704,40 @@ def test_nonlinear_stride_full_cells_are_cells_of_the_full_study(at_root):
 
 
 @pytest.mark.filterwarnings("ignore")
-def test_noise_floor_rescales_the_runners_own_draw_and_refits_its_cell(at_root):
+@pytest.mark.parametrize("case", ["raw", "velocity"])
+def test_noise_floor_rescales_the_runners_own_draw_and_refits_its_cell(at_root, case):
     """``noise_floor.py`` keeps the runner's noise draw and only rescales it to the scored
-    samples' deviation; that floor is higher on every record, and the refit on the runner's
-    records repeats the runner's own row and floor (Table 5.18's noisy raw accelerations)."""
+    samples' deviation, before the integration chain; that floor is higher on every record,
+    and the refit on the runner's records repeats the runner's own row and floor (Table
+    5.18's noisy raw accelerations and velocities)."""
     from torchrr.experiments.runner import run_case
 
     module = example("noise_floor")
-    run, _, sets = module.recordings(full=False)
+    run, _, sets = module.recordings(full=False, case=case)
     for s in sets.values():
         noise, rescaled = s["z_record"] - s["z_clean"], s["z_scored"] - s["z_clean"]
         gain = rescaled.abs().sum(-1) / noise.abs().sum(-1)
-        torch.testing.assert_close(rescaled, noise * gain[..., None])  # the same draw
+        # The same draw: the chain (integration, mean removal) is linear in the noise.
+        torch.testing.assert_close(rescaled, noise * gain[..., None])
         assert (gain > 1.0).all()  # the dead time lowers the whole record's deviation
         other = s["other_record"] - s["z_clean"]
-        assert float(other.abs().mean()) == pytest.approx(float(noise.abs().mean()), rel=0.1)
         assert not torch.allclose(other, noise)  # an independent draw
-    floors = module.floors()
+        if case == "raw":  # white noise: one draw's size is another's
+            assert float(other.abs().mean()) == pytest.approx(float(noise.abs().mean()), rel=0.1)
+    floors = module.floors((case,))
     out = run_case(run)
-    assert out["best"]["window_size"] == module.CELLS[False][0]
-    assert out["best"]["value"] == module.CELLS[False][2]
-    found = module.refit()
+    assert out["best"]["window_size"] == module.CELLS[case, False][0]
+    assert out["best"]["value"] == module.CELLS[case, False][2]
+    found = module.refit(case=case)
     for name in sets:
-        runner = [out["mffe"][name][c] for c in run["sensors"]]
+        runner = [out["mffe"][name][c] for c in out["sensors"]]
         assert found["record", name, "noisy"] == pytest.approx(runner, rel=1e-9)
-        floor = [out["noise_floor"][name][c] for c in run["sensors"]]
-        assert floors[50.0, name, "record"] == pytest.approx(floor, rel=1e-9)
-        assert min(floors[50.0, name, "scored"]) > max(floors[50.0, name, "record"])
-        # Against an independent recording the score cannot hide the noise it reproduced.
-        for scale in module.SCALES:
-            noisy, other = found[scale, name, "noisy"], found[scale, name, "other"]
-            assert all(o > n for o, n in zip(other, noisy))
+        floor = [out["noise_floor"][name][c] for c in out["sensors"]]
+        assert floors[case, 50.0, name, "record"] == pytest.approx(floor, rel=1e-9)
+        scored, record = floors[case, 50.0, name, "scored"], floors[case, 50.0, name, "record"]
+        assert all(s > r for s, r in zip(scored, record))
+        if case == "raw":
+            # Against an independent recording the score cannot hide the noise it reproduced.
+            for scale in module.SCALES:
+                noisy, other = found[scale, name, "noisy"], found[scale, name, "other"]
+                assert all(o > n for o, n in zip(other, noisy))
