@@ -9,13 +9,13 @@ against the clean recording (section 7.2, ``noise_draw.py``), so the floor sets 
 the noisy rows.
 
 For the noisy ADA cases of ``configs/integration.yaml`` (raw accelerations, and the
-velocities and displacements integrated from them) this script takes the runner's own noise
-draw on every record's accelerations and rescales it, channel by channel, to eta % of the
-deviation over the scored samples alone; the draw is the same, only its scale differs, and
-the integration chain then runs on it as in the runner (section 5.6.1: the noise enters
-before any integration). It prints both floors at 50 Hz and at the ``full:`` section's
-1 kHz, where a random walk integrated from the same relative noise is smaller, and refits a
-study's chosen cell (on training + validation as the runner does) on records noised each
+velocities and displacements integrated from them) this script records every set as the
+runner does, and again with ``noise.deviation: scored``, which scales the same draw on
+every record's accelerations, channel by channel, to eta % of the deviation over the scored
+samples alone; the integration chain then runs on it as in the runner (section 5.6.1: the
+noise enters before any integration). It prints both floors at 50 Hz and at the
+``full:`` section's 1 kHz, where a random walk integrated from the same relative noise is
+smaller, and refits a study's chosen cell (on training + validation as the runner does) on records noised each
 way. Each reconstruction is scored against the noisy recording it was reconstructed from
 (the study's rows), against the clean one, and against an independent recording of the same
 drive (a fresh draw of the same noise, as ``noise_draw.py`` does).
@@ -82,26 +82,26 @@ def recordings(full: bool, case: str = "raw") -> tuple[dict, object, dict[str, d
 
     Returns:
         ``(run, systems, sets)``, each set holding ``"u"``, ``"mask"``, ``"z_clean"``,
-        ``"z_record"`` / ``"z_scored"`` (the runner's noisy recording, and the same with its
-        noise rescaled to eta % of the scored samples' deviation) and ``"other_record"`` /
-        ``"other_scored"`` (an independent recording at each scale), all after the case's
-        sensor chain.
+        ``"z_record"`` / ``"z_scored"`` (the runner's noisy recording, and the runner's with
+        ``noise.deviation: scored``: the same draw, scaled to eta % of the scored samples'
+        deviation) and ``"other_record"`` / ``"other_scored"`` (an independent recording at
+        each scale), all after the case's sensor chain.
     """
     run = dict(load_config(CONFIG, full=full)["runs"][CASES[case]])
     systems = build_systems(run)
     sets = simulate_sets(run, systems, dead_time(run), 0, 0)
-    # The runner's noise on the physical sensors, by its own seed rule: the chain left out.
-    sensors_only = dataclasses.replace(systems, chain=lambda z: z)
+    scored_run = {**run, "noise": {**run["noise"], "deviation": "scored"}}
+    scored_sets = simulate_sets(scored_run, systems, dead_time(run), 0, 0)
+    sensors_only = dataclasses.replace(systems, chain=lambda z: z)  # the physical sensors
     eta = float(run["noise"]["percent"]) / 100.0
     generator = torch.Generator().manual_seed(OTHER_DRAW)
     for name in SETS:
         s = sets[name]
-        raw_noisy, raw = record_set(run, sensors_only, name, s["u"])
-        noise = raw_noisy - raw
+        _, raw = record_set(run, sensors_only, name, s["u"])
         whole = raw.std(-1, correction=0, keepdim=True)  # add_noise's deviation
         scored = raw[..., s["mask"]].std(-1, correction=0, keepdim=True)
         other = torch.randn(raw.shape, generator=generator, dtype=raw.dtype)
-        s["z_record"], s["z_scored"] = s["z"], systems.chain(raw + noise * (scored / whole))
+        s["z_record"], s["z_scored"] = s["z"], scored_sets[name]["z"]
         s["other_record"] = systems.chain(raw + eta * whole * other)
         s["other_scored"] = systems.chain(raw + eta * scored * other)
     return run, systems, sets

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -231,6 +232,7 @@ def test_full_stride_1_cases_are_the_max_overlap_studies() -> None:
         ({"grid": {"window_lengths": []}}, r"window_lengths must be a non-empty list"),
         ({"grid": {"latent_grid": "all"}}, r"latent_grid must be 'eq5.1' or a list"),
         ({"noise": {"sets": ["test", "field"]}}, r"noise.sets\[1\] must be one of train, val"),
+        ({"noise": {"deviation": "peak"}}, r"noise.deviation must be one of record, scored"),
         ({"sources": {"test": "moon"}}, r"sources.test must be one of lab, field"),
         ({"baseline": "b"}, r"baseline 'b' is not a case"),
         ({"repeats": 0}, r"repeats must be an integer >= 1"),
@@ -598,6 +600,35 @@ def test_record_set_records_any_drive_as_the_study_records_that_set(tmp_path: Pa
     quiet = load_config(write_config(tmp_path))["runs"]["ADA"]
     z, clean = record_set(quiet, build_systems(quiet), "test", sets["test"]["u"])
     assert z is clean
+
+
+def test_noise_scaled_on_the_scored_samples_is_the_same_draw_scaled_up(tmp_path: Path) -> None:
+    """``noise.deviation: scored`` takes eq. 5.25's deviation over the scored samples: the
+    runner's draw, larger by the ratio of the deviations, since the dead time is at rest."""
+    from torchrr.experiments.runner import build_systems, record_set, simulate_sets
+
+    run = load_config(write_config(tmp_path))["runs"]["Velocity ADA, noisy"]
+    scored = {**run, "noise": {**run["noise"], "deviation": "scored"}}
+    systems = build_systems(run)
+    sensors_only = dataclasses.replace(systems, chain=lambda z: z)
+    record, other = (
+        simulate_sets(run, systems, 0.5, 0, 0),
+        simulate_sets(scored, systems, 0.5, 0, 0),
+    )
+    for name in ("train", "val", "test"):
+        mask = record[name]["mask"]
+        raw_record, raw = record_set(run, sensors_only, name, record[name]["u"])
+        raw_scored, _ = record_set(scored, sensors_only, name, record[name]["u"], mask=mask)
+        gain = raw[..., mask].std(-1, correction=0, keepdim=True) / raw.std(
+            -1, correction=0, keepdim=True
+        )
+        assert bool((gain > 1.0).all())
+        torch.testing.assert_close(raw_scored - raw, (raw_record - raw) * gain)
+        # Through the integration chain, as the study records the set.
+        assert torch.equal(other[name]["z_clean"], record[name]["z_clean"])
+        assert torch.equal(other[name]["z"], systems.chain(raw_scored))
+    with pytest.raises(ValueError, match="scored samples; pass that set's mask"):
+        record_set(scored, systems, "test", record["test"]["u"])
 
 
 def test_workers_run_the_study_as_the_serial_run(tmp_path: Path) -> None:

@@ -170,6 +170,37 @@ def test_noise_determinism_dtype_and_no_mutation():
     assert torch.equal(add_noise(z, 0.0, seed=1), z)
 
 
+def test_noise_scaled_on_masked_samples_is_the_same_draw_rescaled():
+    """With a mask the deviation is the selected samples' (e.g. without the dead time of a
+    padded record); the draw over every sample is the one without a mask."""
+    g = torch.Generator().manual_seed(4)
+    z = torch.randn(2, 3, 400, generator=g, dtype=torch.float64)
+    z[..., :100] = 0.0  # rest before the record
+    mask = torch.arange(400) >= 100
+    whole, scored = add_noise(z, 5.0, seed=7), add_noise(z, 5.0, seed=7, mask=mask)
+    ratio = z[..., mask].std(-1, correction=0, keepdim=True) / z.std(-1, correction=0, keepdim=True)
+    torch.testing.assert_close(scored - z, (whole - z) * ratio)
+    e = scored[..., mask] - z[..., mask]
+    torch.testing.assert_close(
+        e.std(-1) / z[..., mask].std(-1), torch.full((2, 3), 0.05, dtype=z.dtype), rtol=0.15, atol=0
+    )
+    assert torch.equal(add_noise(z, 5.0, seed=7, mask=torch.ones(400, dtype=torch.bool)), whole)
+
+
+@pytest.mark.parametrize(
+    ("mask", "exc", "match"),
+    [
+        (torch.ones(5), TypeError, "mask must be a boolean tensor, got torch.float32"),
+        ([True] * 4, TypeError, "mask must be a boolean tensor, got list"),
+        (torch.ones(5, dtype=torch.bool), ValueError, r"mask must have shape \(4,\)"),
+        (torch.zeros(4, dtype=torch.bool), ValueError, "mask selects no sample"),
+    ],
+)
+def test_noise_bad_mask(mask, exc, match):
+    with pytest.raises(exc, match=match):
+        add_noise(torch.randn(1, 1, 4), 2.0, mask=mask)
+
+
 @pytest.mark.parametrize(
     ("z", "percent", "exc", "match"),
     [

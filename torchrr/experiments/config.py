@@ -190,11 +190,16 @@ class NoiseConfig:
         percent: noise standard deviation in percent of each channel's.
         seed: noise seed, offset per set and per repeat.
         sets: the sets whose recordings are noisy.
+        deviation: the samples each channel's deviation is taken over: ``record``, the
+            whole recorded record with its dead time (the shipped studies), or ``scored``,
+            the scored samples alone, as for a record windowed without dead time (the same
+            draw, scaled up; ``examples/noise_floor.py``).
     """
 
     percent: NonNegative = 0.0
     seed: int = 100
     sets: list[SetName] = _listed(*SETS)
+    deviation: Literal["record", "scored"] = "record"
 
 
 @dataclass(kw_only=True)

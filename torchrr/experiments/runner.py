@@ -209,13 +209,19 @@ def simulate_sets(
     for name in cfg.SETS:
         u = make_drive(run["signals"][name], fs, f"signals.{name}", signal_offset)
         u, mask = pad(u, dead if name in run["signals"]["padded"] else 0.0, fs)
-        z, z_clean = record_set(run, systems, name, u, seed_offset)
+        z, z_clean = record_set(run, systems, name, u, seed_offset, mask=mask)
         sets[name] = {"u": u, "z": z, "z_clean": z_clean, "mask": mask}
     return sets
 
 
 def record_set(
-    run: Mapping[str, Any], systems: Systems, name: str, u: Tensor, seed_offset: int = 0
+    run: Mapping[str, Any],
+    systems: Systems,
+    name: str,
+    u: Tensor,
+    seed_offset: int = 0,
+    *,
+    mask: Tensor | None = None,
 ) -> tuple[Tensor, Tensor]:
     """The recorded (noisy) and the noise-free targets of set ``name`` for the drive ``u``:
     played on the system its ``sources`` entry names, with the study's noise.
@@ -226,9 +232,13 @@ def record_set(
         name: ``"train"``, ``"val"`` or ``"test"``; the training set is always the lab's.
         u: the drive, ``(B, q, m)``; any drive, e.g. a scaled test road.
         seed_offset: added to the noise seed, as the repeats do.
+        mask: the scored samples, ``(m,)``; needed when ``noise.deviation`` is ``scored``.
 
     Returns:
         ``(z, z_clean)``; the same tensor twice when the set is recorded without noise.
+
+    Raises:
+        ValueError: for ``noise.deviation: scored`` without ``mask``.
     """
     noise = run["noise"]
     source = "lab" if name == "train" else run["sources"][name]
@@ -240,7 +250,15 @@ def record_set(
         return z_clean, z_clean
     # Noise corrupts the physical sensors, before any integration (section 5.6.1).
     seed = int(noise["seed"]) + seed_offset + cfg.SETS.index(name)
-    return systems.chain(add_noise(raw, noise["percent"], seed=seed)), z_clean
+    scale = None
+    if noise["deviation"] == "scored":
+        if mask is None:
+            raise ValueError(
+                f"noise.deviation: scored scales the noise of set {name!r} on its scored "
+                "samples; pass that set's mask."
+            )
+        scale = mask
+    return systems.chain(add_noise(raw, noise["percent"], seed=seed, mask=scale)), z_clean
 
 
 def search_case(
