@@ -10,15 +10,15 @@ the noisy rows.
 
 For the noisy ADA cases of ``configs/integration.yaml`` (raw accelerations, and the
 velocities and displacements integrated from them) this script records every set as the
-runner does, and again with ``noise.deviation: scored``, which scales the same draw on
-every record's accelerations, channel by channel, to eta % of the deviation over the scored
+runner does, and again with ``noise.deviation: scored``, which scales the same draw on every
+record's accelerations, channel by channel, to eta % of the deviation over the scored
 samples alone; the integration chain then runs on it as in the runner (section 5.6.1: the
-noise enters before any integration). It prints both floors at 50 Hz and at the
-``full:`` section's 1 kHz, where a random walk integrated from the same relative noise is
-smaller, and refits a study's chosen cell (on training + validation as the runner does) on records noised each
-way. Each reconstruction is scored against the noisy recording it was reconstructed from
-(the study's rows), against the clean one, and against an independent recording of the same
-drive (a fresh draw of the same noise, as ``noise_draw.py`` does).
+noise enters before any integration). It prints both floors at 50 Hz and at the ``full:``
+section's 1 kHz, where a random walk integrated from the same relative noise is smaller, and
+refits a study's chosen cell (on training + validation as the runner does) on records noised
+each way. Each reconstruction is scored against the noisy recording it was reconstructed
+from (the study's rows), against the clean one, and against an independent recording of the
+same drive (a fresh draw of the same noise, as ``noise_draw.py`` does).
 
 Blocks: ``floors`` (seconds); ``floor_draws``, the velocities' 1 kHz floor over 40 noise
 draws (about a minute); ``refit_50hz`` and ``refit_1khz``, the raw accelerations'
