@@ -46,6 +46,7 @@ from torchrr.experiments.runner import build_systems, record_set, simulate_sets
 from torchrr.functional import mffe
 from torchrr.nn import SBTR
 from torchrr.scoring import evaluate
+from torchrr.signals import add_noise
 
 CONFIG = "configs/integration.yaml"
 CASES = {
@@ -93,17 +94,17 @@ def recordings(full: bool, case: str = "raw") -> tuple[dict, object, dict[str, d
     scored_run = {**run, "noise": {**run["noise"], "deviation": "scored"}}
     scored_sets = simulate_sets(scored_run, systems, dead_time(run), 0, 0)
     sensors_only = dataclasses.replace(systems, chain=lambda z: z)  # the physical sensors
-    eta = float(run["noise"]["percent"]) / 100.0
+    percent = float(run["noise"]["percent"])
     generator = torch.Generator().manual_seed(OTHER_DRAW)
     for name in SETS:
         s = sets[name]
         _, raw = record_set(run, sensors_only, name, s["u"])
-        whole = raw.std(-1, correction=0, keepdim=True)  # add_noise's deviation
-        scored = raw[..., s["mask"]].std(-1, correction=0, keepdim=True)
-        other = torch.randn(raw.shape, generator=generator, dtype=raw.dtype)
         s["z_record"], s["z_scored"] = s["z"], scored_sets[name]["z"]
-        s["other_record"] = systems.chain(raw + eta * whole * other)
-        s["other_scored"] = systems.chain(raw + eta * scored * other)
+        draw = generator.get_state()  # one independent draw, at both scales
+        s["other_record"] = systems.chain(add_noise(raw, percent, generator=generator))
+        generator.set_state(draw)
+        other = add_noise(raw, percent, generator=generator, mask=s["mask"])
+        s["other_scored"] = systems.chain(other)
     return run, systems, sets
 
 

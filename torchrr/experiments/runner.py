@@ -250,15 +250,14 @@ def record_set(
         return z_clean, z_clean
     # Noise corrupts the physical sensors, before any integration (section 5.6.1).
     seed = int(noise["seed"]) + seed_offset + cfg.SETS.index(name)
-    scale = None
-    if noise["deviation"] == "scored":
-        if mask is None:
-            raise ValueError(
-                f"noise.deviation: scored scales the noise of set {name!r} on its scored "
-                "samples; pass that set's mask."
-            )
-        scale = mask
-    return systems.chain(add_noise(raw, noise["percent"], seed=seed, mask=scale)), z_clean
+    scored = noise["deviation"] == "scored"
+    if scored and mask is None:
+        raise ValueError(
+            f"noise.deviation: scored scales the noise of set {name!r} on its scored "
+            "samples; pass that set's mask."
+        )
+    noisy = add_noise(raw, noise["percent"], seed=seed, mask=mask if scored else None)
+    return systems.chain(noisy), z_clean
 
 
 def search_case(

@@ -55,12 +55,8 @@ def add_noise(
         raise TypeError(f"z must be real, got dtype {z.dtype}.")
     percent = check_positive(percent, "percent", allow_zero=True)
     gen = make_generator(generator, seed)
-    if mask is None:
-        sigma = z.std(dim=-1, keepdim=True, correction=0)
-    else:
-        sigma = z[..., _checked_mask(mask, z.shape[-1]).to(z.device)].std(
-            dim=-1, keepdim=True, correction=0
-        )
+    scaled_on = z if mask is None else z[..., _checked_mask(mask, z.shape[-1]).to(z.device)]
+    sigma = scaled_on.std(dim=-1, keepdim=True, correction=0)
     noise = torch.randn(z.shape, generator=gen, dtype=z.dtype, device=gen.device).to(z.device)
     return z + (percent / 100.0) * sigma * noise
 
